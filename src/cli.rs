@@ -1,0 +1,307 @@
+//! clap subcommands: argument parsing, progress bars and printing; the work is the library's.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use pita::dataset::windows::{count_windows, WindowConfig};
+use pita::dataset::{round, Class, Recording};
+use pita::map::{self, MapCatalog};
+use pita::synth::{self, SynthConfig};
+
+/// PITA Studio: rounD recordings, a traffic synthesizer on the real rounD roundabouts,
+/// and physics-informed trajectory autoencoders.
+#[derive(Parser)]
+#[command(name = "pita", version, about, long_about = None)]
+struct Cli {
+    /// JSON file mapping locationId to a CommonRoad map file or built-in map name,
+    /// e.g. {"0": "my/DEU_Neuweiler-1.xml"}; overrides the built-in mapping.
+    #[arg(long, global = true, value_name = "FILE")]
+    map_config: Option<PathBuf>,
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Synthesize a rounD-format recording (four files) on a real rounD map.
+    Synth {
+        /// Location: 0 / neuweiler, 1 / kackertstrasse, 2 / thiergarten.
+        #[arg(long)]
+        location: String,
+        /// Recorded minutes.
+        #[arg(long, default_value_t = 10.0)]
+        minutes: f64,
+        /// Random seed; the same seed gives the same recording.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Output folder (created if missing).
+        #[arg(long)]
+        out: PathBuf,
+        /// recordingId, the NN of the file names.
+        #[arg(long, default_value_t = 0)]
+        recording_id: u32,
+        /// Vehicles entering per hour, all entries together.
+        #[arg(long, default_value_t = 1500.0)]
+        flow: f64,
+        /// Standard deviation of the smooth position noise (m).
+        #[arg(long, default_value_t = 0.03)]
+        noise: f64,
+        /// Overwrite an existing recording with the same id.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Summarise the recordings in a rounD data folder.
+    Info {
+        /// Folder with NN_tracks.csv, NN_tracksMeta.csv, NN_recordingMeta.csv files.
+        dir: PathBuf,
+        /// Window length in frames, for the window count.
+        #[arg(long, default_value_t = 350)]
+        window: usize,
+        /// Window stride in frames.
+        #[arg(long, default_value_t = 25)]
+        stride: usize,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Render a recording frame over its map to a PNG (vehicles as boxes, with trails).
+    Snapshot {
+        dir: PathBuf,
+        #[arg(long)]
+        recording: u32,
+        #[arg(long, default_value_t = 0)]
+        frame: u32,
+        /// Trail length in frames.
+        #[arg(long, default_value_t = 75)]
+        trail: u32,
+        /// Pixels per metre.
+        #[arg(long, default_value_t = 6.0)]
+        scale: f64,
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+/// Entry point of the binary: errors are printed with their context chain, exit code 1.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn catalog(cli: &Cli) -> Result<MapCatalog> {
+    match &cli.map_config {
+        Some(p) => Ok(MapCatalog::with_overrides(p)?),
+        None => Ok(MapCatalog::default()),
+    }
+}
+
+/// The bundled sample: `assets/sample` under the working directory, else under the crate.
+fn sample_dir() -> PathBuf {
+    let local = PathBuf::from("assets/sample");
+    if local.is_dir() {
+        local
+    } else {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/sample")
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    let cat = catalog(&cli)?;
+    match cli.command {
+        None => {
+            let dir = sample_dir();
+            eprintln!(
+                "no subcommand: summarising the bundled sample {} (see `pita --help`)",
+                dir.display()
+            );
+            info(&dir, 350, 25, false)
+        }
+        Some(Command::Info {
+            dir,
+            window,
+            stride,
+            json,
+        }) => info(&dir, window, stride, json),
+        Some(Command::Synth {
+            location,
+            minutes,
+            seed,
+            out,
+            recording_id,
+            flow,
+            noise,
+            force,
+        }) => {
+            let site = map::site_by_name(&location).with_context(|| {
+                format!("unknown location '{location}' (use 0/neuweiler, 1/kackertstrasse, 2/thiergarten)")
+            })?;
+            let lanelets = cat
+                .load(site.location_id)
+                .with_context(|| format!("loading the map of location {}", site.location_id))?;
+            let existing = out.join(format!("{recording_id:02}_tracks.csv"));
+            if existing.exists() && !force {
+                bail!(
+                    "{} exists; pass --force to overwrite recording {recording_id:02}",
+                    existing.display()
+                );
+            }
+            let cfg = SynthConfig {
+                recording_id,
+                minutes,
+                seed,
+                flow_per_hour: flow,
+                noise_std: noise,
+                ..Default::default()
+            };
+            let pb = ProgressBar::new(1000);
+            pb.set_style(
+                ProgressStyle::with_template(
+                    "{msg:>12} [{bar:40}] {percent:>3}% {elapsed_precise} eta {eta}",
+                )
+                .expect("valid template")
+                .progress_chars("=> "),
+            );
+            pb.set_message(site.map_name.trim_start_matches("DEU_").to_string());
+            let t0 = std::time::Instant::now();
+            let (rec, stats) = synth::synthesize(&lanelets, site, &cfg, &mut |f| {
+                pb.set_position((f * 1000.0) as u64)
+            })?;
+            pb.finish_and_clear();
+            let sim_s = t0.elapsed().as_secs_f64();
+            std::fs::create_dir_all(&out)
+                .with_context(|| format!("creating {}", out.display()))?;
+            round::write_recording(&out, &rec)
+                .with_context(|| format!("writing recording {recording_id:02} to {}", out.display()))?;
+            println!(
+                "wrote {}/{:02}_*: {} tracks, {} rows, {:.0} s recorded, simulated in {:.1} s \
+                 ({} routes, {} arrivals, {} dropped for overlap, {} simulation runs)",
+                out.display(),
+                recording_id,
+                rec.tracks.len(),
+                rec.num_rows(),
+                rec.meta.duration,
+                sim_s,
+                stats.routes,
+                stats.arrivals,
+                stats.dropped_for_overlap,
+                stats.simulation_runs
+            );
+            Ok(())
+        }
+        Some(Command::Snapshot {
+            dir,
+            recording,
+            frame,
+            trail,
+            scale,
+            out,
+        }) => {
+            let rec = round::read_recording(&dir, recording)?;
+            let lanelets = cat.load(rec.meta.location_id)?;
+            let png = pita::render::scene_png(&lanelets, &rec, frame, trail, scale)?;
+            write_atomic(&out, &png)?;
+            println!("wrote {}", out.display());
+            Ok(())
+        }
+    }
+}
+
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("renaming to {}", path.display()))?;
+    Ok(())
+}
+
+#[derive(serde::Serialize)]
+struct RecordingSummary {
+    recording_id: u32,
+    location_id: u32,
+    map: String,
+    duration_s: f64,
+    tracks: usize,
+    rows: usize,
+    per_class: Vec<(Class, usize)>,
+    windows: usize,
+}
+
+fn summarise(rec: &Recording, wcfg: &WindowConfig) -> RecordingSummary {
+    let per_class = Class::ALL
+        .iter()
+        .map(|c| (*c, rec.tracks.iter().filter(|t| t.meta.class == *c).count()))
+        .filter(|x| x.1 > 0)
+        .collect();
+    RecordingSummary {
+        recording_id: rec.meta.recording_id,
+        location_id: rec.meta.location_id,
+        map: map::site(rec.meta.location_id)
+            .map(|s| s.map_name.to_string())
+            .unwrap_or_else(|| "?".into()),
+        duration_s: rec.meta.duration,
+        tracks: rec.tracks.len(),
+        rows: rec.num_rows(),
+        per_class,
+        windows: count_windows(rec, wcfg),
+    }
+}
+
+fn info(dir: &Path, window: usize, stride: usize, json: bool) -> Result<()> {
+    let ids = round::list_recordings(dir)?;
+    if ids.is_empty() {
+        bail!("{}: no NN_recordingMeta.csv files", dir.display());
+    }
+    let wcfg = WindowConfig {
+        length: window,
+        stride,
+        ..Default::default()
+    };
+    let mut rows = Vec::new();
+    for id in ids {
+        let rec = round::read_recording(dir, id)
+            .with_context(|| format!("reading recording {id:02} in {}", dir.display()))?;
+        rows.push(summarise(&rec, &wcfg));
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+        return Ok(());
+    }
+    println!(
+        "{:>4} {:>4} {:<22} {:>9} {:>7} {:>9} {:>8}  classes",
+        "rec", "loc", "map", "duration", "tracks", "rows", "windows"
+    );
+    for r in &rows {
+        let classes: Vec<String> = r.per_class.iter().map(|(c, n)| format!("{c} {n}")).collect();
+        println!(
+            "{:>4} {:>4} {:<22} {:>8.0}s {:>7} {:>9} {:>8}  {}",
+            format!("{:02}", r.recording_id),
+            r.location_id,
+            r.map,
+            r.duration_s,
+            r.tracks,
+            r.rows,
+            r.windows,
+            classes.join(", ")
+        );
+    }
+    let total_w: usize = rows.iter().map(|r| r.windows).sum();
+    let total_t: usize = rows.iter().map(|r| r.tracks).sum();
+    println!(
+        "{} recordings, {} tracks, {} windows of {} frames (stride {})",
+        rows.len(),
+        total_t,
+        total_w,
+        window,
+        stride
+    );
+    Ok(())
+}

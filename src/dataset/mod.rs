@@ -1,0 +1,7 @@
+//! rounD recordings: types, CSV reading and writing, learning windows.
+
+pub mod round;
+pub mod types;
+pub mod windows;
+
+pub use types::*;

@@ -1,0 +1,214 @@
+//! Learning windows: fixed-length pieces of vehicle tracks, moved to start at the origin
+//! with heading +x (the paper's preprocessing), with the start pose kept to undo it;
+//! and the deterministic train/validation split by recording that every model shares.
+
+use serde::{Deserialize, Serialize};
+
+use super::{Class, Recording, Track};
+
+/// How tracks are cut into windows.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct WindowConfig {
+    /// Frames per window (the paper's T = 350, 14 s at 25 Hz).
+    pub length: usize,
+    /// Frames between the starts of consecutive windows of one track.
+    pub stride: usize,
+    /// Windows whose vehicle moves less than this (m, start to end) are skipped:
+    /// parked vehicles carry no motion to learn.
+    pub min_displacement: f64,
+}
+
+impl Default for WindowConfig {
+    fn default() -> Self {
+        WindowConfig {
+            length: 350,
+            stride: 25,
+            min_displacement: 1.0,
+        }
+    }
+}
+
+/// Where a window starts in the scene: the transform that normalised it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StartPose {
+    pub x: f64,
+    pub y: f64,
+    /// Heading at the first frame (rad), from the track's heading column.
+    pub theta: f64,
+}
+
+impl StartPose {
+    /// Scene → window frame (origin at the start, initial heading along +x).
+    pub fn normalize(&self, p: [f64; 2]) -> [f64; 2] {
+        let (s, c) = self.theta.sin_cos();
+        let dx = p[0] - self.x;
+        let dy = p[1] - self.y;
+        [c * dx + s * dy, -s * dx + c * dy]
+    }
+
+    /// Window frame → scene.
+    pub fn denormalize(&self, p: [f64; 2]) -> [f64; 2] {
+        let (s, c) = self.theta.sin_cos();
+        [self.x + c * p[0] - s * p[1], self.y + s * p[0] + c * p[1]]
+    }
+}
+
+/// One window of one track.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Window {
+    pub recording_id: u32,
+    pub location_id: u32,
+    pub track_id: u32,
+    pub class: Class,
+    /// Absolute frame of the first sample.
+    pub start_frame: u32,
+    pub pose: StartPose,
+    /// Normalised positions, one per frame.
+    pub xy: Vec<[f64; 2]>,
+}
+
+impl Window {
+    /// The window's positions back in the scene frame.
+    pub fn scene_xy(&self) -> Vec<[f64; 2]> {
+        self.xy.iter().map(|p| self.pose.denormalize(*p)).collect()
+    }
+}
+
+/// Windows of one track (`location_id` is taken from the recording).
+pub fn track_windows(track: &Track, location_id: u32, cfg: &WindowConfig) -> Vec<Window> {
+    let f = &track.frames;
+    let n = f.len();
+    let mut out = Vec::new();
+    if cfg.length == 0 || n < cfg.length || !track.meta.class.is_vehicle() {
+        return out;
+    }
+    let stride = cfg.stride.max(1);
+    let mut i0 = 0;
+    while i0 + cfg.length <= n {
+        let i1 = i0 + cfg.length - 1;
+        let disp = (f.x[i1] - f.x[i0]).hypot(f.y[i1] - f.y[i0]);
+        if disp >= cfg.min_displacement {
+            let pose = StartPose {
+                x: f.x[i0],
+                y: f.y[i0],
+                theta: f.heading[i0].to_radians(),
+            };
+            out.push(Window {
+                recording_id: track.meta.recording_id,
+                location_id,
+                track_id: track.meta.track_id,
+                class: track.meta.class,
+                start_frame: f.frame[i0],
+                pose,
+                xy: (i0..=i1).map(|i| pose.normalize([f.x[i], f.y[i]])).collect(),
+            });
+        }
+        i0 += stride;
+    }
+    out
+}
+
+/// Windows of every vehicle track of a recording.
+pub fn recording_windows(rec: &Recording, cfg: &WindowConfig) -> Vec<Window> {
+    rec.tracks
+        .iter()
+        .flat_map(|t| track_windows(t, rec.meta.location_id, cfg))
+        .collect()
+}
+
+/// Number of windows a recording yields, without building them.
+pub fn count_windows(rec: &Recording, cfg: &WindowConfig) -> usize {
+    rec.tracks
+        .iter()
+        .filter(|t| t.meta.class.is_vehicle())
+        .map(|t| {
+            let n = t.frames.len();
+            if cfg.length == 0 || n < cfg.length {
+                0
+            } else {
+                (n - cfg.length) / cfg.stride.max(1) + 1
+            }
+        })
+        .sum()
+}
+
+/// Which recordings train and which validate.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Split {
+    pub train: Vec<u32>,
+    pub validation: Vec<u32>,
+}
+
+impl Split {
+    /// True when the recording belongs to the validation set.
+    pub fn is_validation(&self, recording_id: u32) -> bool {
+        self.validation.contains(&recording_id)
+    }
+}
+
+fn splitmix64(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// Splits recordings by id: the `round(ratio · n)` recordings with the smallest hash of
+/// (id, seed) validate (at least one when there are two or more and ratio > 0), the rest
+/// train. Depends only on the ids, the ratio and the seed, so every model gets the same.
+pub fn split_by_recording(recording_ids: &[u32], validation_ratio: f64, seed: u64) -> Split {
+    let mut ids: Vec<u32> = recording_ids.to_vec();
+    ids.sort_unstable();
+    ids.dedup();
+    let n = ids.len();
+    let mut n_val = (validation_ratio.clamp(0.0, 1.0) * n as f64).round() as usize;
+    if validation_ratio > 0.0 && n >= 2 {
+        n_val = n_val.clamp(1, n - 1);
+    }
+    let mut scored: Vec<(u64, u32)> = ids
+        .iter()
+        .map(|&id| (splitmix64(u64::from(id) ^ splitmix64(seed)), id))
+        .collect();
+    scored.sort_unstable();
+    let mut validation: Vec<u32> = scored[..n_val].iter().map(|x| x.1).collect();
+    let mut train: Vec<u32> = scored[n_val..].iter().map(|x| x.1).collect();
+    validation.sort_unstable();
+    train.sort_unstable();
+    Split { train, validation }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pose_roundtrip() {
+        let p = StartPose {
+            x: 10.0,
+            y: -5.0,
+            theta: 2.0,
+        };
+        let q = [13.0, 7.5];
+        let r = p.denormalize(p.normalize(q));
+        assert!((r[0] - q[0]).abs() < 1e-12 && (r[1] - q[1]).abs() < 1e-12);
+        // The start heading maps to +x.
+        let ahead = [p.x + 2.0 * p.theta.cos(), p.y + 2.0 * p.theta.sin()];
+        let n = p.normalize(ahead);
+        assert!((n[0] - 2.0).abs() < 1e-12 && n[1].abs() < 1e-12);
+    }
+
+    #[test]
+    fn split_is_deterministic_and_disjoint() {
+        let ids: Vec<u32> = (0..24).collect();
+        let a = split_by_recording(&ids, 0.2, 7);
+        let b = split_by_recording(&ids.iter().rev().copied().collect::<Vec<_>>(), 0.2, 7);
+        assert_eq!(a, b);
+        assert_eq!(a.validation.len(), 5);
+        assert_eq!(a.train.len(), 19);
+        assert!(a.validation.iter().all(|v| !a.train.contains(v)));
+        let c = split_by_recording(&ids, 0.2, 8);
+        assert_ne!(a, c, "the seed changes the split");
+        let two = split_by_recording(&[3, 4], 0.2, 0);
+        assert_eq!(two.validation.len(), 1);
+    }
+}

@@ -1,0 +1,12 @@
+//! PITA Studio core: rounD data, lanelet maps, a traffic synthesizer on the real rounD
+//! roundabouts, and the kinematic bicycle model the physics-informed autoencoder builds on.
+//!
+//! The library is headless; the `pita` binary and the app are thin shells over it.
+//! See ARCHITECTURE.md for the data flow and a table of modules.
+
+pub mod dataset;
+pub mod geometry;
+pub mod kbm;
+pub mod map;
+pub mod render;
+pub mod synth;

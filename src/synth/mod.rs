@@ -1,0 +1,503 @@
+//! Traffic synthesizer: rounD-format recordings of simulated traffic on the real lane
+//! geometry of the rounD roundabouts.
+//!
+//! Vehicles arrive at the map's entries (Poisson), pick an exit (right, straight, left,
+//! U-turn), follow an intelligent-driver-model law with curve speeds from a comfortable
+//! lateral acceleration, give way at merges with gap acceptance, and are steered along
+//! their lane by a path-tracking controller through the kinematic bicycle model. Boxes
+//! never overlap: vehicles whose boxes would still touch are dropped and the simulation
+//! is run again without them. The written positions carry a small, smooth tracking noise;
+//! velocity and acceleration columns are the central differences of the written positions.
+
+pub mod relations;
+pub mod sim;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Exp, Normal};
+
+use crate::dataset::{Class, Recording, RecordingMeta, Track, TrackFrames, TrackMeta};
+use crate::geometry::{rad_to_heading_deg, Obb, Path};
+use crate::kbm::{gradient, DT};
+use crate::map::{LaneletMap, RouteOptions, Site, Turn};
+
+use relations::Relations;
+use sim::{Arrival, Driver, Trace};
+
+/// Settings of one synthesized recording.
+#[derive(Debug, Clone)]
+pub struct SynthConfig {
+    pub recording_id: u32,
+    /// Recorded duration (minutes).
+    pub minutes: f64,
+    pub seed: u64,
+    /// Vehicles entering per hour over all entries.
+    pub flow_per_hour: f64,
+    /// Standard deviation of the tracking noise on positions (m).
+    pub noise_std: f64,
+    /// Correlation time of the tracking noise (s): the noise is white noise smoothed
+    /// with a Gaussian of this width, so finite differences of positions stay plausible.
+    pub noise_corr_time: f64,
+    /// Simulated time before frame 0 so the recording starts with traffic (s).
+    pub warmup: f64,
+    /// Share of each class among arrivals.
+    pub class_mix: Vec<(Class, f64)>,
+    /// Turn shares (right, straight, left, U-turn) among the exits an entry can reach.
+    pub turn_weights: [f64; 4],
+    /// Tracks shorter than this many frames are not written.
+    pub min_frames: usize,
+}
+
+impl Default for SynthConfig {
+    fn default() -> Self {
+        SynthConfig {
+            recording_id: 0,
+            minutes: 10.0,
+            seed: 0,
+            flow_per_hour: 1500.0,
+            noise_std: 0.03,
+            noise_corr_time: 0.4,
+            warmup: 60.0,
+            class_mix: vec![
+                (Class::Car, 0.86),
+                (Class::Van, 0.07),
+                (Class::Truck, 0.03),
+                (Class::Bus, 0.02),
+                (Class::Motorcycle, 0.02),
+            ],
+            turn_weights: [0.3, 0.35, 0.3, 0.05],
+            min_frames: 10,
+        }
+    }
+}
+
+/// Why a synthesis failed.
+#[derive(Debug, thiserror::Error)]
+pub enum SynthError {
+    #[error("map {0} has no drivable route from an entry to an exit")]
+    NoRoutes(String),
+    #[error("invalid setting: {0}")]
+    Config(String),
+    #[error(transparent)]
+    Render(#[from] crate::render::RenderError),
+}
+
+/// What happened during a synthesis, for reports and tests.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct SynthStats {
+    pub routes: usize,
+    pub arrivals: usize,
+    /// Arrivals dropped because their box still touched another one.
+    pub dropped_for_overlap: usize,
+    /// Arrivals that never entered (their entry stayed blocked to the end).
+    pub never_entered: usize,
+    pub simulation_runs: usize,
+}
+
+/// A route with the speed profile drivers derive from its curvature.
+#[derive(Debug, Clone)]
+pub struct RouteInfo {
+    pub route: crate::map::Route,
+    pub entry: u64,
+    pub exit: u64,
+    pub turn: Turn,
+    pub path: Path,
+    /// Curve speed for a lateral acceleration of 1 m/s², limited backwards by a
+    /// deceleration of 1.5 m/s² per (m/s²) of lateral acceleration; scale by √a_lat.
+    unit_speed: Vec<f64>,
+}
+
+impl RouteInfo {
+    fn new(r: crate::map::Route) -> RouteInfo {
+        let p = r.path.clone();
+        // Smooth |κ| a little more so the speed profile does not chase sample noise.
+        let n = p.kappa.len();
+        let mut v2: Vec<f64> = (0..n)
+            .map(|i| {
+                let lo = i.saturating_sub(4);
+                let hi = (i + 5).min(n);
+                let k = p.kappa[lo..hi].iter().map(|k| k.abs()).fold(0.0, f64::max);
+                1.0 / k.max(1e-4)
+            })
+            .collect();
+        for i in (0..n.saturating_sub(1)).rev() {
+            let ds = p.s[i + 1] - p.s[i];
+            v2[i] = v2[i].min(v2[i + 1] + 2.0 * 1.5 * ds);
+        }
+        for i in 1..n {
+            let ds = p.s[i] - p.s[i - 1];
+            v2[i] = v2[i].min(v2[i - 1] + 2.0 * 1.0 * ds);
+        }
+        RouteInfo {
+            entry: r.lanelets[0],
+            exit: *r.lanelets.last().unwrap_or(&0),
+            turn: r.turn,
+            unit_speed: v2.iter().map(|x| x.sqrt()).collect(),
+            path: p,
+            route: r,
+        }
+    }
+
+    /// Curve speed (m/s) at arc length `s` for a driver accepting `a_lat` (m/s²).
+    pub fn speed_at(&self, s: f64, a_lat: f64) -> f64 {
+        self.path.interp(&self.unit_speed, s) * a_lat.sqrt()
+    }
+}
+
+/// The routes the synthesizer drives on a map.
+pub fn routes_for(map: &LaneletMap) -> Vec<RouteInfo> {
+    map.routes(&RouteOptions::default())
+        .into_iter()
+        .map(RouteInfo::new)
+        .collect()
+}
+
+fn normal(rng: &mut ChaCha8Rng, mean: f64, sd: f64, lo: f64, hi: f64) -> f64 {
+    let n = Normal::new(mean, sd).expect("valid normal");
+    n.sample(rng).clamp(lo, hi)
+}
+
+fn make_arrivals(
+    routes: &[RouteInfo],
+    cfg: &SynthConfig,
+    speed_limit: f64,
+    t_start: f64,
+    duration: f64,
+    rng: &mut ChaCha8Rng,
+) -> Vec<Arrival> {
+    let mut entries: Vec<u64> = routes.iter().map(|r| r.entry).collect();
+    entries.sort_unstable();
+    entries.dedup();
+    // Entries differ in demand, as real arms of a roundabout do.
+    let demand: Vec<f64> = entries.iter().map(|_| rng.gen_range(0.5..1.5)).collect();
+    let total: f64 = demand.iter().sum();
+    let class_total: f64 = cfg.class_mix.iter().map(|c| c.1).sum();
+    let mut out = Vec::new();
+    for (e, d) in entries.iter().zip(&demand) {
+        let rate = cfg.flow_per_hour / 3600.0 * d / total;
+        let options: Vec<usize> = (0..routes.len()).filter(|&i| routes[i].entry == *e).collect();
+        let w: Vec<f64> = options
+            .iter()
+            .map(|&i| {
+                cfg.turn_weights[match routes[i].turn {
+                    Turn::Right => 0,
+                    Turn::Straight => 1,
+                    Turn::Left => 2,
+                    Turn::UTurn => 3,
+                }]
+                .max(1e-3)
+            })
+            .collect();
+        let wsum: f64 = w.iter().sum();
+        let exp = Exp::new(rate.max(1e-9)).expect("positive rate");
+        let mut t = t_start + exp.sample(rng);
+        while t < duration {
+            let mut pick = rng.gen_range(0.0..wsum);
+            let mut route = options[0];
+            for (k, wk) in options.iter().zip(&w) {
+                if pick < *wk {
+                    route = *k;
+                    break;
+                }
+                pick -= wk;
+            }
+            let mut c = rng.gen_range(0.0..class_total);
+            let mut class = Class::Car;
+            for (cl, share) in &cfg.class_mix {
+                if c < *share {
+                    class = *cl;
+                    break;
+                }
+                c -= share;
+            }
+            let (length, width) = match class {
+                Class::Car => (normal(rng, 4.5, 0.35, 3.5, 5.4), normal(rng, 1.85, 0.08, 1.6, 2.05)),
+                Class::Van => (normal(rng, 5.3, 0.4, 4.6, 6.5), normal(rng, 2.0, 0.06, 1.85, 2.2)),
+                Class::Truck => (rng.gen_range(7.5..11.0), normal(rng, 2.5, 0.03, 2.4, 2.55)),
+                Class::Bus => (rng.gen_range(11.0..12.5), normal(rng, 2.55, 0.02, 2.5, 2.6)),
+                Class::Motorcycle => (normal(rng, 2.1, 0.15, 1.8, 2.5), normal(rng, 0.8, 0.05, 0.7, 1.0)),
+                _ => (normal(rng, 4.5, 0.35, 3.5, 5.4), normal(rng, 1.85, 0.08, 1.6, 2.05)),
+            };
+            let heavy = matches!(class, Class::Truck | Class::Bus);
+            let driver = Driver {
+                v_des: speed_limit * normal(rng, if heavy { 0.85 } else { 0.95 }, 0.08, 0.7, 1.15),
+                a_max: if heavy { rng.gen_range(0.8..1.3) } else { rng.gen_range(1.2..2.2) },
+                b_comf: rng.gen_range(1.5..2.5),
+                headway: rng.gen_range(1.0..1.8),
+                s0: rng.gen_range(1.5..2.5),
+                a_lat: if heavy { rng.gen_range(1.2..1.8) } else { rng.gen_range(1.6..2.5) },
+                t_gap: rng.gen_range(3.0..4.5),
+            };
+            out.push(Arrival {
+                t,
+                route,
+                class,
+                length,
+                width,
+                driver,
+            });
+            t += exp.sample(rng);
+        }
+    }
+    out
+}
+
+/// Smooth tracking noise: white noise convolved with a unit-energy Gaussian kernel of
+/// `corr` seconds, so its standard deviation is `sd`.
+fn smooth_noise(n: usize, sd: f64, corr: f64, rng: &mut ChaCha8Rng) -> Vec<f64> {
+    if sd <= 0.0 || n == 0 {
+        return vec![0.0; n];
+    }
+    let sigma = (corr / DT).max(0.5);
+    let r = (3.0 * sigma).ceil() as usize;
+    let k: Vec<f64> = (0..=2 * r)
+        .map(|i| (-0.5 * ((i as f64 - r as f64) / sigma).powi(2)).exp())
+        .collect();
+    let norm = k.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let normal = Normal::new(0.0, sd).expect("valid normal");
+    let white: Vec<f64> = (0..n + 2 * r).map(|_| normal.sample(rng)).collect();
+    (0..n)
+        .map(|i| k.iter().zip(&white[i..i + 2 * r + 1]).map(|(a, b)| a * b).sum::<f64>() / norm)
+        .collect()
+}
+
+fn build_track(
+    recording_id: u32,
+    track_id: u32,
+    a: &Arrival,
+    tr: &Trace,
+    noise_x: &[f64],
+    noise_y: &[f64],
+) -> Track {
+    let n = tr.samples.len();
+    let x: Vec<f64> = tr.samples.iter().zip(noise_x).map(|(s, e)| s.state.x + e).collect();
+    let y: Vec<f64> = tr.samples.iter().zip(noise_y).map(|(s, e)| s.state.y + e).collect();
+    let theta: Vec<f64> = tr.samples.iter().map(|s| s.state.theta).collect();
+    let vx = gradient(&x, DT);
+    let vy = gradient(&y, DT);
+    let ax = gradient(&vx, DT);
+    let ay = gradient(&vy, DT);
+    let mut f = TrackFrames {
+        frame: tr.samples.iter().map(|s| s.frame).collect(),
+        heading: theta.iter().map(|t| rad_to_heading_deg(*t)).collect(),
+        width: vec![a.width; n],
+        length: vec![a.length; n],
+        ..Default::default()
+    };
+    for i in 0..n {
+        let (s, c) = theta[i].sin_cos();
+        f.lon_velocity.push(vx[i] * c + vy[i] * s);
+        f.lat_velocity.push(-vx[i] * s + vy[i] * c);
+        f.lon_acceleration.push(ax[i] * c + ay[i] * s);
+        f.lat_acceleration.push(-ax[i] * s + ay[i] * c);
+    }
+    f.x = x;
+    f.y = y;
+    f.x_velocity = vx;
+    f.y_velocity = vy;
+    f.x_acceleration = ax;
+    f.y_acceleration = ay;
+    let initial = f.frame[0];
+    let last = *f.frame.last().unwrap_or(&initial);
+    Track {
+        meta: TrackMeta {
+            recording_id,
+            track_id,
+            initial_frame: initial,
+            final_frame: last,
+            num_frames: last - initial + 1,
+            width: a.width,
+            length: a.length,
+            class: a.class,
+        },
+        frames: f,
+    }
+}
+
+/// Pairs of tracks whose boxes overlap by more than `tol` metres in some frame:
+/// (track index a, track index b, first frame), a < b.
+pub fn find_overlaps(rec: &Recording, tol: f64) -> Vec<(usize, usize, u32)> {
+    let nf = rec.num_frames() as usize;
+    let mut by_frame: Vec<Vec<(usize, Obb)>> = vec![Vec::new(); nf];
+    for (ti, t) in rec.tracks.iter().enumerate() {
+        if t.meta.class.is_vru() {
+            continue;
+        }
+        let f = &t.frames;
+        for i in 0..f.len() {
+            by_frame[f.frame[i] as usize].push((
+                ti,
+                Obb {
+                    center: [f.x[i], f.y[i]],
+                    heading: f.heading[i].to_radians(),
+                    length: f.length[i],
+                    width: f.width[i],
+                },
+            ));
+        }
+    }
+    let mut found: std::collections::BTreeMap<(usize, usize), u32> = Default::default();
+    for (frame, mut boxes) in by_frame.into_iter().enumerate() {
+        boxes.sort_by(|a, b| a.1.center[0].total_cmp(&b.1.center[0]));
+        for i in 0..boxes.len() {
+            for j in i + 1..boxes.len() {
+                let (a, b) = (&boxes[i], &boxes[j]);
+                if b.1.center[0] - a.1.center[0] > a.1.radius() + 7.0 {
+                    break;
+                }
+                if a.1.overlaps(&b.1, tol) {
+                    let key = (a.0.min(b.0), a.0.max(b.0));
+                    found.entry(key).or_insert(frame as u32);
+                }
+            }
+        }
+    }
+    found.into_iter().map(|((a, b), f)| (a, b, f)).collect()
+}
+
+/// Synthesizes one recording on `map` at `site`. `progress` receives the fraction done.
+pub fn synthesize(
+    map: &LaneletMap,
+    site: &Site,
+    cfg: &SynthConfig,
+    progress: &mut dyn FnMut(f64),
+) -> Result<(Recording, SynthStats), SynthError> {
+    if !(cfg.minutes > 0.0 && cfg.minutes <= 24.0 * 60.0) {
+        return Err(SynthError::Config(format!(
+            "minutes must be in (0, 1440], got {}",
+            cfg.minutes
+        )));
+    }
+    if !(cfg.flow_per_hour > 0.0) || !(cfg.noise_std >= 0.0) || !(cfg.warmup >= 0.0) {
+        return Err(SynthError::Config(
+            "flow must be > 0, noise and warm-up ≥ 0".into(),
+        ));
+    }
+    let routes = routes_for(map);
+    if routes.is_empty() {
+        return Err(SynthError::NoRoutes(map.name.clone()));
+    }
+    let paths: Vec<&Path> = routes.iter().map(|r| &r.path).collect();
+    let reach = map.entry_reach_counts();
+    let rank = |r: usize, s: f64| reach.get(&routes[r].route.lanelet_at(s)).copied().unwrap_or(0);
+    let rel = Relations::new(&paths, &rank);
+    let duration = cfg.minutes * 60.0;
+    let t_start = -cfg.warmup;
+    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+    let arrivals = make_arrivals(&routes, cfg, site.speed_limit, t_start, duration, &mut rng);
+    let png = crate::render::background_png(map, site.ortho_px_to_meter)?;
+    let mut banned = vec![false; arrivals.len()];
+    let mut stats = SynthStats {
+        routes: routes.len(),
+        arrivals: arrivals.len(),
+        ..Default::default()
+    };
+    let max_runs = 6;
+    loop {
+        stats.simulation_runs += 1;
+        let run = stats.simulation_runs;
+        let mut inner = |f: f64| progress(f * 0.98);
+        let traces = sim::simulate(&routes, &rel, &arrivals, &banned, t_start, duration, &mut inner);
+        let rec = assemble(site, cfg, &arrivals, &traces, &png);
+        let overlaps = find_overlaps(&rec.0, 0.0);
+        if overlaps.is_empty() {
+            stats.never_entered = arrivals.len() - banned.iter().filter(|b| **b).count()
+                - traces.len();
+            progress(1.0);
+            return Ok((rec.0, stats));
+        }
+        // Drop the later arrival of each touching pair and simulate again.
+        for (a, b, _) in overlaps {
+            let ia = rec.1[a];
+            let ib = rec.1[b];
+            banned[ia.max(ib)] = true;
+        }
+        stats.dropped_for_overlap = banned.iter().filter(|b| **b).count();
+        if run >= max_runs {
+            // Last resort: remove the offenders from this run's output.
+            let mut rec = rec;
+            loop {
+                let ov = find_overlaps(&rec.0, 0.0);
+                if ov.is_empty() {
+                    break;
+                }
+                let drop: std::collections::BTreeSet<usize> =
+                    ov.iter().map(|(a, b, _)| if rec.1[*a] > rec.1[*b] { *a } else { *b }).collect();
+                stats.dropped_for_overlap += drop.len();
+                let mut k = 0;
+                rec.0.tracks.retain(|_| {
+                    k += 1;
+                    !drop.contains(&(k - 1))
+                });
+                let mut k = 0;
+                rec.1.retain(|_| {
+                    k += 1;
+                    !drop.contains(&(k - 1))
+                });
+            }
+            renumber(&mut rec.0);
+            progress(1.0);
+            return Ok((rec.0, stats));
+        }
+    }
+}
+
+fn renumber(rec: &mut Recording) {
+    for (i, t) in rec.tracks.iter_mut().enumerate() {
+        t.meta.track_id = i as u32;
+    }
+    rec.meta.num_tracks = rec.tracks.len() as u32;
+    rec.meta.num_vrus = rec.tracks.iter().filter(|t| t.meta.class.is_vru()).count() as u32;
+    rec.meta.num_vehicles = rec.meta.num_tracks - rec.meta.num_vrus;
+}
+
+/// Builds the recording from simulation traces; also returns, per track, its arrival index.
+fn assemble(
+    site: &Site,
+    cfg: &SynthConfig,
+    arrivals: &[Arrival],
+    traces: &[Trace],
+    png: &[u8],
+) -> (Recording, Vec<usize>) {
+    // Noise streams are per arrival so that dropping one vehicle leaves the others' noise.
+    let mut kept: Vec<&Trace> = traces.iter().filter(|t| t.samples.len() >= cfg.min_frames).collect();
+    kept.sort_by_key(|t| (t.samples[0].frame, t.arrival));
+    let tracks: Vec<(Track, usize)> = kept
+        .iter()
+        .enumerate()
+        .map(|(i, tr)| {
+            let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ (0x9e37_79b9_7f4a_7c15u64.wrapping_mul(tr.arrival as u64 + 1)));
+            let n = tr.samples.len();
+            let nx = smooth_noise(n, cfg.noise_std, cfg.noise_corr_time, &mut rng);
+            let ny = smooth_noise(n, cfg.noise_std, cfg.noise_corr_time, &mut rng);
+            (build_track(cfg.recording_id, i as u32, &arrivals[tr.arrival], tr, &nx, &ny), tr.arrival)
+        })
+        .collect();
+    let (tracks, idx): (Vec<Track>, Vec<usize>) = tracks.into_iter().unzip();
+    let num_vrus = tracks.iter().filter(|t| t.meta.class.is_vru()).count() as u32;
+    let meta = RecordingMeta {
+        recording_id: cfg.recording_id,
+        location_id: site.location_id,
+        frame_rate: 25.0,
+        speed_limit: site.speed_limit,
+        weekday: ["monday", "tuesday", "wednesday", "thursday", "friday"][(cfg.seed % 5) as usize].to_string(),
+        start_time: format!("{}", 8 + cfg.seed % 10),
+        duration: cfg.minutes * 60.0,
+        num_tracks: tracks.len() as u32,
+        num_vehicles: tracks.len() as u32 - num_vrus,
+        num_vrus,
+        lat_location: site.lat,
+        lon_location: site.lon,
+        x_utm_origin: site.x_utm_origin,
+        y_utm_origin: site.y_utm_origin,
+        ortho_px_to_meter: site.ortho_px_to_meter,
+    };
+    (
+        Recording {
+            meta,
+            tracks,
+            background_png: Some(png.to_vec()),
+        },
+        idx,
+    )
+}

@@ -1,0 +1,403 @@
+//! The traffic simulation: drivers with an intelligent-driver-model longitudinal law,
+//! gap acceptance at merges, first-come priority at crossings, curve speed from a
+//! comfortable lateral acceleration, and a path-tracking controller that steers each
+//! vehicle through the kinematic bicycle model.
+
+use crate::dataset::Class;
+use crate::geometry::{wrap_pi, Obb};
+use crate::kbm::{rk4_step, Control, State, DT};
+
+use super::relations::{Relations, ZoneKind};
+use super::RouteInfo;
+
+/// One driver-vehicle unit's parameters.
+#[derive(Debug, Clone, Copy)]
+pub struct Driver {
+    /// Desired speed on a straight (m/s).
+    pub v_des: f64,
+    /// IDM maximum acceleration (m/s²).
+    pub a_max: f64,
+    /// IDM comfortable deceleration (m/s²).
+    pub b_comf: f64,
+    /// IDM time headway (s).
+    pub headway: f64,
+    /// IDM standstill gap (m).
+    pub s0: f64,
+    /// Lateral acceleration the driver accepts in curves (m/s²).
+    pub a_lat: f64,
+    /// Critical gap for entering (s).
+    pub t_gap: f64,
+}
+
+/// A vehicle waiting to enter: when, where and who.
+#[derive(Debug, Clone, Copy)]
+pub struct Arrival {
+    /// Time of arrival (s, negative during warm-up).
+    pub t: f64,
+    pub route: usize,
+    pub class: Class,
+    pub length: f64,
+    pub width: f64,
+    pub driver: Driver,
+}
+
+/// One recorded step of a vehicle.
+#[derive(Debug, Clone, Copy)]
+pub struct Sample {
+    pub frame: u32,
+    pub state: State,
+}
+
+/// What the simulation produced for one arrival.
+#[derive(Debug, Clone)]
+pub struct Trace {
+    /// Index into the arrival list.
+    pub arrival: usize,
+    pub samples: Vec<Sample>,
+}
+
+struct Veh {
+    arrival: usize,
+    route: usize,
+    len: f64,
+    wid: f64,
+    drv: Driver,
+    st: State,
+    s: f64,
+    a: f64,
+    kappa: f64,
+    wait: f64,
+    samples: Vec<Sample>,
+}
+
+/// Maximum braking (m/s²) and the jerk limits of the actuator lag (m/s³).
+const A_MIN: f64 = -9.0;
+const JERK_UP: f64 = 4.0;
+const JERK_DOWN: f64 = 20.0;
+/// Path-tracking gains in the distance domain (1/m², 1/m): a critically damped
+/// lateral error with a 4 m length scale.
+const K_Y: f64 = 0.0625;
+const K_THETA: f64 = 0.5;
+const KAPPA_MAX: f64 = 0.3;
+const KAPPA_RATE: f64 = 0.03;
+
+fn idm(d: &Driver, v: f64, v0: f64, gap: Option<(f64, f64)>) -> f64 {
+    let free = 1.0 - (v / v0.max(0.5)).powi(4);
+    let inter = match gap {
+        Some((g, dv)) => {
+            let s_star = d.s0 + (v * d.headway + v * dv / (2.0 * (d.a_max * d.b_comf).sqrt())).max(0.0);
+            (s_star / g.max(0.05)).powi(2)
+        }
+        None => 0.0,
+    };
+    d.a_max * (free - inter)
+}
+
+fn travel_time(dist: f64, v: f64, a: f64) -> f64 {
+    if dist <= 0.0 {
+        return 0.0;
+    }
+    let a = a.max(0.3);
+    (-v + (v * v + 2.0 * a * dist).sqrt()) / a
+}
+
+/// Runs the simulation from `t_start` (s, ≤ 0) to `duration` (s); frames are recorded
+/// from t = 0. Arrivals in `banned` are skipped. `progress` gets the fraction done.
+pub fn simulate(
+    routes: &[RouteInfo],
+    rel: &Relations,
+    arrivals: &[Arrival],
+    banned: &[bool],
+    t_start: f64,
+    duration: f64,
+    progress: &mut dyn FnMut(f64),
+) -> Vec<Trace> {
+    let steps_warm = (-t_start / DT).round() as i64;
+    let steps_total = (duration / DT).round() as i64;
+    let mut order: Vec<usize> = (0..arrivals.len()).filter(|&i| !banned[i]).collect();
+    order.sort_by(|&a, &b| arrivals[a].t.total_cmp(&arrivals[b].t).then(a.cmp(&b)));
+    // One FIFO queue per entry lanelet.
+    let mut queues: Vec<(u64, std::collections::VecDeque<usize>)> = Vec::new();
+    let mut next_arrival = 0;
+    let mut active: Vec<Veh> = Vec::new();
+    let mut done: Vec<Trace> = Vec::new();
+    let mut accel = Vec::new();
+    let mut last_report = 0;
+    let debug_at: Option<f64> = std::env::var("PITA_SYNTH_DEBUG_AT")
+        .ok()
+        .and_then(|v| v.parse().ok());
+    for step in -steps_warm..steps_total {
+        let t = step as f64 * DT;
+        while next_arrival < order.len() && arrivals[order[next_arrival]].t <= t {
+            let i = order[next_arrival];
+            let entry = routes[arrivals[i].route].entry;
+            match queues.iter_mut().find(|q| q.0 == entry) {
+                Some(q) => q.1.push_back(i),
+                None => queues.push((entry, [i].into_iter().collect())),
+            }
+            next_arrival += 1;
+        }
+        for q in queues.iter_mut() {
+            if let Some(&i) = q.1.front() {
+                if let Some(v) = try_spawn(routes, rel, arrivals, i, &active) {
+                    active.push(v);
+                    q.1.pop_front();
+                }
+            }
+        }
+        // Longitudinal decisions for everybody first, from the same snapshot.
+        accel.clear();
+        for i in 0..active.len() {
+            accel.push(decide(routes, rel, &active, i));
+        }
+        if debug_at.is_some_and(|d| (t - d).abs() < DT / 2.0) {
+            for (v, (a, why)) in active.iter().zip(&accel) {
+                eprintln!(
+                    "t={t:.1} veh {} route {} s {:.1} v {:.2} a {a:.2}: {why}",
+                    v.arrival, v.route, v.s, v.st.v
+                );
+            }
+        }
+        for (v, (a_cmd, _)) in active.iter_mut().zip(&accel) {
+            advance(routes, v, *a_cmd);
+        }
+        if step >= 0 {
+            for v in active.iter_mut() {
+                v.samples.push(Sample {
+                    frame: step as u32,
+                    state: v.st,
+                });
+            }
+        }
+        let mut k = 0;
+        while k < active.len() {
+            if active[k].s >= routes[active[k].route].path.length() - 0.3 {
+                let v = active.swap_remove(k);
+                done.push(Trace {
+                    arrival: v.arrival,
+                    samples: v.samples,
+                });
+            } else {
+                k += 1;
+            }
+        }
+        let pct = ((step + steps_warm) * 100 / (steps_warm + steps_total).max(1)) as i32;
+        if pct != last_report {
+            last_report = pct;
+            progress(pct as f64 / 100.0);
+        }
+    }
+    for v in active {
+        done.push(Trace {
+            arrival: v.arrival,
+            samples: v.samples,
+        });
+    }
+    done.sort_by_key(|t| t.arrival);
+    done
+}
+
+fn obb(v: &Veh) -> Obb {
+    Obb {
+        center: [v.st.x, v.st.y],
+        heading: v.st.theta,
+        length: v.len,
+        width: v.wid,
+    }
+}
+
+fn try_spawn(
+    routes: &[RouteInfo],
+    rel: &Relations,
+    arrivals: &[Arrival],
+    i: usize,
+    active: &[Veh],
+) -> Option<Veh> {
+    let a = &arrivals[i];
+    let r = &routes[a.route];
+    let (p, h, _) = r.path.sample(0.0);
+    let mut v0 = a.driver.v_des.min(r.speed_at(0.0, a.driver.a_lat));
+    let me = Obb {
+        center: p,
+        heading: h,
+        length: a.length + 2.0,
+        width: a.width + 0.6,
+    };
+    for o in active {
+        if me.overlaps(&obb(o), 0.0) {
+            return None;
+        }
+        for sh in &rel.get(a.route, o.route).shared {
+            let span = sh.a1 - sh.a0;
+            if o.s + o.len / 2.0 < sh.b0 || o.s - o.len / 2.0 > sh.b0 + span {
+                continue;
+            }
+            let s_o = sh.a0 + (o.s - sh.b0);
+            let gap = s_o - (a.length + o.len) / 2.0;
+            if s_o > -o.len {
+                if gap < 4.0 + o.st.v * 0.8 {
+                    return None;
+                }
+                v0 = v0.min(o.st.v + (gap / 3.0));
+            }
+        }
+    }
+    Some(Veh {
+        arrival: i,
+        route: a.route,
+        len: a.length,
+        wid: a.width,
+        drv: a.driver,
+        st: State {
+            x: p[0],
+            y: p[1],
+            theta: h,
+            v: v0.max(1.0),
+        },
+        s: 0.0,
+        a: 0.0,
+        kappa: r.path.sample(0.0).2,
+        wait: 0.0,
+        samples: Vec::new(),
+    })
+}
+
+/// The IDM acceleration of vehicle `i` against its leader and the zones it must yield at.
+fn decide(routes: &[RouteInfo], rel: &Relations, vs: &[Veh], i: usize) -> (f64, String) {
+    let me = &vs[i];
+    let r = &routes[me.route];
+    let v = me.st.v;
+    let v0 = me
+        .drv
+        .v_des
+        .min(r.speed_at(me.s + v * 0.7, me.drv.a_lat))
+        .min(r.speed_at(me.s, me.drv.a_lat) + 0.5);
+    let mut a = idm(&me.drv, v, v0, None);
+    let mut why = String::from("free");
+    let front = me.s + me.len / 2.0;
+    let t_gap = (me.drv.t_gap - 0.08 * me.wait).max(2.0);
+    for (j, o) in vs.iter().enumerate() {
+        if j == i {
+            continue;
+        }
+        let dx = o.st.x - me.st.x;
+        let dy = o.st.y - me.st.y;
+        if dx * dx + dy * dy > 90.0 * 90.0 {
+            continue;
+        }
+        let pr = rel.get(me.route, o.route);
+        // Car following on shared stretches.
+        for sh in &pr.shared {
+            let span = sh.a1 - sh.a0;
+            if o.s + o.len / 2.0 < sh.b0 || o.s - o.len / 2.0 > sh.b0 + span {
+                continue;
+            }
+            let s_o = sh.a0 + (o.s - sh.b0);
+            let ds = s_o - me.s;
+            if ds < 0.0 || (ds == 0.0 && j < i) {
+                continue;
+            }
+            let gap = ds - (me.len + o.len) / 2.0;
+            let al = idm(&me.drv, v, v0, Some((gap, v - o.st.v)));
+            if al < a {
+                a = al;
+                why = format!("leader {} gap {gap:.1}", o.arrival);
+            }
+        }
+        // Yielding at merges and crossings.
+        for z in &pr.zones {
+            if front > z.a0 {
+                continue;
+            }
+            let o_front = o.s + o.len / 2.0;
+            let o_rear = o.s - o.len / 2.0;
+            if o_rear > z.b1 {
+                continue;
+            }
+            let o_in = o_front > z.b0;
+            let dist = z.a0 - front;
+            let t_me = travel_time(dist, v, me.drv.a_max);
+            let t_me_clear = travel_time(z.a1 - (me.s - me.len / 2.0), v, me.drv.a_max);
+            let t_o = if o_in {
+                0.0
+            } else {
+                (z.b0 - o_front) / o.st.v.max(0.5)
+            };
+            let t_o_clear = (z.b1 - o_rear) / o.st.v.max(0.5);
+            let yield_now = match z.kind {
+                ZoneKind::Merge { a_yields: true } => {
+                    o_in || (t_o_clear + 0.5 > t_me && t_o < t_me + t_gap) || blocked_after(me, i, z.a1, rel, vs)
+                }
+                ZoneKind::Merge { a_yields: false } => o_in,
+                ZoneKind::Cross => {
+                    o_in || (t_o_clear + 0.3 > t_me
+                        && t_me_clear + 0.5 > t_o
+                        && (t_o < t_me || (t_o == t_me && j < i)))
+                }
+            };
+            if yield_now {
+                let az = idm(&me.drv, v, v0, Some(((dist - 0.5).max(0.01), v)));
+                if az < a {
+                    a = az;
+                    why = format!("zone {:?} with {} (o_in {o_in}, t_o {t_o:.1}, t_me {t_me:.1})", z.kind, o.arrival);
+                }
+            }
+        }
+    }
+    (a, why)
+}
+
+/// Keep-clear rule: an entering vehicle waits at its line while the lane beyond the
+/// merge has no room for it, so that the ring never fills up with blocked entrants.
+fn blocked_after(me: &Veh, i: usize, zone_end: f64, rel: &Relations, vs: &[Veh]) -> bool {
+    for (j, o) in vs.iter().enumerate() {
+        if j == i || o.st.v > 3.0 {
+            continue;
+        }
+        for sh in &rel.get(me.route, o.route).shared {
+            let span = sh.a1 - sh.a0;
+            if o.s + o.len / 2.0 < sh.b0 || o.s - o.len / 2.0 > sh.b0 + span {
+                continue;
+            }
+            let rear = sh.a0 + (o.s - sh.b0) - o.len / 2.0;
+            if rear > me.s && rear - zone_end < me.len + 2.0 {
+                return true;
+            }
+        }
+    }
+    false
+}
+
+fn advance(routes: &[RouteInfo], v: &mut Veh, a_cmd: f64) {
+    let path = &routes[v.route].path;
+    let a_cmd = a_cmd.clamp(A_MIN, v.drv.a_max);
+    let da = (a_cmd - v.a).clamp(-JERK_DOWN * DT, JERK_UP * DT);
+    v.a += da;
+    if v.st.v + v.a * DT < 0.0 {
+        v.a = -v.st.v / DT;
+    }
+    let pr = path.project([v.st.x, v.st.y], v.s - 2.0, v.s + 3.0);
+    let (_, h, _) = path.sample(pr.s);
+    let (_, _, k_ref) = path.sample(pr.s + v.st.v * 0.2);
+    let e_y = pr.lateral;
+    let e_th = wrap_pi(v.st.theta - h);
+    let k_cmd = (k_ref - K_Y * e_y - K_THETA * e_th).clamp(-KAPPA_MAX, KAPPA_MAX);
+    let dk = KAPPA_RATE * DT * v.st.v.max(1.0);
+    v.kappa += (k_cmd - v.kappa).clamp(-dk, dk);
+    v.st = rk4_step(
+        v.st,
+        Control {
+            kappa: v.kappa,
+            a: v.a,
+        },
+        DT,
+    );
+    v.st.v = v.st.v.max(0.0);
+    let pr = path.project([v.st.x, v.st.y], pr.s - 1.0, pr.s + v.st.v * DT + 2.0);
+    v.s = pr.s;
+    if v.st.v < 0.3 {
+        v.wait += DT;
+    } else {
+        v.wait = 0.0;
+    }
+}
