@@ -8,7 +8,7 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use pita::dataset::windows::{count_windows, WindowConfig};
-use pita::dataset::{round, Class, Recording};
+use pita::dataset::{round, stats, Class, Recording};
 use pita::map::{self, MapCatalog};
 use pita::synth::{self, SynthConfig};
 
@@ -45,7 +45,7 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         recording_id: u32,
         /// Vehicles entering per hour, all entries together.
-        #[arg(long, default_value_t = 1500.0)]
+        #[arg(long, default_value_t = 1200.0)]
         flow: f64,
         /// Standard deviation of the smooth position noise (m).
         #[arg(long, default_value_t = 0.03)]
@@ -67,6 +67,10 @@ enum Command {
         /// Print JSON instead of text.
         #[arg(long)]
         json: bool,
+        /// Also check motion quality per location: track lengths, speeds, accelerations
+        /// and curvatures recovered from positions, box overlaps, frames off the road.
+        #[arg(long)]
+        stats: bool,
     },
     /// Render a recording frame over its map to a PNG (vehicles as boxes, with trails).
     Snapshot {
@@ -124,14 +128,15 @@ fn run(cli: Cli) -> Result<()> {
                 "no subcommand: summarising the bundled sample {} (see `pita --help`)",
                 dir.display()
             );
-            info(&dir, 350, 25, false)
+            info(&dir, 350, 25, false, false, &cat)
         }
         Some(Command::Info {
             dir,
             window,
             stride,
             json,
-        }) => info(&dir, window, stride, json),
+            stats,
+        }) => info(&dir, window, stride, json, stats, &cat),
         Some(Command::Synth {
             location,
             minutes,
@@ -255,7 +260,14 @@ fn summarise(rec: &Recording, wcfg: &WindowConfig) -> RecordingSummary {
     }
 }
 
-fn info(dir: &Path, window: usize, stride: usize, json: bool) -> Result<()> {
+fn info(
+    dir: &Path,
+    window: usize,
+    stride: usize,
+    json: bool,
+    with_stats: bool,
+    cat: &MapCatalog,
+) -> Result<()> {
     let ids = round::list_recordings(dir)?;
     if ids.is_empty() {
         bail!("{}: no NN_recordingMeta.csv files", dir.display());
@@ -266,13 +278,57 @@ fn info(dir: &Path, window: usize, stride: usize, json: bool) -> Result<()> {
         ..Default::default()
     };
     let mut rows = Vec::new();
+    let mut quality: Vec<LocationQuality> = Vec::new();
     for id in ids {
         let rec = round::read_recording(dir, id)
             .with_context(|| format!("reading recording {id:02} in {}", dir.display()))?;
         rows.push(summarise(&rec, &wcfg));
+        if with_stats {
+            let loc = rec.meta.location_id;
+            let overlaps = stats::find_overlaps(&rec, 0.0).len();
+            let (off, total) = match cat.load(loc) {
+                Ok(m) => off_road(&m, &rec),
+                Err(_) => (0, 0),
+            };
+            let minutes = rec.meta.duration / 60.0;
+            match quality.iter_mut().find(|q| q.location_id == loc) {
+                Some(q) => {
+                    q.recs.push(rec);
+                    q.overlapping_pairs += overlaps;
+                    q.off_road_frames += off;
+                    q.checked_frames += total;
+                    q.minutes += minutes;
+                }
+                None => quality.push(LocationQuality {
+                    location_id: loc,
+                    recs: vec![rec],
+                    overlapping_pairs: overlaps,
+                    off_road_frames: off,
+                    checked_frames: total,
+                    minutes,
+                }),
+            }
+        }
     }
+    quality.sort_by_key(|q| q.location_id);
+    let reports: Vec<QualityReport> = quality
+        .iter()
+        .map(|q| QualityReport {
+            location_id: q.location_id,
+            minutes: q.minutes,
+            motion: stats::motion_stats(&q.recs),
+            overlapping_pairs: q.overlapping_pairs,
+            off_road_frames: q.off_road_frames,
+            checked_frames: q.checked_frames,
+        })
+        .collect();
     if json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
+        if with_stats {
+            let v = serde_json::json!({ "recordings": rows, "quality": reports });
+            println!("{}", serde_json::to_string_pretty(&v)?);
+        } else {
+            println!("{}", serde_json::to_string_pretty(&rows)?);
+        }
         return Ok(());
     }
     println!(
@@ -303,5 +359,81 @@ fn info(dir: &Path, window: usize, stride: usize, json: bool) -> Result<()> {
         window,
         stride
     );
+    for r in &reports {
+        print_quality(r);
+    }
     Ok(())
+}
+
+struct LocationQuality {
+    location_id: u32,
+    recs: Vec<Recording>,
+    overlapping_pairs: usize,
+    off_road_frames: usize,
+    checked_frames: usize,
+    minutes: f64,
+}
+
+#[derive(serde::Serialize)]
+struct QualityReport {
+    location_id: u32,
+    minutes: f64,
+    motion: stats::MotionStats,
+    overlapping_pairs: usize,
+    off_road_frames: usize,
+    checked_frames: usize,
+}
+
+/// Vehicle frames whose centre is off every drivable lanelet (by more than 0.5 m).
+fn off_road(m: &map::LaneletMap, rec: &Recording) -> (usize, usize) {
+    let mut off = 0;
+    let mut total = 0;
+    for t in rec.tracks.iter().filter(|t| t.meta.class.is_vehicle()) {
+        for (x, y) in t.frames.x.iter().zip(&t.frames.y).step_by(5) {
+            total += 1;
+            if !m.on_drivable([*x, *y], 0.5) {
+                off += 1;
+            }
+        }
+    }
+    (off, total)
+}
+
+fn print_quality(r: &QualityReport) {
+    let m = &r.motion;
+    let tf = &m.track_frames;
+    println!(
+        "\nlocation {} ({:.0} min): {} vehicle tracks, {:.0} per 10 min",
+        r.location_id,
+        r.minutes,
+        m.tracks,
+        m.tracks as f64 * 10.0 / r.minutes.max(1e-9)
+    );
+    println!(
+        "  track frames    min {:.0}  p5 {:.0}  median {:.0}  p95 {:.0}  max {:.0}; {:.0}% ≥ 350",
+        tf.min,
+        tf.p5,
+        tf.median,
+        tf.p95,
+        tf.max,
+        100.0 * m.share_at_least_350
+    );
+    println!(
+        "  speed (m/s)     median {:.2}  p95 {:.2}  max {:.2}",
+        m.speed.median, m.speed.p95, m.speed.max
+    );
+    println!(
+        "  from positions  max |a| {:.2} m/s² (p99.9 {:.2}), max |κ| {:.3} 1/m, \
+         max lateral accel {:.2} m/s² (p99.9 {:.2}) at v ≥ {} m/s",
+        m.max_abs_accel,
+        m.p999_abs_accel,
+        m.max_abs_kappa,
+        m.max_lat_accel,
+        m.p999_lat_accel,
+        stats::MIN_SPEED_FOR_CURVATURE
+    );
+    println!(
+        "  overlapping box pairs {}, off-road frames {} of {} checked",
+        r.overlapping_pairs, r.off_road_frames, r.checked_frames
+    );
 }

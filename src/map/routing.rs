@@ -212,7 +212,7 @@ impl LaneletMap {
         let mut entries = self.entries();
         entries.sort_unstable();
         let mut routes = Vec::new();
-        for e in entries {
+        for e in entries.iter().copied() {
             if self.get(e).is_none_or(|l| l.start_width() < opts.min_entry_width) {
                 continue;
             }
@@ -252,6 +252,41 @@ impl LaneletMap {
                 });
             }
         }
+        self.drop_stacked(routes)
+    }
+
+    /// Drops isolated routes (reached from one entry only, joining no other lane) that
+    /// lie on top of another, unconnected route for 10 m or more: a map quirk, e.g.
+    /// Thiergarten's lanelets 48→49 drawn over the approach 51→52. Driving both would
+    /// put vehicles into each other.
+    fn drop_stacked(&self, routes: Vec<Route>) -> Vec<Route> {
+        let reach = self.entry_reach_counts();
+        let isolated = |r: &Route| r.lanelets.iter().all(|id| reach.get(id).is_none_or(|c| *c < 2));
+        let stacked = |r: &Route, q: &Route| {
+            if r.lanelets.iter().any(|id| q.lanelets.contains(id)) {
+                return false;
+            }
+            let mut hits = 0;
+            let mut s = 0.0;
+            while s < r.path.length() {
+                let (p, h, _) = r.path.sample(s);
+                let pr = q.path.project(p, 0.0, f64::INFINITY);
+                let (_, hq, _) = q.path.sample(pr.s);
+                if pr.dist2 < 1.8 * 1.8 && crate::geometry::wrap_pi(h - hq).abs() < 0.3 {
+                    hits += 1;
+                }
+                s += 1.0;
+            }
+            hits >= 10
+        };
+        let drop: Vec<bool> = routes
+            .iter()
+            .map(|r| isolated(r) && routes.iter().any(|q| !std::ptr::eq(q, r) && stacked(r, q)))
+            .collect();
         routes
+            .into_iter()
+            .zip(drop)
+            .filter_map(|(r, d)| (!d).then_some(r))
+            .collect()
     }
 }

@@ -17,7 +17,8 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Exp, Normal};
 
 use crate::dataset::{Class, Recording, RecordingMeta, Track, TrackFrames, TrackMeta};
-use crate::geometry::{rad_to_heading_deg, Obb, Path};
+use crate::dataset::stats::find_overlaps;
+use crate::geometry::{rad_to_heading_deg, Path};
 use crate::kbm::{gradient, DT};
 use crate::map::{LaneletMap, RouteOptions, Site, Turn};
 
@@ -54,7 +55,7 @@ impl Default for SynthConfig {
             recording_id: 0,
             minutes: 10.0,
             seed: 0,
-            flow_per_hour: 1500.0,
+            flow_per_hour: 1200.0,
             noise_std: 0.03,
             noise_corr_time: 0.4,
             warmup: 60.0,
@@ -114,8 +115,8 @@ impl RouteInfo {
         let n = p.kappa.len();
         let mut v2: Vec<f64> = (0..n)
             .map(|i| {
-                let lo = i.saturating_sub(4);
-                let hi = (i + 5).min(n);
+                let lo = i.saturating_sub(8);
+                let hi = (i + 9).min(n);
                 let k = p.kappa[lo..hi].iter().map(|k| k.abs()).fold(0.0, f64::max);
                 1.0 / k.max(1e-4)
             })
@@ -226,7 +227,7 @@ fn make_arrivals(
                 headway: rng.gen_range(1.0..1.8),
                 s0: rng.gen_range(1.5..2.5),
                 a_lat: if heavy { rng.gen_range(1.2..1.8) } else { rng.gen_range(1.6..2.5) },
-                t_gap: rng.gen_range(3.0..4.5),
+                t_gap: rng.gen_range(2.8..4.0),
             };
             out.push(Arrival {
                 t,
@@ -314,47 +315,6 @@ fn build_track(
     }
 }
 
-/// Pairs of tracks whose boxes overlap by more than `tol` metres in some frame:
-/// (track index a, track index b, first frame), a < b.
-pub fn find_overlaps(rec: &Recording, tol: f64) -> Vec<(usize, usize, u32)> {
-    let nf = rec.num_frames() as usize;
-    let mut by_frame: Vec<Vec<(usize, Obb)>> = vec![Vec::new(); nf];
-    for (ti, t) in rec.tracks.iter().enumerate() {
-        if t.meta.class.is_vru() {
-            continue;
-        }
-        let f = &t.frames;
-        for i in 0..f.len() {
-            by_frame[f.frame[i] as usize].push((
-                ti,
-                Obb {
-                    center: [f.x[i], f.y[i]],
-                    heading: f.heading[i].to_radians(),
-                    length: f.length[i],
-                    width: f.width[i],
-                },
-            ));
-        }
-    }
-    let mut found: std::collections::BTreeMap<(usize, usize), u32> = Default::default();
-    for (frame, mut boxes) in by_frame.into_iter().enumerate() {
-        boxes.sort_by(|a, b| a.1.center[0].total_cmp(&b.1.center[0]));
-        for i in 0..boxes.len() {
-            for j in i + 1..boxes.len() {
-                let (a, b) = (&boxes[i], &boxes[j]);
-                if b.1.center[0] - a.1.center[0] > a.1.radius() + 7.0 {
-                    break;
-                }
-                if a.1.overlaps(&b.1, tol) {
-                    let key = (a.0.min(b.0), a.0.max(b.0));
-                    found.entry(key).or_insert(frame as u32);
-                }
-            }
-        }
-    }
-    found.into_iter().map(|((a, b), f)| (a, b, f)).collect()
-}
-
 /// Synthesizes one recording on `map` at `site`. `progress` receives the fraction done.
 pub fn synthesize(
     map: &LaneletMap,
@@ -380,7 +340,8 @@ pub fn synthesize(
     let paths: Vec<&Path> = routes.iter().map(|r| &r.path).collect();
     let reach = map.entry_reach_counts();
     let rank = |r: usize, s: f64| reach.get(&routes[r].route.lanelet_at(s)).copied().unwrap_or(0);
-    let rel = Relations::new(&paths, &rank);
+    let lanelet = |r: usize, s: f64| routes[r].route.lanelet_at(s);
+    let rel = Relations::new(&paths, &rank, &lanelet);
     let duration = cfg.minutes * 60.0;
     let t_start = -cfg.warmup;
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
@@ -405,6 +366,18 @@ pub fn synthesize(
                 - traces.len();
             progress(1.0);
             return Ok((rec.0, stats));
+        }
+        if std::env::var_os("PITA_SYNTH_DEBUG_OVERLAPS").is_some() {
+            for (a, b, f) in &overlaps {
+                let (ta, tb) = (&rec.0.tracks[*a], &rec.0.tracks[*b]);
+                let ia = ta.index_of_frame(*f).unwrap_or(0);
+                let ib = tb.index_of_frame(*f).unwrap_or(0);
+                eprintln!(
+                    "run {run} overlap frame {f}: arrival {} route {} at ({:.1},{:.1}) v {:.1} / arrival {} route {} at ({:.1},{:.1}) v {:.1}",
+                    rec.1[*a], arrivals[rec.1[*a]].route, ta.frames.x[ia], ta.frames.y[ia], ta.frames.lon_velocity[ia],
+                    rec.1[*b], arrivals[rec.1[*b]].route, tb.frames.x[ib], tb.frames.y[ib], tb.frames.lon_velocity[ib],
+                );
+            }
         }
         // Drop the later arrival of each touching pair and simulate again.
         for (a, b, _) in overlaps {

@@ -20,6 +20,9 @@ pub enum ZoneKind {
     Merge { a_yields: bool },
     /// The routes cross; first come, first served.
     Cross,
+    /// The routes cross where one is on a lane of higher rank (the ring): the other
+    /// gives way with gap acceptance.
+    Priority { a_yields: bool },
 }
 
 /// A conflict zone: [a0, a1] on route `a` and [b0, b1] on route `b`.
@@ -64,7 +67,13 @@ impl Relations {
     /// Precomputes the relations of all route pairs.
     /// `rank(route, s)` is the right-of-way rank of the lane a route is on at `s`: at a
     /// merge the higher rank goes first (ties: whoever turns less).
-    pub fn new(paths: &[&Path], rank: &dyn Fn(usize, f64) -> usize) -> Relations {
+    /// `lanelet(route, s)` is the lanelet a route is on at `s`: two routes on the same
+    /// lanelet share it even where their smoothed paths differ by a metre or two.
+    pub fn new(
+        paths: &[&Path],
+        rank: &dyn Fn(usize, f64) -> usize,
+        lanelet: &dyn Fn(usize, f64) -> u64,
+    ) -> Relations {
         let n = paths.len();
         let mut rel = vec![PairRel::default(); n * n];
         let bbox: Vec<([f64; 2], [f64; 2])> = paths
@@ -95,7 +104,13 @@ impl Relations {
                 }
                 // One computation per unordered pair, mirrored, so that both vehicles of a
                 // pair agree on where their zone starts and ends.
-                let ab = pair(paths[a], paths[b], &|s| rank(a, s), &|s| rank(b, s));
+                let ab = pair(
+                    paths[a],
+                    paths[b],
+                    &|s| rank(a, s),
+                    &|s| rank(b, s),
+                    &|sa, sb| lanelet(a, sa) == lanelet(b, sb),
+                );
                 let ba = PairRel {
                     shared: ab
                         .shared
@@ -117,6 +132,7 @@ impl Relations {
                             kind: match z.kind {
                                 ZoneKind::Merge { a_yields } => ZoneKind::Merge { a_yields: !a_yields },
                                 ZoneKind::Cross => ZoneKind::Cross,
+                                ZoneKind::Priority { a_yields } => ZoneKind::Priority { a_yields: !a_yields },
                             },
                         })
                         .collect(),
@@ -145,6 +161,7 @@ fn pair(
     b: &Path,
     rank_a: &dyn Fn(f64) -> usize,
     rank_b: &dyn Fn(f64) -> usize,
+    same_lanelet: &dyn Fn(f64, f64) -> bool,
 ) -> PairRel {
     let na = (a.length() / SAMPLE).floor() as usize + 1;
     let mut labels = Vec::with_capacity(na);
@@ -160,7 +177,8 @@ fn pair(
         let dang = wrap_pi(h - hb).abs();
         // A foot point clamped to b's end is not a real neighbour along b.
         let at_end = pr.s <= 1e-6 || pr.s >= b.length() - 1e-6;
-        let lab = if d < SHARED_DIST && dang < SHARED_ANGLE && !at_end {
+        let same = d < CONFLICT_DIST && dang < SHARED_ANGLE && same_lanelet(s, pr.s);
+        let lab = if (same || d < SHARED_DIST && dang < SHARED_ANGLE) && !at_end {
             Label::Shared
         } else if d < CONFLICT_DIST {
             Label::Near
@@ -198,7 +216,10 @@ fn pair(
                 let (b0, b1) = (start..=end).fold((f64::INFINITY, f64::NEG_INFINITY), |acc, i| {
                     (acc.0.min(sb[i]), acc.1.max(sb[i]))
                 });
-                let parallel = (start..=end).all(|i| angle[i] < 0.3);
+                // Side by side, same or opposite direction (an arm's entry and exit
+                // lanes): no conflict, each keeps to its lane.
+                let parallel = (start..=end)
+                    .all(|i| angle[i] < 0.3 || angle[i] > std::f64::consts::PI - 0.3);
                 if next == Some(Label::Shared) && prev != Some(Label::Shared) {
                     // The lane reached from fewer entries gives way (approach vs ring);
                     // on equal rank, whoever turns more over the approach.
@@ -218,12 +239,17 @@ fn pair(
                         kind: ZoneKind::Merge { a_yields },
                     });
                 } else if prev != Some(Label::Shared) && next != Some(Label::Shared) && !parallel {
+                    let (ra, rb) = (rank_a(sa[start]), rank_b(b0));
                     out.zones.push(Zone {
                         a0: sa[start],
                         a1: sa[end] + SAMPLE,
                         b0,
                         b1: b1 + SAMPLE,
-                        kind: ZoneKind::Cross,
+                        kind: if ra == rb {
+                            ZoneKind::Cross
+                        } else {
+                            ZoneKind::Priority { a_yields: ra < rb }
+                        },
                     });
                 }
             }

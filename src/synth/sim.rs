@@ -67,6 +67,8 @@ struct Veh {
     a: f64,
     kappa: f64,
     wait: f64,
+    /// Seconds left of going on despite give-way rules (gridlock breaker).
+    force: f64,
     samples: Vec<Sample>,
 }
 
@@ -79,7 +81,16 @@ const JERK_DOWN: f64 = 20.0;
 const K_Y: f64 = 0.0625;
 const K_THETA: f64 = 0.5;
 const KAPPA_MAX: f64 = 0.3;
-const KAPPA_RATE: f64 = 0.03;
+const KAPPA_RATE: f64 = 0.06;
+/// Lateral acceleration no driver exceeds on purpose (m/s²): speed is capped by the
+/// curvature actually driven, not only by the planned one.
+const LAT_ACCEL_HARD: f64 = 2.8;
+/// Seconds held by give-way rules after which the gridlock breaker may act, and how
+/// long it lets the vehicle go on.
+const DEADLOCK_WAIT: f64 = 15.0;
+const DEADLOCK_FORCE: f64 = 4.0;
+/// Deceleration a vehicle entering the scene can brake with to its first yield line (m/s²).
+const SPAWN_BRAKE: f64 = 1.8;
 
 fn idm(d: &Driver, v: f64, v0: f64, gap: Option<(f64, f64)>) -> f64 {
     let free = 1.0 - (v / v0.max(0.5)).powi(4);
@@ -151,15 +162,30 @@ pub fn simulate(
             accel.push(decide(routes, rel, &active, i));
         }
         if debug_at.is_some_and(|d| (t - d).abs() < DT / 2.0) {
-            for (v, (a, why)) in active.iter().zip(&accel) {
+            for (v, (a, why, _)) in active.iter().zip(&accel) {
                 eprintln!(
                     "t={t:.1} veh {} route {} s {:.1} v {:.2} a {a:.2}: {why}",
                     v.arrival, v.route, v.s, v.st.v
                 );
             }
         }
-        for (v, (a_cmd, _)) in active.iter_mut().zip(&accel) {
-            advance(routes, v, *a_cmd);
+        // Gridlock breaker: a vehicle held by give-way rules for a long time, with room
+        // ahead and nobody moving near it, goes on for a few seconds on its lane alone.
+        for k in 0..active.len() {
+            let (a_all, _, a_lane) = accel[k];
+            let v = &active[k];
+            if v.force <= 0.0 && v.wait > DEADLOCK_WAIT && a_lane > a_all + 0.1 && room_ahead(routes, &active, k) {
+                active[k].force = DEADLOCK_FORCE;
+            }
+        }
+        for (v, (a_all, _, a_lane)) in active.iter_mut().zip(&accel) {
+            let a_cmd = if v.force > 0.0 {
+                v.force -= DT;
+                *a_lane
+            } else {
+                *a_all
+            };
+            advance(routes, v, a_cmd);
         }
         if step >= 0 {
             for v in active.iter_mut() {
@@ -206,6 +232,27 @@ fn obb(v: &Veh) -> Obb {
     }
 }
 
+/// True when the lane 4 m ahead of vehicle `k` is free of boxes and nobody within
+/// 15 m is moving.
+fn room_ahead(routes: &[RouteInfo], vs: &[Veh], k: usize) -> bool {
+    let me = &vs[k];
+    let path = &routes[me.route].path;
+    let (p, h, _) = path.sample(me.s + 4.0);
+    let ahead = Obb {
+        center: p,
+        heading: h,
+        length: me.len + 4.0,
+        width: me.wid + 0.4,
+    };
+    vs.iter().enumerate().all(|(j, o)| {
+        if j == k {
+            return true;
+        }
+        let d2 = (o.st.x - me.st.x).powi(2) + (o.st.y - me.st.y).powi(2);
+        !(d2 < 15.0 * 15.0 && o.st.v > 1.0) && !ahead.overlaps(&obb(o), 0.0)
+    })
+}
+
 fn try_spawn(
     routes: &[RouteInfo],
     rel: &Relations,
@@ -217,6 +264,16 @@ fn try_spawn(
     let r = &routes[a.route];
     let (p, h, _) = r.path.sample(0.0);
     let mut v0 = a.driver.v_des.min(r.speed_at(0.0, a.driver.a_lat));
+    // Arrive at a speed from which the first place to give way can be reached comfortably.
+    let first_yield = (0..routes.len())
+        .flat_map(|o| rel.get(a.route, o).zones.iter())
+        .filter(|z| !matches!(z.kind, ZoneKind::Merge { a_yields: false }))
+        .map(|z| z.a0)
+        .fold(f64::INFINITY, f64::min);
+    if first_yield.is_finite() {
+        let d = (first_yield - a.length / 2.0 - 1.0).max(0.0);
+        v0 = v0.min((2.0 * SPAWN_BRAKE * d).sqrt());
+    }
     let me = Obb {
         center: p,
         heading: h,
@@ -258,12 +315,15 @@ fn try_spawn(
         a: 0.0,
         kappa: r.path.sample(0.0).2,
         wait: 0.0,
+        force: 0.0,
         samples: Vec::new(),
     })
 }
 
 /// The IDM acceleration of vehicle `i` against its leader and the zones it must yield at.
-fn decide(routes: &[RouteInfo], rel: &Relations, vs: &[Veh], i: usize) -> (f64, String) {
+/// Returns the acceleration with every rule, why, and the acceleration from the lane
+/// alone (free road and leaders on the same lane, no give-way rules).
+fn decide(routes: &[RouteInfo], rel: &Relations, vs: &[Veh], i: usize) -> (f64, String, f64) {
     let me = &vs[i];
     let r = &routes[me.route];
     let v = me.st.v;
@@ -271,11 +331,13 @@ fn decide(routes: &[RouteInfo], rel: &Relations, vs: &[Veh], i: usize) -> (f64, 
         .drv
         .v_des
         .min(r.speed_at(me.s + v * 0.7, me.drv.a_lat))
-        .min(r.speed_at(me.s, me.drv.a_lat) + 0.5);
+        .min(r.speed_at(me.s, me.drv.a_lat) + 0.5)
+        .min((LAT_ACCEL_HARD / me.kappa.abs().max(1e-4)).sqrt());
     let mut a = idm(&me.drv, v, v0, None);
+    let mut a_lane = a;
     let mut why = String::from("free");
     let front = me.s + me.len / 2.0;
-    let t_gap = (me.drv.t_gap - 0.08 * me.wait).max(2.0);
+    let t_gap = (me.drv.t_gap - 0.08 * me.wait).max(2.2);
     for (j, o) in vs.iter().enumerate() {
         if j == i {
             continue;
@@ -299,6 +361,7 @@ fn decide(routes: &[RouteInfo], rel: &Relations, vs: &[Veh], i: usize) -> (f64, 
             }
             let gap = ds - (me.len + o.len) / 2.0;
             let al = idm(&me.drv, v, v0, Some((gap, v - o.st.v)));
+            a_lane = a_lane.min(al);
             if al < a {
                 a = al;
                 why = format!("leader {} gap {gap:.1}", o.arrival);
@@ -306,15 +369,31 @@ fn decide(routes: &[RouteInfo], rel: &Relations, vs: &[Veh], i: usize) -> (f64, 
         }
         // Yielding at merges and crossings.
         for z in &pr.zones {
-            if front > z.a0 {
-                continue;
-            }
             let o_front = o.s + o.len / 2.0;
             let o_rear = o.s - o.len / 2.0;
-            if o_rear > z.b1 {
+            if o_rear > z.b1 || me.s - me.len / 2.0 > z.a1 {
                 continue;
             }
             let o_in = o_front > z.b0;
+            if let ZoneKind::Merge { .. } = z.kind {
+                // Once either is in a merge zone, the two are ordered along the merged
+                // lane and the one behind follows the one ahead (a zipper).
+                if front > z.a0 || o_in {
+                    let ratio = (z.a1 - z.a0) / (z.b1 - z.b0).max(0.1);
+                    let o_pos = z.a0 + (o.s - z.b0) * ratio;
+                    if o_pos > me.s || (o_pos == me.s && j < i) {
+                        let gap = o_pos - me.s - (me.len + o.len) / 2.0;
+                        let al = idm(&me.drv, v, v0, Some((gap, v - o.st.v)));
+                        if al < a {
+                            a = al;
+                            why = format!("merging behind {} gap {gap:.1}", o.arrival);
+                        }
+                    }
+                }
+            }
+            if front > z.a0 {
+                continue;
+            }
             let dist = z.a0 - front;
             let t_me = travel_time(dist, v, me.drv.a_max);
             let t_me_clear = travel_time(z.a1 - (me.s - me.len / 2.0), v, me.drv.a_max);
@@ -326,17 +405,27 @@ fn decide(routes: &[RouteInfo], rel: &Relations, vs: &[Veh], i: usize) -> (f64, 
             let t_o_clear = (z.b1 - o_rear) / o.st.v.max(0.5);
             let yield_now = match z.kind {
                 ZoneKind::Merge { a_yields: true } => {
-                    o_in || (t_o_clear + 0.5 > t_me && t_o < t_me + t_gap) || blocked_after(me, i, z.a1, rel, vs)
+                    o_in || (t_o_clear + 0.5 > t_me && t_o < (t_me + 1.5).max(t_gap))
+                        || blocked_after(me, i, z.a1, rel, vs)
                 }
-                ZoneKind::Merge { a_yields: false } => o_in,
+                ZoneKind::Merge { a_yields: false } => false,
+                ZoneKind::Priority { a_yields: true } => {
+                    o_in || (t_o_clear + 0.5 > t_me && t_o < (t_me + 1.5).max(t_gap))
+                }
+                ZoneKind::Priority { a_yields: false } => o_in,
                 ZoneKind::Cross => {
                     o_in || (t_o_clear + 0.3 > t_me
                         && t_me_clear + 0.5 > t_o
                         && (t_o < t_me || (t_o == t_me && j < i)))
                 }
             };
-            if yield_now {
-                let az = idm(&me.drv, v, v0, Some(((dist - 0.5).max(0.01), v)));
+            // Past the point of a comfortable stop a driver goes on unless the zone is taken.
+            let committed = !o_in && v * v / (2.0 * dist.max(0.1)) > (1.5 * me.drv.b_comf).max(3.5);
+            if yield_now && !committed {
+                // IDM over-brakes towards a standing obstacle; drivers brake about as
+                // hard as the stop needs.
+                let need = v * v / (2.0 * (dist - 0.5).max(0.05));
+                let az = idm(&me.drv, v, v0, Some(((dist - 0.5).max(0.01), v))).max(-(1.3 * need + 0.3));
                 if az < a {
                     a = az;
                     why = format!("zone {:?} with {} (o_in {o_in}, t_o {t_o:.1}, t_me {t_me:.1})", z.kind, o.arrival);
@@ -344,14 +433,14 @@ fn decide(routes: &[RouteInfo], rel: &Relations, vs: &[Veh], i: usize) -> (f64, 
             }
         }
     }
-    (a, why)
+    (a, why, a_lane)
 }
 
 /// Keep-clear rule: an entering vehicle waits at its line while the lane beyond the
 /// merge has no room for it, so that the ring never fills up with blocked entrants.
 fn blocked_after(me: &Veh, i: usize, zone_end: f64, rel: &Relations, vs: &[Veh]) -> bool {
     for (j, o) in vs.iter().enumerate() {
-        if j == i || o.st.v > 3.0 {
+        if j == i || o.st.v > 5.0 {
             continue;
         }
         for sh in &rel.get(me.route, o.route).shared {
@@ -360,7 +449,7 @@ fn blocked_after(me: &Veh, i: usize, zone_end: f64, rel: &Relations, vs: &[Veh])
                 continue;
             }
             let rear = sh.a0 + (o.s - sh.b0) - o.len / 2.0;
-            if rear > me.s && rear - zone_end < me.len + 2.0 {
+            if rear > me.s && rear - zone_end < me.len + 4.0 {
                 return true;
             }
         }
