@@ -44,9 +44,10 @@ enum Command {
         /// recordingId, the NN of the file names.
         #[arg(long, default_value_t = 0)]
         recording_id: u32,
-        /// Vehicles entering per hour, all entries together.
-        #[arg(long, default_value_t = 1200.0)]
-        flow: f64,
+        /// Vehicles entering per hour, all entries together [default: the site's,
+        /// 1500 at Neuweiler, 900 at Kackertstrasse and Thiergarten].
+        #[arg(long)]
+        flow: Option<f64>,
         /// Standard deviation of the smooth position noise (m).
         #[arg(long, default_value_t = 0.03)]
         noise: f64,
@@ -164,7 +165,7 @@ fn run(cli: Cli) -> Result<()> {
                 recording_id,
                 minutes,
                 seed,
-                flow_per_hour: flow,
+                flow_per_hour: flow.unwrap_or(site.default_flow),
                 noise_std: noise,
                 ..Default::default()
             };
@@ -189,7 +190,8 @@ fn run(cli: Cli) -> Result<()> {
                 .with_context(|| format!("writing recording {recording_id:02} to {}", out.display()))?;
             println!(
                 "wrote {}/{:02}_*: {} tracks, {} rows, {:.0} s recorded, simulated in {:.1} s \
-                 ({} routes, {} arrivals, {} dropped for overlap, {} simulation runs)",
+                 ({} routes, {} arrivals, {} dropped for overlap, {} removed in gridlock, \
+                 {} simulation runs)",
                 out.display(),
                 recording_id,
                 rec.tracks.len(),
@@ -199,6 +201,7 @@ fn run(cli: Cli) -> Result<()> {
                 stats.routes,
                 stats.arrivals,
                 stats.dropped_for_overlap,
+                stats.removed_in_gridlock,
                 stats.simulation_runs
             );
             Ok(())

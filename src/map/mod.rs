@@ -236,6 +236,9 @@ pub struct Site {
     pub ortho_px_to_meter: f64,
     /// Posted speed limit (m/s).
     pub speed_limit: f64,
+    /// Vehicles per hour (all entries) the synthesizer uses by default: busy but below
+    /// the roundabout's capacity, so queues come and go instead of growing all hour.
+    pub default_flow: f64,
 }
 
 /// The three rounD locations, in the CommonRoad dataset converter's numbering.
@@ -249,6 +252,7 @@ pub const SITES: [Site; 3] = [
         y_utm_origin: 5_627_950.0,
         ortho_px_to_meter: 0.0100,
         speed_limit: 50.0 / 3.6,
+        default_flow: 1500.0,
     },
     Site {
         location_id: 1,
@@ -259,6 +263,7 @@ pub const SITES: [Site; 3] = [
         y_utm_origin: 5_629_460.0,
         ortho_px_to_meter: 0.0100,
         speed_limit: 50.0 / 3.6,
+        default_flow: 900.0,
     },
     Site {
         location_id: 2,
@@ -269,6 +274,7 @@ pub const SITES: [Site; 3] = [
         y_utm_origin: 5_626_830.0,
         ortho_px_to_meter: 0.0100,
         speed_limit: 50.0 / 3.6,
+        default_flow: 900.0,
     },
 ];
 

@@ -92,6 +92,8 @@ pub struct SynthStats {
     pub dropped_for_overlap: usize,
     /// Arrivals that never entered (their entry stayed blocked to the end).
     pub never_entered: usize,
+    /// Arrivals taken out because they stood in a gridlock (not written).
+    pub removed_in_gridlock: usize,
     pub simulation_runs: usize,
 }
 
@@ -353,17 +355,22 @@ pub fn synthesize(
         arrivals: arrivals.len(),
         ..Default::default()
     };
-    let max_runs = 6;
+    let max_runs = 3;
     loop {
         stats.simulation_runs += 1;
         let run = stats.simulation_runs;
         let mut inner = |f: f64| progress(f * 0.98);
+        let simulated = banned.iter().filter(|b| !**b).count();
         let traces = sim::simulate(&routes, &rel, &arrivals, &banned, t_start, duration, &mut inner);
+        let stuck: Vec<usize> = traces.iter().filter(|t| t.stuck).map(|t| t.arrival).collect();
+        for &a in &stuck {
+            banned[a] = true;
+        }
+        stats.removed_in_gridlock = banned.iter().filter(|b| **b).count() - stats.dropped_for_overlap;
         let rec = assemble(site, cfg, &arrivals, &traces, &png);
         let overlaps = find_overlaps(&rec.0, 0.0);
-        if overlaps.is_empty() {
-            stats.never_entered = arrivals.len() - banned.iter().filter(|b| **b).count()
-                - traces.len();
+        if overlaps.is_empty() && (stuck.is_empty() || run >= max_runs) {
+            stats.never_entered = simulated.saturating_sub(traces.len());
             progress(1.0);
             return Ok((rec.0, stats));
         }
@@ -385,7 +392,7 @@ pub fn synthesize(
             let ib = rec.1[b];
             banned[ia.max(ib)] = true;
         }
-        stats.dropped_for_overlap = banned.iter().filter(|b| **b).count();
+        stats.dropped_for_overlap = banned.iter().filter(|b| **b).count() - stats.removed_in_gridlock;
         if run >= max_runs {
             // Last resort: remove the offenders from this run's output.
             let mut rec = rec;
@@ -433,7 +440,10 @@ fn assemble(
     png: &[u8],
 ) -> (Recording, Vec<usize>) {
     // Noise streams are per arrival so that dropping one vehicle leaves the others' noise.
-    let mut kept: Vec<&Trace> = traces.iter().filter(|t| t.samples.len() >= cfg.min_frames).collect();
+    let mut kept: Vec<&Trace> = traces
+        .iter()
+        .filter(|t| !t.stuck && t.samples.len() >= cfg.min_frames)
+        .collect();
     kept.sort_by_key(|t| (t.samples[0].frame, t.arrival));
     let tracks: Vec<(Track, usize)> = kept
         .iter()

@@ -54,6 +54,8 @@ pub struct Trace {
     /// Index into the arrival list.
     pub arrival: usize,
     pub samples: Vec<Sample>,
+    /// Taken out of the simulation after standing in a gridlock for too long.
+    pub stuck: bool,
 }
 
 struct Veh {
@@ -69,6 +71,8 @@ struct Veh {
     wait: f64,
     /// Seconds left of going on despite give-way rules (gridlock breaker).
     force: f64,
+    /// Seconds standing while held by give-way rules.
+    held: f64,
     samples: Vec<Sample>,
 }
 
@@ -89,6 +93,9 @@ const LAT_ACCEL_HARD: f64 = 2.8;
 /// long it lets the vehicle go on.
 const DEADLOCK_WAIT: f64 = 15.0;
 const DEADLOCK_FORCE: f64 = 4.0;
+/// A vehicle held standing this long (s) is taken out of the simulation; the
+/// synthesizer then runs again without it.
+const GRIDLOCK_REMOVE: f64 = 45.0;
 /// Deceleration a vehicle entering the scene can brake with to its first yield line (m/s²).
 const SPAWN_BRAKE: f64 = 1.8;
 
@@ -157,28 +164,44 @@ pub fn simulate(
             }
         }
         // Longitudinal decisions for everybody first, from the same snapshot.
+        let explain = debug_at.is_some_and(|d| (t - d).abs() < DT / 2.0);
         accel.clear();
-        for i in 0..active.len() {
-            accel.push(decide(routes, rel, &active, i));
+        if active.len() >= 24 {
+            use rayon::prelude::*;
+            (0..active.len())
+                .into_par_iter()
+                .map(|i| decide(routes, rel, &active, i, explain))
+                .collect_into_vec(&mut accel);
+        } else {
+            accel.extend((0..active.len()).map(|i| decide(routes, rel, &active, i, explain)));
         }
-        if debug_at.is_some_and(|d| (t - d).abs() < DT / 2.0) {
+        if explain {
             for (v, (a, why, _)) in active.iter().zip(&accel) {
                 eprintln!(
-                    "t={t:.1} veh {} route {} s {:.1} v {:.2} a {a:.2}: {why}",
-                    v.arrival, v.route, v.s, v.st.v
+                    "t={t:.1} veh {} route {} s {:.1} v {:.2} a {a:.2}: {}",
+                    v.arrival,
+                    v.route,
+                    v.s,
+                    v.st.v,
+                    why.as_deref().unwrap_or("")
                 );
             }
         }
         // Gridlock breaker: a vehicle held by give-way rules for a long time, with room
         // ahead and nobody moving near it, goes on for a few seconds on its lane alone.
         for k in 0..active.len() {
-            let (a_all, _, a_lane) = accel[k];
+            let (a_all, _, a_lane) = (accel[k].0, (), accel[k].2);
             let v = &active[k];
             if v.force <= 0.0 && v.wait > DEADLOCK_WAIT && a_lane > a_all + 0.1 && room_ahead(routes, &active, k) {
                 active[k].force = DEADLOCK_FORCE;
             }
         }
         for (v, (a_all, _, a_lane)) in active.iter_mut().zip(&accel) {
+            if v.st.v < 0.3 && *a_lane > *a_all + 0.1 {
+                v.held += DT;
+            } else {
+                v.held = 0.0;
+            }
             let a_cmd = if v.force > 0.0 {
                 v.force -= DT;
                 *a_lane
@@ -197,11 +220,13 @@ pub fn simulate(
         }
         let mut k = 0;
         while k < active.len() {
-            if active[k].s >= routes[active[k].route].path.length() - 0.3 {
+            let stuck = active[k].held > GRIDLOCK_REMOVE;
+            if stuck || active[k].s >= routes[active[k].route].path.length() - 0.3 {
                 let v = active.swap_remove(k);
                 done.push(Trace {
                     arrival: v.arrival,
                     samples: v.samples,
+                    stuck,
                 });
             } else {
                 k += 1;
@@ -217,6 +242,7 @@ pub fn simulate(
         done.push(Trace {
             arrival: v.arrival,
             samples: v.samples,
+            stuck: false,
         });
     }
     done.sort_by_key(|t| t.arrival);
@@ -316,6 +342,7 @@ fn try_spawn(
         kappa: r.path.sample(0.0).2,
         wait: 0.0,
         force: 0.0,
+        held: 0.0,
         samples: Vec::new(),
     })
 }
@@ -323,7 +350,14 @@ fn try_spawn(
 /// The IDM acceleration of vehicle `i` against its leader and the zones it must yield at.
 /// Returns the acceleration with every rule, why, and the acceleration from the lane
 /// alone (free road and leaders on the same lane, no give-way rules).
-fn decide(routes: &[RouteInfo], rel: &Relations, vs: &[Veh], i: usize) -> (f64, String, f64) {
+/// `explain` adds a reason for debugging (`PITA_SYNTH_DEBUG_AT`).
+fn decide(
+    routes: &[RouteInfo],
+    rel: &Relations,
+    vs: &[Veh],
+    i: usize,
+    explain: bool,
+) -> (f64, Option<String>, f64) {
     let me = &vs[i];
     let r = &routes[me.route];
     let v = me.st.v;
@@ -335,7 +369,7 @@ fn decide(routes: &[RouteInfo], rel: &Relations, vs: &[Veh], i: usize) -> (f64, 
         .min((LAT_ACCEL_HARD / me.kappa.abs().max(1e-4)).sqrt());
     let mut a = idm(&me.drv, v, v0, None);
     let mut a_lane = a;
-    let mut why = String::from("free");
+    let mut why = explain.then(|| String::from("free"));
     let front = me.s + me.len / 2.0;
     let t_gap = (me.drv.t_gap - 0.08 * me.wait).max(2.2);
     for (j, o) in vs.iter().enumerate() {
@@ -364,7 +398,9 @@ fn decide(routes: &[RouteInfo], rel: &Relations, vs: &[Veh], i: usize) -> (f64, 
             a_lane = a_lane.min(al);
             if al < a {
                 a = al;
-                why = format!("leader {} gap {gap:.1}", o.arrival);
+                if explain {
+                    why = Some(format!("leader {} gap {gap:.1}", o.arrival));
+                }
             }
         }
         // Yielding at merges and crossings.
@@ -386,7 +422,9 @@ fn decide(routes: &[RouteInfo], rel: &Relations, vs: &[Veh], i: usize) -> (f64, 
                         let al = idm(&me.drv, v, v0, Some((gap, v - o.st.v)));
                         if al < a {
                             a = al;
-                            why = format!("merging behind {} gap {gap:.1}", o.arrival);
+                            if explain {
+                                why = Some(format!("merging behind {} gap {gap:.1}", o.arrival));
+                            }
                         }
                     }
                 }
@@ -428,7 +466,12 @@ fn decide(routes: &[RouteInfo], rel: &Relations, vs: &[Veh], i: usize) -> (f64, 
                 let az = idm(&me.drv, v, v0, Some(((dist - 0.5).max(0.01), v))).max(-(1.3 * need + 0.3));
                 if az < a {
                     a = az;
-                    why = format!("zone {:?} with {} (o_in {o_in}, t_o {t_o:.1}, t_me {t_me:.1})", z.kind, o.arrival);
+                    if explain {
+                        why = Some(format!(
+                            "zone {:?} with {} (o_in {o_in}, t_o {t_o:.1}, t_me {t_me:.1})",
+                            z.kind, o.arrival
+                        ));
+                    }
                 }
             }
         }
