@@ -184,10 +184,10 @@ fn run(cli: Cli) -> Result<()> {
             })?;
             pb.finish_and_clear();
             let sim_s = t0.elapsed().as_secs_f64();
-            std::fs::create_dir_all(&out)
-                .with_context(|| format!("creating {}", out.display()))?;
-            round::write_recording(&out, &rec)
-                .with_context(|| format!("writing recording {recording_id:02} to {}", out.display()))?;
+            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+            round::write_recording(&out, &rec).with_context(|| {
+                format!("writing recording {recording_id:02} to {}", out.display())
+            })?;
             println!(
                 "wrote {}/{:02}_*: {} tracks, {} rows, {:.0} s recorded, simulated in {:.1} s \
                  ({} routes, {} arrivals, {} dropped for overlap, {} removed in gridlock, \
@@ -339,7 +339,11 @@ fn info(
         "rec", "loc", "map", "duration", "tracks", "rows", "windows"
     );
     for r in &rows {
-        let classes: Vec<String> = r.per_class.iter().map(|(c, n)| format!("{c} {n}")).collect();
+        let classes: Vec<String> = r
+            .per_class
+            .iter()
+            .map(|(c, n)| format!("{c} {n}"))
+            .collect();
         println!(
             "{:>4} {:>4} {:<22} {:>8.0}s {:>7} {:>9} {:>8}  {}",
             format!("{:02}", r.recording_id),

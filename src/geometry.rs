@@ -104,17 +104,18 @@ impl Path {
         for i in 1..n {
             s[i] = s[i - 1] + dist(pts[i - 1], pts[i]);
         }
-        let mut heading = vec![0.0; n];
-        for i in 0..n {
-            let (a, b) = if i == 0 {
-                (0, 1.min(n - 1))
-            } else if i == n - 1 {
-                (n - 2, n - 1)
-            } else {
-                (i - 1, i + 1)
-            };
-            heading[i] = (pts[b][1] - pts[a][1]).atan2(pts[b][0] - pts[a][0]);
-        }
+        let mut heading: Vec<f64> = (0..n)
+            .map(|i| {
+                let (a, b) = if i == 0 {
+                    (0, 1.min(n - 1))
+                } else if i == n - 1 {
+                    (n - 2, n - 1)
+                } else {
+                    (i - 1, i + 1)
+                };
+                (pts[b][1] - pts[a][1]).atan2(pts[b][0] - pts[a][0])
+            })
+            .collect();
         unwrap_angles(&mut heading);
         let mut kappa = vec![0.0; n];
         for i in 1..n.saturating_sub(1) {
@@ -232,7 +233,7 @@ pub fn resample(raw: &[P2], spacing: f64) -> Option<Vec<P2>> {
             pts.push(p);
         }
     }
-    if pts.len() < 2 || !(spacing > 0.0) {
+    if pts.len() < 2 || spacing.is_nan() || spacing <= 0.0 {
         return None;
     }
     let total: f64 = pts.windows(2).map(|w| dist(w[0], w[1])).sum();
@@ -406,7 +407,11 @@ mod tests {
         b.center = [3.0, 2.5];
         b.heading = PI / 4.0;
         // Rotated box's lowest corner reaches y = 2.5 - (2+1)/sqrt(2)*... check via corners.
-        let min_y = b.corners().iter().map(|c| c[1]).fold(f64::INFINITY, f64::min);
+        let min_y = b
+            .corners()
+            .iter()
+            .map(|c| c[1])
+            .fold(f64::INFINITY, f64::min);
         assert_eq!(a.overlaps(&b, 0.0), min_y < 1.0);
     }
 

@@ -23,7 +23,10 @@ pub fn background_size(map: &LaneletMap, ortho_px_to_meter: f64) -> (u32, u32) {
     let (lo_y, _) = (map.bounds().0[1], 0.0);
     let (u, _) = local_to_pixel(hi[0], 0.0, ortho_px_to_meter);
     let (_, v) = local_to_pixel(0.0, lo_y, ortho_px_to_meter);
-    ((u + 40.0).ceil().max(1.0) as u32, (v + 40.0).ceil().max(1.0) as u32)
+    (
+        (u + 40.0).ceil().max(1.0) as u32,
+        (v + 40.0).ceil().max(1.0) as u32,
+    )
 }
 
 fn paint(r: u8, g: u8, b: u8, a: u8) -> Paint<'static> {
@@ -148,7 +151,13 @@ pub fn scene_png(
         let pts: Vec<P2> = (i0..=i).map(|k| [f.x[k], f.y[k]]).collect();
         if pts.len() > 1 {
             if let Some(path) = polyline(&pts, false, px) {
-                pm.stroke_path(&path, &paint(r, g, b, 170), &stroke, Transform::identity(), None);
+                pm.stroke_path(
+                    &path,
+                    &paint(r, g, b, 170),
+                    &stroke,
+                    Transform::identity(),
+                    None,
+                );
             }
         }
         let obb = Obb {
@@ -158,8 +167,20 @@ pub fn scene_png(
             width: t.meta.width.max(0.6),
         };
         if let Some(path) = polyline(&obb.corners(), true, px) {
-            pm.fill_path(&path, &paint(r, g, b, 255), FillRule::Winding, Transform::identity(), None);
-            pm.stroke_path(&path, &outline, &Stroke::default(), Transform::identity(), None);
+            pm.fill_path(
+                &path,
+                &paint(r, g, b, 255),
+                FillRule::Winding,
+                Transform::identity(),
+                None,
+            );
+            pm.stroke_path(
+                &path,
+                &outline,
+                &Stroke::default(),
+                Transform::identity(),
+                None,
+            );
         }
     }
     pm.encode_png().map_err(|e| RenderError::Png(e.to_string()))

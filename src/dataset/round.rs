@@ -1832,10 +1832,7 @@ mod tests {
         assert_eq!(parse_u32(b"1.2e1").ok(), Some(12));
         assert!(matches!(parse_u32(b"12.5"), Err(NumErr::Fractional)));
         assert!(matches!(parse_u32(b"-1"), Err(NumErr::Fractional)));
-        assert!(matches!(
-            parse_u32(b"4294967296"),
-            Err(NumErr::Fractional)
-        ));
+        assert!(matches!(parse_u32(b"4294967296"), Err(NumErr::Fractional)));
         assert!(matches!(parse_u32(b"x"), Err(NumErr::Syntax)));
         assert!(matches!(parse_u32(b"nan"), Err(NumErr::NonFinite)));
     }

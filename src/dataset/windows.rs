@@ -100,7 +100,9 @@ pub fn track_windows(track: &Track, location_id: u32, cfg: &WindowConfig) -> Vec
                 class: track.meta.class,
                 start_frame: f.frame[i0],
                 pose,
-                xy: (i0..=i1).map(|i| pose.normalize([f.x[i], f.y[i]])).collect(),
+                xy: (i0..=i1)
+                    .map(|i| pose.normalize([f.x[i], f.y[i]]))
+                    .collect(),
             });
         }
         i0 += stride;
@@ -116,18 +118,25 @@ pub fn recording_windows(rec: &Recording, cfg: &WindowConfig) -> Vec<Window> {
         .collect()
 }
 
-/// Number of windows a recording yields, without building them.
+/// Number of windows a recording yields (same rule as [`recording_windows`]), without
+/// building them.
 pub fn count_windows(rec: &Recording, cfg: &WindowConfig) -> usize {
     rec.tracks
         .iter()
         .filter(|t| t.meta.class.is_vehicle())
         .map(|t| {
-            let n = t.frames.len();
+            let f = &t.frames;
+            let n = f.len();
             if cfg.length == 0 || n < cfg.length {
-                0
-            } else {
-                (n - cfg.length) / cfg.stride.max(1) + 1
+                return 0;
             }
+            (0..=n - cfg.length)
+                .step_by(cfg.stride.max(1))
+                .filter(|&i0| {
+                    let i1 = i0 + cfg.length - 1;
+                    (f.x[i1] - f.x[i0]).hypot(f.y[i1] - f.y[i0]) >= cfg.min_displacement
+                })
+                .count()
         })
         .sum()
 }

@@ -154,14 +154,22 @@ impl LaneletMap {
             l.successors.retain(|p| ids.contains(p) && *p != l.id);
             l.predecessors.dedup();
             l.successors.dedup();
-            if l.adjacent_left.is_some_and(|(a, _)| !ids.contains(&a) || a == l.id) {
+            if l.adjacent_left
+                .is_some_and(|(a, _)| !ids.contains(&a) || a == l.id)
+            {
                 l.adjacent_left = None;
             }
-            if l.adjacent_right.is_some_and(|(a, _)| !ids.contains(&a) || a == l.id) {
+            if l.adjacent_right
+                .is_some_and(|(a, _)| !ids.contains(&a) || a == l.id)
+            {
                 l.adjacent_right = None;
             }
         }
-        let index = lanelets.iter().enumerate().map(|(i, l)| (l.id, i)).collect();
+        let index = lanelets
+            .iter()
+            .enumerate()
+            .map(|(i, l)| (l.id, i))
+            .collect();
         LaneletMap {
             name,
             lanelets,

@@ -213,11 +213,18 @@ impl LaneletMap {
         entries.sort_unstable();
         let mut routes = Vec::new();
         for e in entries.iter().copied() {
-            if self.get(e).is_none_or(|l| l.start_width() < opts.min_entry_width) {
+            if self
+                .get(e)
+                .is_none_or(|l| l.start_width() < opts.min_entry_width)
+            {
                 continue;
             }
             let sp = self.shortest_paths(e);
-            let mut targets: Vec<u64> = exits.iter().copied().filter(|x| sp.contains_key(x)).collect();
+            let mut targets: Vec<u64> = exits
+                .iter()
+                .copied()
+                .filter(|x| sp.contains_key(x))
+                .collect();
             targets.sort_unstable();
             for x in targets {
                 let seq = sp[&x].clone();
@@ -261,7 +268,11 @@ impl LaneletMap {
     /// put vehicles into each other.
     fn drop_stacked(&self, routes: Vec<Route>) -> Vec<Route> {
         let reach = self.entry_reach_counts();
-        let isolated = |r: &Route| r.lanelets.iter().all(|id| reach.get(id).is_none_or(|c| *c < 2));
+        let isolated = |r: &Route| {
+            r.lanelets
+                .iter()
+                .all(|id| reach.get(id).is_none_or(|c| *c < 2))
+        };
         let stacked = |r: &Route, q: &Route| {
             if r.lanelets.iter().any(|id| q.lanelets.contains(id)) {
                 return false;

@@ -16,8 +16,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Exp, Normal};
 
-use crate::dataset::{Class, Recording, RecordingMeta, Track, TrackFrames, TrackMeta};
 use crate::dataset::stats::find_overlaps;
+use crate::dataset::{Class, Recording, RecordingMeta, Track, TrackFrames, TrackMeta};
 use crate::geometry::{rad_to_heading_deg, Path};
 use crate::kbm::{gradient, DT};
 use crate::map::{LaneletMap, RouteOptions, Site, Turn};
@@ -178,7 +178,9 @@ fn make_arrivals(
     let mut out = Vec::new();
     for (e, d) in entries.iter().zip(&demand) {
         let rate = cfg.flow_per_hour / 3600.0 * d / total;
-        let options: Vec<usize> = (0..routes.len()).filter(|&i| routes[i].entry == *e).collect();
+        let options: Vec<usize> = (0..routes.len())
+            .filter(|&i| routes[i].entry == *e)
+            .collect();
         let w: Vec<f64> = options
             .iter()
             .map(|&i| {
@@ -214,21 +216,41 @@ fn make_arrivals(
                 c -= share;
             }
             let (length, width) = match class {
-                Class::Car => (normal(rng, 4.5, 0.35, 3.5, 5.4), normal(rng, 1.85, 0.08, 1.6, 2.05)),
-                Class::Van => (normal(rng, 5.3, 0.4, 4.6, 6.5), normal(rng, 2.0, 0.06, 1.85, 2.2)),
+                Class::Car => (
+                    normal(rng, 4.5, 0.35, 3.5, 5.4),
+                    normal(rng, 1.85, 0.08, 1.6, 2.05),
+                ),
+                Class::Van => (
+                    normal(rng, 5.3, 0.4, 4.6, 6.5),
+                    normal(rng, 2.0, 0.06, 1.85, 2.2),
+                ),
                 Class::Truck => (rng.gen_range(7.5..11.0), normal(rng, 2.5, 0.03, 2.4, 2.55)),
                 Class::Bus => (rng.gen_range(11.0..12.5), normal(rng, 2.55, 0.02, 2.5, 2.6)),
-                Class::Motorcycle => (normal(rng, 2.1, 0.15, 1.8, 2.5), normal(rng, 0.8, 0.05, 0.7, 1.0)),
-                _ => (normal(rng, 4.5, 0.35, 3.5, 5.4), normal(rng, 1.85, 0.08, 1.6, 2.05)),
+                Class::Motorcycle => (
+                    normal(rng, 2.1, 0.15, 1.8, 2.5),
+                    normal(rng, 0.8, 0.05, 0.7, 1.0),
+                ),
+                _ => (
+                    normal(rng, 4.5, 0.35, 3.5, 5.4),
+                    normal(rng, 1.85, 0.08, 1.6, 2.05),
+                ),
             };
             let heavy = matches!(class, Class::Truck | Class::Bus);
             let driver = Driver {
                 v_des: speed_limit * normal(rng, if heavy { 0.85 } else { 0.95 }, 0.08, 0.7, 1.15),
-                a_max: if heavy { rng.gen_range(0.8..1.3) } else { rng.gen_range(1.2..2.2) },
+                a_max: if heavy {
+                    rng.gen_range(0.8..1.3)
+                } else {
+                    rng.gen_range(1.2..2.2)
+                },
                 b_comf: rng.gen_range(1.5..2.5),
                 headway: rng.gen_range(1.0..1.8),
                 s0: rng.gen_range(1.5..2.5),
-                a_lat: if heavy { rng.gen_range(1.2..1.8) } else { rng.gen_range(1.6..2.5) },
+                a_lat: if heavy {
+                    rng.gen_range(1.2..1.8)
+                } else {
+                    rng.gen_range(1.6..2.5)
+                },
                 t_gap: rng.gen_range(2.8..4.0),
             };
             out.push(Arrival {
@@ -260,7 +282,13 @@ fn smooth_noise(n: usize, sd: f64, corr: f64, rng: &mut ChaCha8Rng) -> Vec<f64> 
     let normal = Normal::new(0.0, sd).expect("valid normal");
     let white: Vec<f64> = (0..n + 2 * r).map(|_| normal.sample(rng)).collect();
     (0..n)
-        .map(|i| k.iter().zip(&white[i..i + 2 * r + 1]).map(|(a, b)| a * b).sum::<f64>() / norm)
+        .map(|i| {
+            k.iter()
+                .zip(&white[i..i + 2 * r + 1])
+                .map(|(a, b)| a * b)
+                .sum::<f64>()
+                / norm
+        })
         .collect()
 }
 
@@ -273,8 +301,18 @@ fn build_track(
     noise_y: &[f64],
 ) -> Track {
     let n = tr.samples.len();
-    let x: Vec<f64> = tr.samples.iter().zip(noise_x).map(|(s, e)| s.state.x + e).collect();
-    let y: Vec<f64> = tr.samples.iter().zip(noise_y).map(|(s, e)| s.state.y + e).collect();
+    let x: Vec<f64> = tr
+        .samples
+        .iter()
+        .zip(noise_x)
+        .map(|(s, e)| s.state.x + e)
+        .collect();
+    let y: Vec<f64> = tr
+        .samples
+        .iter()
+        .zip(noise_y)
+        .map(|(s, e)| s.state.y + e)
+        .collect();
     let theta: Vec<f64> = tr.samples.iter().map(|s| s.state.theta).collect();
     let vx = gradient(&x, DT);
     let vy = gradient(&y, DT);
@@ -330,7 +368,8 @@ pub fn synthesize(
             cfg.minutes
         )));
     }
-    if !(cfg.flow_per_hour > 0.0) || !(cfg.noise_std >= 0.0) || !(cfg.warmup >= 0.0) {
+    let ok = |x: f64, strict: bool| x.is_finite() && (x > 0.0 || (!strict && x == 0.0));
+    if !ok(cfg.flow_per_hour, true) || !ok(cfg.noise_std, false) || !ok(cfg.warmup, false) {
         return Err(SynthError::Config(
             "flow must be > 0, noise and warm-up ≥ 0".into(),
         ));
@@ -341,7 +380,12 @@ pub fn synthesize(
     }
     let paths: Vec<&Path> = routes.iter().map(|r| &r.path).collect();
     let reach = map.entry_reach_counts();
-    let rank = |r: usize, s: f64| reach.get(&routes[r].route.lanelet_at(s)).copied().unwrap_or(0);
+    let rank = |r: usize, s: f64| {
+        reach
+            .get(&routes[r].route.lanelet_at(s))
+            .copied()
+            .unwrap_or(0)
+    };
     let lanelet = |r: usize, s: f64| routes[r].route.lanelet_at(s);
     let rel = Relations::new(&paths, &rank, &lanelet);
     let duration = cfg.minutes * 60.0;
@@ -361,12 +405,19 @@ pub fn synthesize(
         let run = stats.simulation_runs;
         let mut inner = |f: f64| progress(f * 0.98);
         let simulated = banned.iter().filter(|b| !**b).count();
-        let traces = sim::simulate(&routes, &rel, &arrivals, &banned, t_start, duration, &mut inner);
-        let stuck: Vec<usize> = traces.iter().filter(|t| t.stuck).map(|t| t.arrival).collect();
+        let traces = sim::simulate(
+            &routes, &rel, &arrivals, &banned, t_start, duration, &mut inner,
+        );
+        let stuck: Vec<usize> = traces
+            .iter()
+            .filter(|t| t.stuck)
+            .map(|t| t.arrival)
+            .collect();
         for &a in &stuck {
             banned[a] = true;
         }
-        stats.removed_in_gridlock = banned.iter().filter(|b| **b).count() - stats.dropped_for_overlap;
+        stats.removed_in_gridlock =
+            banned.iter().filter(|b| **b).count() - stats.dropped_for_overlap;
         let rec = assemble(site, cfg, &arrivals, &traces, &png);
         let overlaps = find_overlaps(&rec.0, 0.0);
         if overlaps.is_empty() && (stuck.is_empty() || run >= max_runs) {
@@ -392,7 +443,8 @@ pub fn synthesize(
             let ib = rec.1[b];
             banned[ia.max(ib)] = true;
         }
-        stats.dropped_for_overlap = banned.iter().filter(|b| **b).count() - stats.removed_in_gridlock;
+        stats.dropped_for_overlap =
+            banned.iter().filter(|b| **b).count() - stats.removed_in_gridlock;
         if run >= max_runs {
             // Last resort: remove the offenders from this run's output.
             let mut rec = rec;
@@ -401,8 +453,10 @@ pub fn synthesize(
                 if ov.is_empty() {
                     break;
                 }
-                let drop: std::collections::BTreeSet<usize> =
-                    ov.iter().map(|(a, b, _)| if rec.1[*a] > rec.1[*b] { *a } else { *b }).collect();
+                let drop: std::collections::BTreeSet<usize> = ov
+                    .iter()
+                    .map(|(a, b, _)| if rec.1[*a] > rec.1[*b] { *a } else { *b })
+                    .collect();
                 stats.dropped_for_overlap += drop.len();
                 let mut k = 0;
                 rec.0.tracks.retain(|_| {
@@ -449,11 +503,23 @@ fn assemble(
         .iter()
         .enumerate()
         .map(|(i, tr)| {
-            let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ (0x9e37_79b9_7f4a_7c15u64.wrapping_mul(tr.arrival as u64 + 1)));
+            let mut rng = ChaCha8Rng::seed_from_u64(
+                cfg.seed ^ (0x9e37_79b9_7f4a_7c15u64.wrapping_mul(tr.arrival as u64 + 1)),
+            );
             let n = tr.samples.len();
             let nx = smooth_noise(n, cfg.noise_std, cfg.noise_corr_time, &mut rng);
             let ny = smooth_noise(n, cfg.noise_std, cfg.noise_corr_time, &mut rng);
-            (build_track(cfg.recording_id, i as u32, &arrivals[tr.arrival], tr, &nx, &ny), tr.arrival)
+            (
+                build_track(
+                    cfg.recording_id,
+                    i as u32,
+                    &arrivals[tr.arrival],
+                    tr,
+                    &nx,
+                    &ny,
+                ),
+                tr.arrival,
+            )
         })
         .collect();
     let (tracks, idx): (Vec<Track>, Vec<usize>) = tracks.into_iter().unzip();
@@ -463,7 +529,8 @@ fn assemble(
         location_id: site.location_id,
         frame_rate: 25.0,
         speed_limit: site.speed_limit,
-        weekday: ["monday", "tuesday", "wednesday", "thursday", "friday"][(cfg.seed % 5) as usize].to_string(),
+        weekday: ["monday", "tuesday", "wednesday", "thursday", "friday"][(cfg.seed % 5) as usize]
+            .to_string(),
         start_time: format!("{}", 8 + cfg.seed % 10),
         duration: cfg.minutes * 60.0,
         num_tracks: tracks.len() as u32,

@@ -130,9 +130,13 @@ impl Relations {
                             b0: z.a0,
                             b1: z.a1,
                             kind: match z.kind {
-                                ZoneKind::Merge { a_yields } => ZoneKind::Merge { a_yields: !a_yields },
+                                ZoneKind::Merge { a_yields } => ZoneKind::Merge {
+                                    a_yields: !a_yields,
+                                },
                                 ZoneKind::Cross => ZoneKind::Cross,
-                                ZoneKind::Priority { a_yields } => ZoneKind::Priority { a_yields: !a_yields },
+                                ZoneKind::Priority { a_yields } => ZoneKind::Priority {
+                                    a_yields: !a_yields,
+                                },
                             },
                         })
                         .collect(),
@@ -218,8 +222,8 @@ fn pair(
                 });
                 // Side by side, same or opposite direction (an arm's entry and exit
                 // lanes): no conflict, each keeps to its lane.
-                let parallel = (start..=end)
-                    .all(|i| angle[i] < 0.3 || angle[i] > std::f64::consts::PI - 0.3);
+                let parallel =
+                    (start..=end).all(|i| angle[i] < 0.3 || angle[i] > std::f64::consts::PI - 0.3);
                 if next == Some(Label::Shared) && prev != Some(Label::Shared) {
                     // The lane reached from fewer entries gives way (approach vs ring);
                     // on equal rank, whoever turns more over the approach.

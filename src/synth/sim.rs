@@ -103,12 +103,23 @@ fn idm(d: &Driver, v: f64, v0: f64, gap: Option<(f64, f64)>) -> f64 {
     let free = 1.0 - (v / v0.max(0.5)).powi(4);
     let inter = match gap {
         Some((g, dv)) => {
-            let s_star = d.s0 + (v * d.headway + v * dv / (2.0 * (d.a_max * d.b_comf).sqrt())).max(0.0);
+            let s_star =
+                d.s0 + (v * d.headway + v * dv / (2.0 * (d.a_max * d.b_comf).sqrt())).max(0.0);
             (s_star / g.max(0.05)).powi(2)
         }
         None => 0.0,
     };
     d.a_max * (free - inter)
+}
+
+/// IDM behind a leader `gap` metres ahead driving at `v_lead`, braking no harder than
+/// 1.3 times what stopping 0.5 m short of the leader's path needs: plain IDM over-brakes
+/// when closing in at low speed, which real drivers do not.
+fn idm_follow(d: &Driver, v: f64, v0: f64, gap: f64, v_lead: f64) -> f64 {
+    let a = idm(d, v, v0, Some((gap, v - v_lead)));
+    let closing = (v * v - v_lead.max(0.0).powi(2)).max(0.0);
+    let need = closing / (2.0 * (gap - 0.5).max(0.05));
+    a.max(-(1.3 * need + 0.3))
 }
 
 fn travel_time(dist: f64, v: f64, a: f64) -> f64 {
@@ -192,7 +203,11 @@ pub fn simulate(
         for k in 0..active.len() {
             let (a_all, _, a_lane) = (accel[k].0, (), accel[k].2);
             let v = &active[k];
-            if v.force <= 0.0 && v.wait > DEADLOCK_WAIT && a_lane > a_all + 0.1 && room_ahead(routes, &active, k) {
+            if v.force <= 0.0
+                && v.wait > DEADLOCK_WAIT
+                && a_lane > a_all + 0.1
+                && room_ahead(routes, &active, k)
+            {
                 active[k].force = DEADLOCK_FORCE;
             }
         }
@@ -275,7 +290,8 @@ fn room_ahead(routes: &[RouteInfo], vs: &[Veh], k: usize) -> bool {
             return true;
         }
         let d2 = (o.st.x - me.st.x).powi(2) + (o.st.y - me.st.y).powi(2);
-        !(d2 < 15.0 * 15.0 && o.st.v > 1.0) && !ahead.overlaps(&obb(o), 0.0)
+        let moving_near = d2 < 15.0 * 15.0 && o.st.v > 1.0;
+        !moving_near && !ahead.overlaps(&obb(o), 0.0)
     })
 }
 
@@ -309,6 +325,20 @@ fn try_spawn(
     for o in active {
         if me.overlaps(&obb(o), 0.0) {
             return None;
+        }
+        // A route may start inside a merge zone: keep clear of whoever is there.
+        for z in &rel.get(a.route, o.route).zones {
+            if z.a0 > 10.0 || !matches!(z.kind, ZoneKind::Merge { .. }) {
+                continue;
+            }
+            if o.s + o.len / 2.0 < z.b0 - 20.0 || o.s - o.len / 2.0 > z.b1 {
+                continue;
+            }
+            let ratio = (z.a1 - z.a0) / (z.b1 - z.b0).max(0.1);
+            let o_pos = z.a0 + (o.s - z.b0) * ratio;
+            if o_pos.abs() < (a.length + o.len) / 2.0 + 4.0 + o.st.v * 1.0 {
+                return None;
+            }
         }
         for sh in &rel.get(a.route, o.route).shared {
             let span = sh.a1 - sh.a0;
@@ -394,7 +424,7 @@ fn decide(
                 continue;
             }
             let gap = ds - (me.len + o.len) / 2.0;
-            let al = idm(&me.drv, v, v0, Some((gap, v - o.st.v)));
+            let al = idm_follow(&me.drv, v, v0, gap, o.st.v);
             a_lane = a_lane.min(al);
             if al < a {
                 a = al;
@@ -411,7 +441,7 @@ fn decide(
                 continue;
             }
             let o_in = o_front > z.b0;
-            if let ZoneKind::Merge { .. } = z.kind {
+            if let ZoneKind::Merge { a_yields } = z.kind {
                 // Once either is in a merge zone, the two are ordered along the merged
                 // lane and the one behind follows the one ahead (a zipper).
                 if front > z.a0 || o_in {
@@ -419,7 +449,14 @@ fn decide(
                     let o_pos = z.a0 + (o.s - z.b0) * ratio;
                     if o_pos > me.s || (o_pos == me.s && j < i) {
                         let gap = o_pos - me.s - (me.len + o.len) / 2.0;
-                        let al = idm(&me.drv, v, v0, Some((gap, v - o.st.v)));
+                        // Side by side: the one giving way drops back, the other goes on.
+                        let al = if gap > 0.0 {
+                            idm_follow(&me.drv, v, v0, gap, o.st.v)
+                        } else if a_yields {
+                            -1.5 * me.drv.b_comf
+                        } else {
+                            a
+                        };
                         if al < a {
                             a = al;
                             if explain {
@@ -463,7 +500,8 @@ fn decide(
                 // IDM over-brakes towards a standing obstacle; drivers brake about as
                 // hard as the stop needs.
                 let need = v * v / (2.0 * (dist - 0.5).max(0.05));
-                let az = idm(&me.drv, v, v0, Some(((dist - 0.5).max(0.01), v))).max(-(1.3 * need + 0.3));
+                let az =
+                    idm(&me.drv, v, v0, Some(((dist - 0.5).max(0.01), v))).max(-(1.3 * need + 0.3));
                 if az < a {
                     a = az;
                     if explain {
