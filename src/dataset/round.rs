@@ -889,6 +889,7 @@ struct RowParser<'a> {
     expected_recording: Option<u32>,
     runs: Vec<Run>,
     first_recording: Option<(u32, usize)>,
+    frames_hint: &'a (dyn Fn(u32) -> usize + Sync),
 }
 
 impl RowParser<'_> {
@@ -1014,12 +1015,31 @@ impl RowParser<'_> {
         let continues = matches!(self.runs.last(),
             Some(r) if r.track_id == track_id && r.last_line + 1 == line);
         if !continues {
+            // Capacity for the whole track (a run cut by a chunk boundary over-reserves a
+            // little; it is freed with the run when the pieces are joined).
+            let cap = (self.frames_hint)(track_id).min(1 << 20);
+            let v = || Vec::with_capacity(cap);
             self.runs.push(Run {
                 track_id,
                 first_line: line,
                 last_line: line,
-                lifetime: Vec::new(),
-                frames: TrackFrames::default(),
+                lifetime: Vec::with_capacity(cap),
+                frames: TrackFrames {
+                    frame: Vec::with_capacity(cap),
+                    x: v(),
+                    y: v(),
+                    heading: v(),
+                    width: v(),
+                    length: v(),
+                    x_velocity: v(),
+                    y_velocity: v(),
+                    x_acceleration: v(),
+                    y_acceleration: v(),
+                    lon_velocity: v(),
+                    lat_velocity: v(),
+                    lon_acceleration: v(),
+                    lat_acceleration: v(),
+                },
             });
         }
         let Some(run) = self.runs.last_mut() else {
@@ -1052,6 +1072,7 @@ fn parse_chunk(
     file: &str,
     cols: &TrackCols,
     expected_recording: Option<u32>,
+    frames_hint: &(dyn Fn(u32) -> usize + Sync),
 ) -> Result<ChunkOut, RoundError> {
     let mut p = RowParser {
         file,
@@ -1059,6 +1080,7 @@ fn parse_chunk(
         expected_recording,
         runs: Vec::new(),
         first_recording: None,
+        frames_hint,
     };
     let mut pos = 0usize;
     let mut rel = 0usize;
@@ -1188,6 +1210,17 @@ pub fn parse_tracks_csv(
     file_name: &str,
     expected_recording_id: Option<u32>,
 ) -> Result<ParsedTracks, RoundError> {
+    parse_tracks_csv_sized(bytes, file_name, expected_recording_id, &|_| 0)
+}
+
+/// [`parse_tracks_csv`] with the expected number of frames per track id (from
+/// tracksMeta), so each track's columns are allocated once.
+fn parse_tracks_csv_sized(
+    bytes: &[u8],
+    file_name: &str,
+    expected_recording_id: Option<u32>,
+    frames_hint: &(dyn Fn(u32) -> usize + Sync),
+) -> Result<ParsedTracks, RoundError> {
     let file = file_name;
     let bytes = strip_bom(bytes);
     if memchr::memchr(b'"', bytes).is_some() {
@@ -1232,7 +1265,7 @@ pub fn parse_tracks_csv(
 
     let outs: Vec<Result<ChunkOut, RoundError>> = chunks
         .par_iter()
-        .map(|c| parse_chunk(c, file, &cols, expected_recording_id))
+        .map(|c| parse_chunk(c, file, &cols, expected_recording_id, frames_hint))
         .collect();
 
     let mut base = header_line;
@@ -1297,6 +1330,7 @@ fn parse_tracks_quoted(
             expected_recording: expected,
             runs: std::mem::take(&mut runs),
             first_recording,
+            frames_hint: &|_| 0,
         };
         let r = p.push_fields(line, &refs);
         runs = p.runs;
@@ -1340,7 +1374,12 @@ pub fn parse_recording(
     let rec_name = recording_meta_file_name(recording_id);
     let meta = parse_recording_meta_csv(recording_meta_csv, &rec_name, Some(recording_id))?;
     let metas = parse_tracks_meta_csv(tracks_meta_csv, &meta_name, Some(recording_id))?;
-    let parsed = parse_tracks_csv(tracks_csv, &tracks_name, Some(recording_id))?;
+    let sizes: std::collections::HashMap<u32, usize> = metas
+        .iter()
+        .map(|m| (m.meta.track_id, m.meta.num_frames as usize))
+        .collect();
+    let hint = |id: u32| sizes.get(&id).copied().unwrap_or(0);
+    let parsed = parse_tracks_csv_sized(tracks_csv, &tracks_name, Some(recording_id), &hint)?;
     join_tracks(
         meta,
         metas,
@@ -1425,6 +1464,42 @@ fn read_file(path: &Path) -> Result<Vec<u8>, RoundError> {
     fs::read(path).map_err(|e| io_error(path, e))
 }
 
+/// A file's bytes, memory-mapped where the platform allows (read-only, private).
+enum FileBytes {
+    #[cfg(not(target_arch = "wasm32"))]
+    Mapped(memmap2::Mmap),
+    Owned(Vec<u8>),
+}
+
+impl std::ops::Deref for FileBytes {
+    type Target = [u8];
+    fn deref(&self) -> &[u8] {
+        match self {
+            #[cfg(not(target_arch = "wasm32"))]
+            FileBytes::Mapped(m) => m,
+            FileBytes::Owned(v) => v,
+        }
+    }
+}
+
+/// Maps the ~150 MB tracks.csv instead of copying it; small or unmappable files are read.
+fn map_file(path: &Path) -> Result<FileBytes, RoundError> {
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        let f = fs::File::open(path).map_err(|e| io_error(path, e))?;
+        let len = f.metadata().map_err(|e| io_error(path, e))?.len();
+        if len > 1 << 20 {
+            // SAFETY: the map is read-only and dropped before `read_recording` returns;
+            // a file truncated by another process meanwhile could fault, the trade-off
+            // ripgrep makes for large files too.
+            if let Ok(m) = unsafe { memmap2::Mmap::map(&f) } {
+                return Ok(FileBytes::Mapped(m));
+            }
+        }
+    }
+    read_file(path).map(FileBytes::Owned)
+}
+
 fn io_error(path: &Path, e: io::Error) -> RoundError {
     if e.kind() == io::ErrorKind::NotFound {
         RoundError::MissingFile {
@@ -1442,7 +1517,7 @@ fn io_error(path: &Path, e: io::Error) -> RoundError {
 pub fn read_recording(dir: &Path, recording_id: u32) -> Result<Recording, RoundError> {
     let rec_bytes = read_file(&dir.join(recording_meta_file_name(recording_id)))?;
     let meta_bytes = read_file(&dir.join(tracks_meta_file_name(recording_id)))?;
-    let tracks_bytes = read_file(&dir.join(tracks_file_name(recording_id)))?;
+    let tracks_bytes = map_file(&dir.join(tracks_file_name(recording_id)))?;
     let bg_path = dir.join(background_file_name(recording_id));
     let background = match fs::read(&bg_path) {
         Ok(b) => Some(b),
