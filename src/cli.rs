@@ -410,7 +410,7 @@ fn print_quality(r: &QualityReport) {
     let m = &r.motion;
     let tf = &m.track_frames;
     println!(
-        "\nlocation {} ({:.0} min): {} vehicle tracks, {:.0} per 10 min",
+        "\nlocation {} ({:.1} min): {} vehicle tracks, {:.0} per 10 min",
         r.location_id,
         r.minutes,
         m.tracks,

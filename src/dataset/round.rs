@@ -397,7 +397,8 @@ fn parse_f64(field: &[u8]) -> Result<f64, NumErr> {
         }
     }
     if fast && n_digits > 0 && n_digits <= 15 && frac < POW10.len() {
-        let v = m as f64 / POW10[frac];
+        // m < 10^15 < 2^63: the signed conversion is one instruction, the unsigned one is not.
+        let v = (m as i64) as f64 / POW10[frac];
         return Ok(if neg { -v } else { v });
     }
     let s = std::str::from_utf8(b).map_err(|_| NumErr::Syntax)?;
@@ -843,7 +844,8 @@ fn fast_f64(line: &[u8], pos: usize) -> (Option<f64>, usize) {
     if digits == 0 || digits > 15 {
         return (None, i);
     }
-    let v = m as f64 / POW10[frac];
+    // m < 10^15 < 2^63: the signed conversion is one instruction, the unsigned one is not.
+    let v = (m as i64) as f64 / POW10[frac];
     (Some(if neg { -v } else { v }), i)
 }
 
