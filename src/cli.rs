@@ -10,6 +10,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use pita::dataset::windows::{count_windows, WindowConfig};
 use pita::dataset::{round, stats, Class, Recording};
 use pita::map::{self, MapCatalog};
+use pita::model::train::{self, TrainOptions};
+use pita::model::{ModelConfig, Variant};
 use pita::synth::{self, SynthConfig};
 
 /// PITA Studio: rounD recordings, a traffic synthesizer on the real rounD roundabouts,
@@ -72,6 +74,39 @@ enum Command {
         /// and curvatures recovered from positions, box overlaps, frames off the road.
         #[arg(long)]
         stats: bool,
+    },
+    /// Train an autoencoder (ae, action, pita-rec, pita-phy) on the recordings in a folder.
+    Train {
+        /// ae | action | pita-rec | pita-phy.
+        #[arg(long)]
+        variant: String,
+        /// rounD data folder (all recordings in it are used; split by recording).
+        #[arg(long)]
+        data: PathBuf,
+        #[arg(long, default_value_t = 30)]
+        epochs: usize,
+        /// Model folder to write (model.safetensors + card.json), e.g. models/ae.
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value_t = 256)]
+        batch: usize,
+        /// AdamW learning rate.
+        #[arg(long, default_value_t = 1e-3)]
+        lr: f64,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Share of recordings held out for validation.
+        #[arg(long, default_value_t = 0.2)]
+        validation: f64,
+        /// Frames between window starts.
+        #[arg(long, default_value_t = 25)]
+        stride: usize,
+        /// Continue from the checkpoint in --out.
+        #[arg(long)]
+        resume: bool,
+        /// A small network of the same shape (quick checks, not the paper's size).
+        #[arg(long)]
+        tiny: bool,
     },
     /// Render a recording frame over its map to a PNG (vehicles as boxes, with trails).
     Snapshot {
@@ -203,6 +238,80 @@ fn run(cli: Cli) -> Result<()> {
                 stats.dropped_for_overlap,
                 stats.removed_in_gridlock,
                 stats.simulation_runs
+            );
+            Ok(())
+        }
+        Some(Command::Train {
+            variant,
+            data,
+            epochs,
+            out,
+            batch,
+            lr,
+            seed,
+            validation,
+            stride,
+            resume,
+            tiny,
+        }) => {
+            let v = Variant::parse(&variant).with_context(|| {
+                format!("unknown variant '{variant}' (use ae, action, pita-rec, pita-phy)")
+            })?;
+            let recs = round::read_dir(&data)
+                .with_context(|| format!("reading recordings in {}", data.display()))?;
+            let config = if tiny {
+                ModelConfig::tiny(v, 350)
+            } else {
+                ModelConfig::paper(v)
+            };
+            let mut opts = TrainOptions::new(config, out.clone());
+            opts.epochs = epochs;
+            opts.batch_size = batch;
+            opts.learning_rate = lr;
+            opts.seed = seed;
+            opts.validation_ratio = validation;
+            opts.window_stride = stride;
+            opts.resume = resume;
+            let pb = ProgressBar::new(1);
+            pb.set_style(
+                ProgressStyle::with_template(
+                    "{bar:30} {pos}/{len} steps {elapsed_precise} eta {eta} {msg}",
+                )
+                .expect("valid template")
+                .progress_chars("=> "),
+            );
+            let card = train::train(&recs, &data, &opts, &mut |p| {
+                pb.set_length(p.max_steps);
+                pb.set_position(p.step);
+                let phy = p
+                    .phy
+                    .map(|t| format!(" phy [{}]", t.map(|x| format!("{x:.3e}")).join(" ")))
+                    .unwrap_or_default();
+                pb.set_message(format!(
+                    "epoch {}/{} loss {:.4e} rec {:.3} m²{phy} α {:.3} {:.0} samples/s",
+                    p.epoch, p.epochs, p.total, p.rec, p.alpha, p.samples_per_s
+                ));
+                if let Some((vt, vr)) = p.validation {
+                    let line = format!(
+                        "epoch {:>3}/{}: train {:.4e} (rec {:.3} m²), validation {:.4e} (rec {:.3} m²), {:.0} samples/s",
+                        p.epoch, p.epochs, p.total, p.rec, vt, vr, p.samples_per_s
+                    );
+                    if pb.is_hidden() {
+                        eprintln!("{line}");
+                    } else {
+                        pb.println(line);
+                    }
+                }
+            })?;
+            pb.finish_and_clear();
+            let l = card.losses.unwrap_or_default();
+            println!(
+                "wrote {}: {} ({} parameters), validation loss {:.4e}, validation L_rec {:.3} m² per window",
+                out.display(),
+                card.config.variant,
+                card.parameters,
+                l.validation_total,
+                l.validation_rec
             );
             Ok(())
         }

@@ -8,5 +8,6 @@ pub mod dataset;
 pub mod geometry;
 pub mod kbm;
 pub mod map;
+pub mod model;
 pub mod render;
 pub mod synth;

@@ -1,0 +1,270 @@
+//! Model configuration: the paper's variants and presets, the architecture, the
+//! normalisation of inputs and outputs, and the loss weights. Serialised into the model
+//! card, so a saved model says exactly how it was built and trained.
+
+use serde::{Deserialize, Serialize};
+
+/// The four trained models: the paper's three architectures, PITA in two presets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Variant {
+    /// Plain autoencoder: outputs 2T positions.
+    Ae,
+    /// Action-space autoencoder: outputs the initial state and T controls, integrated by RK4.
+    Action,
+    /// PITA, reconstruction-leaning preset (λ1 = 1.976e-4, λ2 = 1.028e-2, γ = 0.595).
+    PitaRec,
+    /// PITA, physics-leaning preset (λ1 = 1.030e-4, λ2 = 3.012e-2, γ = 0.032).
+    PitaPhy,
+}
+
+impl Variant {
+    /// All variants, in the paper's order.
+    pub const ALL: [Variant; 4] = [
+        Variant::Ae,
+        Variant::Action,
+        Variant::PitaRec,
+        Variant::PitaPhy,
+    ];
+
+    /// Command-line name (`ae`, `action`, `pita-rec`, `pita-phy`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Variant::Ae => "ae",
+            Variant::Action => "action",
+            Variant::PitaRec => "pita-rec",
+            Variant::PitaPhy => "pita-phy",
+        }
+    }
+
+    /// Parses a command-line name.
+    pub fn parse(s: &str) -> Option<Variant> {
+        Variant::ALL.into_iter().find(|v| v.as_str() == s)
+    }
+
+    /// True for the two PITA presets (states and controls at every step).
+    pub fn is_pita(self) -> bool {
+        matches!(self, Variant::PitaRec | Variant::PitaPhy)
+    }
+
+    /// Decoder output size for windows of `t` steps.
+    pub fn output_dim(self, t: usize) -> usize {
+        match self {
+            Variant::Ae => 2 * t,
+            Variant::Action => 2 * t + 4,
+            Variant::PitaRec | Variant::PitaPhy => 6 * t,
+        }
+    }
+}
+
+impl std::fmt::Display for Variant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// Scales between physical units and the network's numbers: a network output of 1.0
+/// means one scale unit (inputs are positions divided by `position`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Normalization {
+    /// m per unit, for positions (a 14 s window spans up to ~200 m).
+    pub position: f64,
+    /// rad per unit, for headings.
+    pub heading: f64,
+    /// m/s per unit, for speeds.
+    pub speed: f64,
+    /// 1/m per unit, for curvatures.
+    pub curvature: f64,
+    /// m/s² per unit, for accelerations.
+    pub acceleration: f64,
+}
+
+impl Default for Normalization {
+    fn default() -> Self {
+        Normalization {
+            position: 50.0,
+            heading: 1.0,
+            speed: 10.0,
+            curvature: 0.1,
+            acceleration: 2.0,
+        }
+    }
+}
+
+/// Weights of the physical loss terms (the paper leaves them to the implementer).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PhysWeights {
+    /// ẋ − v cos θ, ẏ − v sin θ, θ̇ − vκ, v̇ − a, ‖κ‖², ‖a‖².
+    pub w: [f64; 6],
+    /// How they were chosen (written into the model card).
+    pub how: String,
+}
+
+impl Default for PhysWeights {
+    fn default() -> Self {
+        PhysWeights {
+            w: [1.0; 6],
+            how: "uncalibrated (all 1)".into(),
+        }
+    }
+}
+
+/// Loss hyper-parameters of a PITA preset.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Preset {
+    pub lambda1: f64,
+    pub lambda2: f64,
+    pub gamma: f64,
+    /// Shape of the exponential schedule (the paper fixes m = 5).
+    pub m: f64,
+}
+
+impl Preset {
+    /// The paper's presets (Table "hyperparameters"); `None` for the non-PITA variants.
+    pub fn of(v: Variant) -> Option<Preset> {
+        match v {
+            Variant::PitaRec => Some(Preset {
+                lambda1: 1.976e-4,
+                lambda2: 1.028e-2,
+                gamma: 0.595,
+                m: 5.0,
+            }),
+            Variant::PitaPhy => Some(Preset {
+                lambda1: 1.030e-4,
+                lambda2: 3.012e-2,
+                gamma: 0.032,
+                m: 5.0,
+            }),
+            _ => None,
+        }
+    }
+
+    /// The physical-loss schedule α(τ) = min(1, exp(m (τ / (γ τ_max) − 1))).
+    pub fn alpha(&self, step: u64, max_steps: u64) -> f64 {
+        schedule_alpha(step, max_steps, self.gamma, self.m)
+    }
+}
+
+/// α(τ) = min(1, exp(m (τ / (γ τ_max) − 1))): starts at e^−m, reaches 1 at τ = γ τ_max.
+pub fn schedule_alpha(step: u64, max_steps: u64, gamma: f64, m: f64) -> f64 {
+    let denom = (gamma * max_steps as f64).max(1e-12);
+    (m * (step as f64 / denom - 1.0)).exp().min(1.0)
+}
+
+/// Everything that defines a model: variant, architecture, window, normalisation, loss.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModelConfig {
+    pub variant: Variant,
+    /// Window length (steps).
+    pub t: usize,
+    /// Step (s).
+    pub dt: f64,
+    /// Hidden widths of the encoder from input to latent (12 linear layers: 11 hidden
+    /// widths plus the latent); the decoder mirrors them.
+    pub encoder_widths: Vec<usize>,
+    pub latent: usize,
+    pub norm: Normalization,
+    pub phys: PhysWeights,
+    /// PITA presets only.
+    pub preset: Option<Preset>,
+}
+
+impl ModelConfig {
+    /// The paper's size: 12 + 12 layers, latent 320, about 8 M parameters.
+    pub fn paper(variant: Variant) -> ModelConfig {
+        ModelConfig {
+            variant,
+            t: 350,
+            dt: crate::kbm::DT,
+            encoder_widths: vec![768, 768, 640, 640, 576, 576, 512, 512, 448, 448, 384],
+            latent: 320,
+            norm: Normalization::default(),
+            phys: PhysWeights::default(),
+            preset: Preset::of(variant),
+        }
+    }
+
+    /// A small model of the same shape (for tests and quick experiments).
+    pub fn tiny(variant: Variant, t: usize) -> ModelConfig {
+        ModelConfig {
+            t,
+            encoder_widths: vec![64, 48],
+            latent: 16,
+            ..ModelConfig::paper(variant)
+        }
+    }
+
+    /// Layer sizes of the encoder, input first: [2T, widths…, latent].
+    pub fn encoder_dims(&self) -> Vec<usize> {
+        let mut d = vec![2 * self.t];
+        d.extend(&self.encoder_widths);
+        d.push(self.latent);
+        d
+    }
+
+    /// Layer sizes of the decoder, latent first: [latent, reversed widths…, output].
+    pub fn decoder_dims(&self) -> Vec<usize> {
+        let mut d = vec![self.latent];
+        d.extend(self.encoder_widths.iter().rev());
+        d.push(self.variant.output_dim(self.t));
+        d
+    }
+
+    /// Number of trainable parameters (weights and biases of all linear layers).
+    pub fn num_params(&self) -> usize {
+        let count = |d: &[usize]| d.windows(2).map(|w| w[0] * w[1] + w[1]).sum::<usize>();
+        count(&self.encoder_dims()) + count(&self.decoder_dims())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_size_is_twelve_layers_each_side_and_about_eight_million() {
+        for v in Variant::ALL {
+            let c = ModelConfig::paper(v);
+            assert_eq!(c.encoder_dims().len() - 1, 12);
+            assert_eq!(c.decoder_dims().len() - 1, 12);
+            assert_eq!(c.latent, 320);
+            let p = c.num_params();
+            assert!((7_000_000..10_000_000).contains(&p), "{v}: {p}");
+        }
+        assert_eq!(
+            ModelConfig::paper(Variant::Ae).decoder_dims().last(),
+            Some(&700)
+        );
+        assert_eq!(
+            ModelConfig::paper(Variant::Action).decoder_dims().last(),
+            Some(&704)
+        );
+        assert_eq!(
+            ModelConfig::paper(Variant::PitaRec).decoder_dims().last(),
+            Some(&2100)
+        );
+    }
+
+    #[test]
+    fn schedule_matches_the_paper_formula() {
+        // Starts at e^-m, reaches 1 at γ τ_max and stays there.
+        assert!((schedule_alpha(0, 1000, 0.595, 5.0) - (-5.0f64).exp()).abs() < 1e-15);
+        assert_eq!(schedule_alpha(595, 1000, 0.595, 5.0), 1.0);
+        assert_eq!(schedule_alpha(999, 1000, 0.032, 5.0), 1.0);
+        let mid = schedule_alpha(300, 1000, 0.6, 5.0);
+        assert!((mid - (5.0f64 * (0.5 - 1.0)).exp()).abs() < 1e-12);
+        let p = Preset::of(Variant::PitaPhy).unwrap();
+        assert_eq!((p.lambda1, p.lambda2, p.gamma), (1.030e-4, 3.012e-2, 0.032));
+        assert!(Preset::of(Variant::Ae).is_none());
+    }
+
+    #[test]
+    fn variant_names_round_trip() {
+        for v in Variant::ALL {
+            assert_eq!(Variant::parse(v.as_str()), Some(v));
+            let j = serde_json::to_string(&v).unwrap();
+            assert_eq!(j, format!("\"{}\"", v.as_str()));
+        }
+        assert_eq!(Variant::parse("pita"), None);
+    }
+}

@@ -1,0 +1,199 @@
+//! Model files: `NAME/model.safetensors` (weights, f16) and `NAME/card.json` (the model
+//! card: configuration, training settings, data, split, final losses, crate version).
+//! Loading checks the card against the weights and says what is wrong and where.
+
+use std::path::{Path, PathBuf};
+
+use burn::prelude::*;
+use burn::store::{HalfPrecisionAdapter, ModuleSnapshot, SafetensorsStore};
+use serde::{Deserialize, Serialize};
+
+use super::{Autoencoder, ModelConfig};
+
+/// Why a model could not be saved or loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelIoError {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: line {line}, column {column}: {message}")]
+    Card {
+        path: PathBuf,
+        line: usize,
+        column: usize,
+        message: String,
+    },
+    #[error("{path}: {message}")]
+    Weights { path: PathBuf, message: String },
+    #[error("{path}: model card says {found}, expected {expected}")]
+    Mismatch {
+        path: PathBuf,
+        expected: String,
+        found: String,
+    },
+}
+
+/// Training settings recorded in the card.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainSettings {
+    pub batch_size: usize,
+    pub epochs: usize,
+    pub learning_rate: f64,
+    pub weight_decay: f64,
+    pub adam_epsilon: f64,
+    pub seed: u64,
+    /// Optimiser steps taken (τ_max of the PITA schedule is epochs × steps per epoch).
+    pub steps: u64,
+}
+
+/// Where the training data came from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DataInfo {
+    pub dir: String,
+    pub train_recordings: Vec<u32>,
+    pub validation_recordings: Vec<u32>,
+    pub train_windows: usize,
+    pub validation_windows: usize,
+    pub window_stride: usize,
+}
+
+/// Final losses (L_rec in m² per window; total is what was minimised).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct FinalLosses {
+    pub train_total: f64,
+    pub train_rec: f64,
+    pub validation_total: f64,
+    pub validation_rec: f64,
+}
+
+/// The JSON model card saved beside the weights.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModelCard {
+    pub format: String,
+    pub crate_version: String,
+    pub config: ModelConfig,
+    pub parameters: usize,
+    pub training: Option<TrainSettings>,
+    pub data: Option<DataInfo>,
+    pub losses: Option<FinalLosses>,
+}
+
+/// Card format tag; bumped when the layout changes.
+pub const CARD_FORMAT: &str = "pita-model-card/1";
+
+impl ModelCard {
+    /// A card for a freshly built model.
+    pub fn new(config: ModelConfig) -> ModelCard {
+        ModelCard {
+            format: CARD_FORMAT.into(),
+            crate_version: env!("CARGO_PKG_VERSION").into(),
+            parameters: config.num_params(),
+            config,
+            training: None,
+            data: None,
+            losses: None,
+        }
+    }
+}
+
+/// Paths of a model folder.
+pub fn weights_path(dir: &Path) -> PathBuf {
+    dir.join("model.safetensors")
+}
+
+/// The card's path in a model folder.
+pub fn card_path(dir: &Path) -> PathBuf {
+    dir.join("card.json")
+}
+
+/// Saves weights (f16) and card into `dir`, each written to a temporary file first.
+pub fn save(dir: &Path, net: &Autoencoder, card: &ModelCard) -> Result<(), ModelIoError> {
+    std::fs::create_dir_all(dir).map_err(|source| ModelIoError::Io {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    let wp = weights_path(dir);
+    let mut store = SafetensorsStore::from_file(&wp)
+        .overwrite(true)
+        .metadata("variant", card.config.variant.as_str())
+        .with_to_adapter(HalfPrecisionAdapter::new());
+    net.save_into(&mut store)
+        .map_err(|e| ModelIoError::Weights {
+            path: wp.clone(),
+            message: e.to_string(),
+        })?;
+    let cp = card_path(dir);
+    let tmp = cp.with_extension("json.tmp");
+    let text = serde_json::to_string_pretty(card).expect("card serialises");
+    std::fs::write(&tmp, text + "\n").map_err(|source| ModelIoError::Io {
+        path: tmp.clone(),
+        source,
+    })?;
+    std::fs::rename(&tmp, &cp).map_err(|source| ModelIoError::Io { path: cp, source })
+}
+
+/// Reads a model card.
+pub fn read_card(dir: &Path) -> Result<ModelCard, ModelIoError> {
+    let cp = card_path(dir);
+    let text = std::fs::read_to_string(&cp).map_err(|source| ModelIoError::Io {
+        path: cp.clone(),
+        source,
+    })?;
+    let card: ModelCard = serde_json::from_str(&text).map_err(|e| ModelIoError::Card {
+        path: cp.clone(),
+        line: e.line(),
+        column: e.column(),
+        message: e.to_string(),
+    })?;
+    if card.format != CARD_FORMAT {
+        return Err(ModelIoError::Mismatch {
+            path: cp,
+            expected: format!("format {CARD_FORMAT}"),
+            found: format!("format {}", card.format),
+        });
+    }
+    if card.parameters != card.config.num_params() {
+        return Err(ModelIoError::Mismatch {
+            path: cp,
+            expected: format!(
+                "{} parameters for its configuration",
+                card.config.num_params()
+            ),
+            found: format!("{} parameters", card.parameters),
+        });
+    }
+    Ok(card)
+}
+
+/// Loads the model in `dir` onto `device` (f32), checking every tensor's shape.
+pub fn load(dir: &Path, device: &Device) -> Result<(Autoencoder, ModelCard), ModelIoError> {
+    let card = read_card(dir)?;
+    let mut net = Autoencoder::new(&card.config, device);
+    let wp = weights_path(dir);
+    if !wp.is_file() {
+        return Err(ModelIoError::Io {
+            path: wp,
+            source: std::io::Error::new(std::io::ErrorKind::NotFound, "weights file not found"),
+        });
+    }
+    let mut store = SafetensorsStore::from_file(&wp).with_from_adapter(HalfPrecisionAdapter::new());
+    let res = net
+        .load_from(&mut store)
+        .map_err(|e| ModelIoError::Weights {
+            path: wp.clone(),
+            message: format!(
+                "{e} (does {} belong to this card?)",
+                card_path(dir).display()
+            ),
+        })?;
+    if !res.errors.is_empty() || !res.missing.is_empty() {
+        return Err(ModelIoError::Weights {
+            path: wp,
+            message: format!("missing {:?}, errors {:?}", res.missing, res.errors),
+        });
+    }
+    Ok((net, card))
+}

@@ -1,0 +1,210 @@
+//! The three variants' losses on batches, in physical units (m, rad, m/s, 1/m, m/s²):
+//! decoding the raw outputs, RK4 integration of the KBM inside autodiff (action-space
+//! model), central finite differences and the physical loss (PITA).
+//!
+//! Layouts. Inputs: [batch, 2T] = T x-positions then T y-positions, divided by
+//! `norm.position`. Outputs: `ae` [x(T), y(T)]; `action` [x0, y0, θ0, v0, κ(T), a(T)];
+//! `pita` [x(T), y(T), θ(T), v(T), κ(T), a(T)], each block divided by its scale.
+//! Losses are sums over the T steps (the paper's ‖·‖²), averaged over the batch.
+
+use burn::prelude::*;
+
+use super::{ModelConfig, Variant};
+
+/// Columns `a..b` of a [batch, n] tensor.
+fn cols(t: &Tensor<2>, a: usize, b: usize) -> Tensor<2> {
+    t.clone().slice(s![.., a..b])
+}
+
+/// Sum over steps, mean over the batch: [batch, T] → [1].
+fn sum_mean(t: Tensor<2>) -> Tensor<1> {
+    t.sum_dim(1).mean()
+}
+
+/// Time derivative along dim 1 by central differences, one-sided at the ends
+/// (`numpy.gradient` convention, as [`crate::kbm::gradient`]).
+pub fn time_gradient(x: &Tensor<2>, dt: f64) -> Tensor<2> {
+    let [_, t] = x.dims();
+    let first = (cols(x, 1, 2) - cols(x, 0, 1)).div_scalar(dt);
+    let last = (cols(x, t - 1, t) - cols(x, t - 2, t - 1)).div_scalar(dt);
+    if t == 2 {
+        return Tensor::cat(vec![first, last], 1);
+    }
+    let mid = (cols(x, 2, t) - cols(x, 0, t - 2)).div_scalar(2.0 * dt);
+    Tensor::cat(vec![first, mid, last], 1)
+}
+
+/// States and controls over T steps, each [batch, T], physical units.
+#[derive(Debug, Clone)]
+pub struct Trajectory {
+    pub x: Tensor<2>,
+    pub y: Tensor<2>,
+    pub theta: Tensor<2>,
+    pub v: Tensor<2>,
+    pub kappa: Tensor<2>,
+    pub a: Tensor<2>,
+}
+
+/// RK4 of the KBM from initial states (each [batch, 1]) under controls held over each
+/// step (κ, a: [batch, T]; step t → t+1 uses control t, the last control is unused):
+/// returns x, y, θ, v at the T steps, [batch, T] each. Same scheme as
+/// [`crate::kbm::rk4_step`], written out for constant controls.
+pub fn rk4_rollout(
+    s0: [Tensor<2>; 4],
+    kappa: &Tensor<2>,
+    a: &Tensor<2>,
+    dt: f64,
+) -> [Tensor<2>; 4] {
+    let [_, t] = kappa.dims();
+    let [mut x, mut y, mut th, mut v] = s0;
+    let mut out: [Vec<Tensor<2>>; 4] = Default::default();
+    for k in 0..t {
+        out[0].push(x.clone());
+        out[1].push(y.clone());
+        out[2].push(th.clone());
+        out[3].push(v.clone());
+        if k + 1 == t {
+            break;
+        }
+        let kk = cols(kappa, k, k + 1);
+        let ak = cols(a, k, k + 1);
+        let h = dt;
+        // k1 at (θ, v); k2 and k3 share v2 = v + h/2 a; k4 at v4 = v + h a.
+        let v2 = v.clone() + ak.clone().mul_scalar(h / 2.0);
+        let v4 = v.clone() + ak.clone().mul_scalar(h);
+        let th2 = th.clone() + (v.clone() * kk.clone()).mul_scalar(h / 2.0);
+        let th3 = th.clone() + (v2.clone() * kk.clone()).mul_scalar(h / 2.0);
+        let th4 = th.clone() + (v2.clone() * kk.clone()).mul_scalar(h);
+        let cx = v.clone() * th.clone().cos()
+            + (v2.clone() * th2.clone().cos()).mul_scalar(2.0)
+            + (v2.clone() * th3.clone().cos()).mul_scalar(2.0)
+            + v4.clone() * th4.clone().cos();
+        let cy = v.clone() * th.clone().sin()
+            + (v2.clone() * th2.sin()).mul_scalar(2.0)
+            + (v2.clone() * th3.sin()).mul_scalar(2.0)
+            + v4.clone() * th4.sin();
+        x = x + cx.mul_scalar(h / 6.0);
+        y = y + cy.mul_scalar(h / 6.0);
+        th = th + ((v.clone() + v2.mul_scalar(4.0) + v4) * kk).mul_scalar(h / 6.0);
+        v = v + ak.mul_scalar(h);
+    }
+    out.map(|cs| Tensor::cat(cs, 1))
+}
+
+/// The trajectory a variant's raw outputs describe: positions always; states and
+/// controls for `action` (integrated) and `pita` (direct). `ae` gives positions only.
+pub fn decode_outputs(
+    cfg: &ModelConfig,
+    out: &Tensor<2>,
+) -> (Tensor<2>, Tensor<2>, Option<Trajectory>) {
+    let t = cfg.t;
+    let n = &cfg.norm;
+    match cfg.variant {
+        Variant::Ae => {
+            let x = cols(out, 0, t).mul_scalar(n.position);
+            let y = cols(out, t, 2 * t).mul_scalar(n.position);
+            (x, y, None)
+        }
+        Variant::Action => {
+            let s0 = [
+                cols(out, 0, 1).mul_scalar(n.position),
+                cols(out, 1, 2).mul_scalar(n.position),
+                cols(out, 2, 3).mul_scalar(n.heading),
+                cols(out, 3, 4).mul_scalar(n.speed),
+            ];
+            let kappa = cols(out, 4, 4 + t).mul_scalar(n.curvature);
+            let a = cols(out, 4 + t, 4 + 2 * t).mul_scalar(n.acceleration);
+            let [x, y, theta, v] = rk4_rollout(s0, &kappa, &a, cfg.dt);
+            let tr = Trajectory {
+                x: x.clone(),
+                y: y.clone(),
+                theta,
+                v,
+                kappa,
+                a,
+            };
+            (x, y, Some(tr))
+        }
+        Variant::PitaRec | Variant::PitaPhy => {
+            let tr = Trajectory {
+                x: cols(out, 0, t).mul_scalar(n.position),
+                y: cols(out, t, 2 * t).mul_scalar(n.position),
+                theta: cols(out, 2 * t, 3 * t).mul_scalar(n.heading),
+                v: cols(out, 3 * t, 4 * t).mul_scalar(n.speed),
+                kappa: cols(out, 4 * t, 5 * t).mul_scalar(n.curvature),
+                a: cols(out, 5 * t, 6 * t).mul_scalar(n.acceleration),
+            };
+            (tr.x.clone(), tr.y.clone(), Some(tr))
+        }
+    }
+}
+
+/// L_rec = Σ_t ‖p̂_t − p_t‖² (m²), batch mean. `input` is the normalised input batch.
+pub fn reconstruction_loss(
+    cfg: &ModelConfig,
+    x: &Tensor<2>,
+    y: &Tensor<2>,
+    input: &Tensor<2>,
+) -> Tensor<1> {
+    let t = cfg.t;
+    let xt = cols(input, 0, t).mul_scalar(cfg.norm.position);
+    let yt = cols(input, t, 2 * t).mul_scalar(cfg.norm.position);
+    sum_mean((x.clone() - xt).powi_scalar(2) + (y.clone() - yt).powi_scalar(2))
+}
+
+/// The six unweighted terms of L_phy (batch means of sums over steps): the ODE
+/// residuals ẋ − v cos θ, ẏ − v sin θ, θ̇ − vκ, v̇ − a by central differences, then ‖κ‖², ‖a‖².
+pub fn physics_terms(tr: &Trajectory, dt: f64) -> [Tensor<1>; 6] {
+    let r1 = time_gradient(&tr.x, dt) - tr.v.clone() * tr.theta.clone().cos();
+    let r2 = time_gradient(&tr.y, dt) - tr.v.clone() * tr.theta.clone().sin();
+    let r3 = time_gradient(&tr.theta, dt) - tr.v.clone() * tr.kappa.clone();
+    let r4 = time_gradient(&tr.v, dt) - tr.a.clone();
+    [
+        sum_mean(r1.powi_scalar(2)),
+        sum_mean(r2.powi_scalar(2)),
+        sum_mean(r3.powi_scalar(2)),
+        sum_mean(r4.powi_scalar(2)),
+        sum_mean(tr.kappa.clone().powi_scalar(2)),
+        sum_mean(tr.a.clone().powi_scalar(2)),
+    ]
+}
+
+/// One batch's loss and its parts.
+#[derive(Debug, Clone)]
+pub struct Loss {
+    /// What the optimiser minimises.
+    pub total: Tensor<1>,
+    /// L_rec (m² per window).
+    pub rec: Tensor<1>,
+    /// PITA only: the six unweighted L_phy terms.
+    pub phy: Option<[Tensor<1>; 6]>,
+}
+
+/// The loss of a variant for raw outputs `out` of normalised inputs `input`;
+/// `alpha` is the PITA schedule value at this step (ignored otherwise).
+/// `ae` and `action` minimise L_rec; PITA minimises λ1 L_rec + α λ2 Σ w_i term_i.
+pub fn loss(cfg: &ModelConfig, out: &Tensor<2>, input: &Tensor<2>, alpha: f64) -> Loss {
+    let (x, y, tr) = decode_outputs(cfg, out);
+    let rec = reconstruction_loss(cfg, &x, &y, input);
+    match (cfg.variant.is_pita(), tr, cfg.preset) {
+        (true, Some(tr), Some(p)) => {
+            let terms = physics_terms(&tr, cfg.dt);
+            let w = cfg.phys.w;
+            let mut phy = terms[0].clone().mul_scalar(w[0]);
+            for k in 1..6 {
+                phy = phy + terms[k].clone().mul_scalar(w[k]);
+            }
+            let total = rec.clone().mul_scalar(p.lambda1) + phy.mul_scalar(alpha * p.lambda2);
+            Loss {
+                total,
+                rec,
+                phy: Some(terms),
+            }
+        }
+        _ => Loss {
+            total: rec.clone(),
+            rec,
+            phy: None,
+        },
+    }
+}

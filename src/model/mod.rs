@@ -1,0 +1,12 @@
+//! The paper's trajectory autoencoders (plain, action-space, PITA): configuration,
+//! networks, losses. Burn with the pure-Rust `flex` CPU backend; the backend is chosen
+//! at run time through the `Device` (autodiff for training, plain for inference).
+
+pub mod config;
+pub mod io;
+pub mod loss;
+pub mod net;
+pub mod train;
+
+pub use config::{schedule_alpha, ModelConfig, Normalization, PhysWeights, Preset, Variant};
+pub use net::{Autoencoder, Mlp};

@@ -1,0 +1,344 @@
+//! Training: windows from rounD recordings, the fixed split by recording, mini-batch
+//! AdamW, the PITA schedule, validation every epoch, checkpoints, and a stop with the
+//! step and the loss term when a value turns NaN or infinite.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use burn::optim::{AdamWConfig, GradientsParams};
+use burn::prelude::*;
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use super::io::{self, DataInfo, FinalLosses, ModelCard, TrainSettings};
+use super::loss::{loss, Loss};
+use super::{Autoencoder, ModelConfig, PhysWeights};
+use crate::dataset::windows::{recording_windows, split_by_recording, WindowConfig};
+use crate::dataset::Recording;
+
+/// Seed of the train/validation split: fixed, so every variant sees the same split.
+pub const SPLIT_SEED: u64 = 2024;
+
+/// What `pita train` sets.
+#[derive(Debug, Clone)]
+pub struct TrainOptions {
+    pub config: ModelConfig,
+    pub epochs: usize,
+    pub batch_size: usize,
+    pub learning_rate: f64,
+    pub weight_decay: f64,
+    pub seed: u64,
+    pub validation_ratio: f64,
+    pub window_stride: usize,
+    /// Model folder: checkpoints and the final model are written here.
+    pub out: PathBuf,
+    /// Continue from the checkpoint in `out` (weights and epoch count).
+    pub resume: bool,
+}
+
+impl TrainOptions {
+    /// The documented defaults (the same for every variant).
+    pub fn new(config: ModelConfig, out: PathBuf) -> TrainOptions {
+        TrainOptions {
+            config,
+            epochs: 30,
+            batch_size: 256,
+            learning_rate: 1e-3,
+            weight_decay: 1e-4,
+            seed: 0,
+            validation_ratio: 0.2,
+            window_stride: 25,
+            out,
+            resume: false,
+        }
+    }
+}
+
+/// Why training stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    #[error(
+        "no training windows of {t} frames in the data (need recordings with long vehicle tracks)"
+    )]
+    NoData { t: usize },
+    #[error("the split left no validation recording (use more recordings or a larger ratio)")]
+    NoValidation,
+    #[error(
+        "step {step} (epoch {epoch}): {term} became {value}; stopping (lower the learning rate?)"
+    )]
+    Diverged {
+        step: u64,
+        epoch: usize,
+        term: String,
+        value: f64,
+    },
+    #[error(transparent)]
+    Io(#[from] io::ModelIoError),
+}
+
+/// One progress report (per batch and per epoch).
+#[derive(Debug, Clone, Default)]
+pub struct Progress {
+    pub epoch: usize,
+    pub epochs: usize,
+    pub step: u64,
+    pub max_steps: u64,
+    pub total: f64,
+    pub rec: f64,
+    /// PITA: the six unweighted physical terms.
+    pub phy: Option<[f64; 6]>,
+    pub alpha: f64,
+    pub samples_per_s: f64,
+    /// Set at the end of an epoch.
+    pub validation: Option<(f64, f64)>,
+}
+
+/// Normalised input rows (T x then T y, divided by the position scale), f32.
+pub fn input_rows(windows: &[crate::dataset::windows::Window], cfg: &ModelConfig) -> Vec<f32> {
+    let s = cfg.norm.position;
+    let mut out = Vec::with_capacity(windows.len() * 2 * cfg.t);
+    for w in windows {
+        out.extend(w.xy.iter().map(|p| (p[0] / s) as f32));
+        out.extend(w.xy.iter().map(|p| (p[1] / s) as f32));
+    }
+    out
+}
+
+fn batch(rows: &[f32], idx: &[usize], width: usize, device: &Device) -> Tensor<2> {
+    let mut data = Vec::with_capacity(idx.len() * width);
+    for &i in idx {
+        data.extend_from_slice(&rows[i * width..(i + 1) * width]);
+    }
+    Tensor::from_data(TensorData::new(data, [idx.len(), width]), device)
+}
+
+fn value(t: &Tensor<1>) -> f64 {
+    t.clone().into_scalar::<f32>() as f64
+}
+
+/// Unweighted physical terms of an untrained model on `input`: w_i = term_1 / term_i,
+/// so every weighted term starts at the magnitude of the x-residual term.
+fn calibrate(cfg: &ModelConfig, net: &Autoencoder, input: &Tensor<2>) -> PhysWeights {
+    let out = net.decode(net.encode(input.clone()));
+    let l = loss(cfg, &out, input, 1.0);
+    let Some(terms) = l.phy else {
+        return cfg.phys.clone();
+    };
+    let t: Vec<f64> = terms.iter().map(value).collect();
+    let mut w = [1.0; 6];
+    for i in 1..6 {
+        w[i] = if t[i] > 1e-12 { t[0] / t[i] } else { 1.0 };
+    }
+    PhysWeights {
+        w,
+        how: format!(
+            "w_i = term_1 / term_i of the untrained model on the first training batch \
+             (unweighted terms {t:?}), so all six start at the same magnitude"
+        ),
+    }
+}
+
+fn check(l: &Loss, step: u64, epoch: usize) -> Result<(), TrainError> {
+    let mut named = vec![
+        ("total".to_string(), value(&l.total)),
+        ("L_rec".to_string(), value(&l.rec)),
+    ];
+    if let Some(p) = &l.phy {
+        let names = ["ẋ−v·cosθ", "ẏ−v·sinθ", "θ̇−v·κ", "v̇−a", "‖κ‖²", "‖a‖²"];
+        for (n, t) in names.iter().zip(p) {
+            named.push((format!("L_phy term {n}"), value(t)));
+        }
+    }
+    for (term, v) in named {
+        if !v.is_finite() {
+            return Err(TrainError::Diverged {
+                step,
+                epoch,
+                term,
+                value: v,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Trains one model on `recs` (from `data_dir`), writing checkpoints and the final
+/// model into `opts.out`. `progress` is called after every batch and epoch.
+pub fn train(
+    recs: &[Recording],
+    data_dir: &Path,
+    opts: &TrainOptions,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<ModelCard, TrainError> {
+    let mut cfg = opts.config.clone();
+    let wcfg = WindowConfig {
+        length: cfg.t,
+        stride: opts.window_stride,
+        ..Default::default()
+    };
+    let ids: Vec<u32> = recs.iter().map(|r| r.meta.recording_id).collect();
+    let split = split_by_recording(&ids, opts.validation_ratio, SPLIT_SEED);
+    let mut train_w = Vec::new();
+    let mut val_w = Vec::new();
+    for r in recs {
+        let w = recording_windows(r, &wcfg);
+        if split.is_validation(r.meta.recording_id) {
+            val_w.extend(w);
+        } else {
+            train_w.extend(w);
+        }
+    }
+    if train_w.is_empty() {
+        return Err(TrainError::NoData { t: cfg.t });
+    }
+    if val_w.is_empty() {
+        return Err(TrainError::NoValidation);
+    }
+    let width = 2 * cfg.t;
+    let train_rows = input_rows(&train_w, &cfg);
+    let val_rows = input_rows(&val_w, &cfg);
+
+    let device = Device::flex().autodiff();
+    device.seed(opts.seed);
+    let mut start_epoch = 0;
+    let mut net = if opts.resume && io::card_path(&opts.out).is_file() {
+        let (net, card) = io::load(&opts.out, &device)?;
+        cfg = card.config.clone();
+        start_epoch = card.training.as_ref().map_or(0, |t| t.epochs);
+        net
+    } else {
+        Autoencoder::new(&cfg, &device)
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
+    let mut order: Vec<usize> = (0..train_w.len()).collect();
+    let bs = opts.batch_size.max(1);
+    let steps_per_epoch = train_w.len().div_ceil(bs) as u64;
+    let max_steps = steps_per_epoch * opts.epochs as u64;
+    if cfg.variant.is_pita() && !opts.resume {
+        order.shuffle(&mut rng);
+        let first = batch(&train_rows, &order[..bs.min(order.len())], width, &device);
+        cfg.phys = calibrate(&cfg, &net, &first);
+    }
+    let mut optim = AdamWConfig::new()
+        .with_beta_1(0.9)
+        .with_beta_2(0.999)
+        .with_epsilon(1e-8)
+        .with_weight_decay(opts.weight_decay as f32)
+        .init();
+    let mut step = start_epoch as u64 * steps_per_epoch;
+    let mut last = FinalLosses::default();
+    for epoch in start_epoch..opts.epochs {
+        order.shuffle(&mut rng);
+        let t0 = Instant::now();
+        let (mut sum_total, mut sum_rec, mut n_seen) = (0.0, 0.0, 0usize);
+        let mut sum_phy = [0.0; 6];
+        for chunk in order.chunks(bs) {
+            let alpha = cfg.preset.map_or(1.0, |p| p.alpha(step, max_steps));
+            let input = batch(&train_rows, chunk, width, &device);
+            let out = net.decode(net.encode(input.clone()));
+            let l = loss(&cfg, &out, &input, alpha);
+            check(&l, step, epoch + 1)?;
+            let k = chunk.len() as f64;
+            sum_total += value(&l.total) * k;
+            sum_rec += value(&l.rec) * k;
+            if let Some(p) = &l.phy {
+                for (s, t) in sum_phy.iter_mut().zip(p) {
+                    *s += value(t) * k;
+                }
+            }
+            n_seen += chunk.len();
+            let grads = GradientsParams::from_grads(l.total.backward(), &net);
+            net = optim.step(opts.learning_rate, net, grads);
+            step += 1;
+            let n = n_seen as f64;
+            progress(&Progress {
+                epoch: epoch + 1,
+                epochs: opts.epochs,
+                step,
+                max_steps,
+                total: sum_total / n,
+                rec: sum_rec / n,
+                phy: cfg.variant.is_pita().then(|| sum_phy.map(|s| s / n)),
+                alpha,
+                samples_per_s: n / t0.elapsed().as_secs_f64().max(1e-9),
+                validation: None,
+            });
+        }
+        let n = n_seen as f64;
+        let alpha = cfg.preset.map_or(1.0, |p| p.alpha(step, max_steps));
+        let (vt, vr) = evaluate(&cfg, &net.valid(), &val_rows, bs, alpha);
+        last = FinalLosses {
+            train_total: sum_total / n,
+            train_rec: sum_rec / n,
+            validation_total: vt,
+            validation_rec: vr,
+        };
+        if !vt.is_finite() {
+            return Err(TrainError::Diverged {
+                step,
+                epoch: epoch + 1,
+                term: "validation loss".into(),
+                value: vt,
+            });
+        }
+        progress(&Progress {
+            epoch: epoch + 1,
+            epochs: opts.epochs,
+            step,
+            max_steps,
+            total: last.train_total,
+            rec: last.train_rec,
+            phy: cfg.variant.is_pita().then(|| sum_phy.map(|s| s / n)),
+            alpha,
+            samples_per_s: n / t0.elapsed().as_secs_f64().max(1e-9),
+            validation: Some((vt, vr)),
+        });
+        let mut card = ModelCard::new(cfg.clone());
+        card.training = Some(TrainSettings {
+            batch_size: bs,
+            epochs: epoch + 1,
+            learning_rate: opts.learning_rate,
+            weight_decay: opts.weight_decay,
+            adam_epsilon: 1e-8,
+            seed: opts.seed,
+            steps: step,
+        });
+        card.data = Some(DataInfo {
+            dir: data_dir.display().to_string(),
+            train_recordings: split.train.clone(),
+            validation_recordings: split.validation.clone(),
+            train_windows: train_w.len(),
+            validation_windows: val_w.len(),
+            window_stride: opts.window_stride,
+        });
+        card.losses = Some(last);
+        io::save(&opts.out, &net.valid(), &card)?;
+    }
+    let mut card = io::read_card(&opts.out)?;
+    card.losses = Some(last);
+    Ok(card)
+}
+
+/// Mean total and reconstruction loss over `rows` (no gradients).
+pub fn evaluate(
+    cfg: &ModelConfig,
+    net: &Autoencoder,
+    rows: &[f32],
+    bs: usize,
+    alpha: f64,
+) -> (f64, f64) {
+    let device = Device::flex();
+    let width = 2 * cfg.t;
+    let n = rows.len() / width;
+    let idx: Vec<usize> = (0..n).collect();
+    let (mut st, mut sr) = (0.0, 0.0);
+    for chunk in idx.chunks(bs.max(1)) {
+        let input = batch(rows, chunk, width, &device);
+        let out = net.decode(net.encode(input.clone()));
+        let l = loss(cfg, &out, &input, alpha);
+        st += value(&l.total) * chunk.len() as f64;
+        sr += value(&l.rec) * chunk.len() as f64;
+    }
+    (st / n.max(1) as f64, sr / n.max(1) as f64)
+}

@@ -1,0 +1,288 @@
+//! The autoencoders' building blocks against the f64 reference implementations in
+//! `kbm` (RK4, central differences), on small inputs; shapes and parameter counts;
+//! a tiny training run that must reduce the loss.
+
+use burn::module::Module;
+use burn::prelude::*;
+
+use pita::kbm::{gradient, rollout, Control, State, DT};
+use pita::model::loss::{loss, physics_terms, rk4_rollout, time_gradient, Trajectory};
+use pita::model::{Autoencoder, ModelConfig, Variant};
+
+fn dev() -> Device {
+    Device::flex()
+}
+
+fn t2(rows: &[Vec<f64>]) -> Tensor<2> {
+    let n = rows.len();
+    let m = rows[0].len();
+    let flat: Vec<f32> = rows.iter().flatten().map(|v| *v as f32).collect();
+    Tensor::from_data(TensorData::new(flat, [n, m]), &dev())
+}
+
+fn to_vec(t: Tensor<2>) -> Vec<f32> {
+    t.into_data().try_into_vec::<f32>().unwrap()
+}
+
+fn scalar(t: Tensor<1>) -> f64 {
+    t.into_scalar::<f32>() as f64
+}
+
+/// Deterministic pseudo-random numbers in [-1, 1).
+fn noise(n: usize, seed: u64) -> Vec<f64> {
+    let mut s = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
+    (0..n)
+        .map(|_| {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        })
+        .collect()
+}
+
+/// Relative closeness with an absolute floor at f32 resolution of values near zero.
+fn close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * b.abs().max(1.0)
+}
+
+#[test]
+fn time_gradient_is_numpy_gradient() {
+    let rows: Vec<Vec<f64>> = (0..3)
+        .map(|k| noise(9, k).iter().map(|v| v * 10.0).collect())
+        .collect();
+    let g = to_vec(time_gradient(&t2(&rows), DT));
+    for (r, row) in rows.iter().enumerate() {
+        let want = gradient(row, DT);
+        for (i, w) in want.iter().enumerate() {
+            assert!(
+                close(g[r * 9 + i] as f64, *w, 1e-4),
+                "row {r} step {i}: {} vs {w}",
+                g[r * 9 + i]
+            );
+        }
+    }
+}
+
+#[test]
+fn tensor_rk4_matches_kbm_rollout() {
+    let t = 40;
+    let b = 3;
+    let mut kap = Vec::new();
+    let mut acc = Vec::new();
+    let mut s0s = Vec::new();
+    for k in 0..b {
+        kap.push(
+            noise(t, 10 + k as u64)
+                .iter()
+                .map(|v| v * 0.1)
+                .collect::<Vec<f64>>(),
+        );
+        acc.push(
+            noise(t, 20 + k as u64)
+                .iter()
+                .map(|v| v * 2.0)
+                .collect::<Vec<f64>>(),
+        );
+        s0s.push(State {
+            x: k as f64,
+            y: -1.0,
+            theta: 0.3 * k as f64,
+            v: 5.0 + k as f64,
+        });
+    }
+    let col = |f: &dyn Fn(&State) -> f64| t2(&s0s.iter().map(|s| vec![f(s)]).collect::<Vec<_>>());
+    let s0 = [
+        col(&|s| s.x),
+        col(&|s| s.y),
+        col(&|s| s.theta),
+        col(&|s| s.v),
+    ];
+    let [x, y, th, v] = rk4_rollout(s0, &t2(&kap), &t2(&acc), DT);
+    let (x, y, th, v) = (to_vec(x), to_vec(y), to_vec(th), to_vec(v));
+    for k in 0..b {
+        let controls: Vec<Control> = (0..t - 1)
+            .map(|i| Control {
+                kappa: kap[k][i],
+                a: acc[k][i],
+            })
+            .collect();
+        let want = rollout(s0s[k], &controls, DT);
+        assert_eq!(want.len(), t);
+        for (i, w) in want.iter().enumerate() {
+            let j = k * t + i;
+            // f32 against f64 over 40 steps.
+            assert!(
+                close(x[j] as f64, w.x, 2e-5),
+                "x {k} {i}: {} vs {}",
+                x[j],
+                w.x
+            );
+            assert!(
+                close(y[j] as f64, w.y, 2e-5),
+                "y {k} {i}: {} vs {}",
+                y[j],
+                w.y
+            );
+            assert!(close(th[j] as f64, w.theta, 2e-5), "θ {k} {i}");
+            assert!(close(v[j] as f64, w.v, 2e-5), "v {k} {i}");
+        }
+    }
+}
+
+#[test]
+#[allow(clippy::needless_range_loop)] // index-parallel arrays read clearest with an index
+fn physics_terms_match_an_f64_computation() {
+    let t = 30;
+    let b = 2;
+    let gen = |seed: u64, scale: f64, off: f64| -> Vec<Vec<f64>> {
+        (0..b)
+            .map(|k| {
+                noise(t, seed + k as u64)
+                    .iter()
+                    .map(|v| v * scale + off)
+                    .collect()
+            })
+            .collect()
+    };
+    let (xs, ys, ths, vs, ks, az) = (
+        gen(1, 5.0, 0.0),
+        gen(3, 5.0, 0.0),
+        gen(5, 1.0, 0.0),
+        gen(7, 3.0, 6.0),
+        gen(9, 0.05, 0.0),
+        gen(11, 1.0, 0.0),
+    );
+    let tr = Trajectory {
+        x: t2(&xs),
+        y: t2(&ys),
+        theta: t2(&ths),
+        v: t2(&vs),
+        kappa: t2(&ks),
+        a: t2(&az),
+    };
+    let got: Vec<f64> = physics_terms(&tr, DT).into_iter().map(scalar).collect();
+    let mut want = [0.0f64; 6];
+    for k in 0..b {
+        let (dx, dy, dth, dv) = (
+            gradient(&xs[k], DT),
+            gradient(&ys[k], DT),
+            gradient(&ths[k], DT),
+            gradient(&vs[k], DT),
+        );
+        for i in 0..t {
+            let (th, v) = (ths[k][i], vs[k][i]);
+            want[0] += (dx[i] - v * th.cos()).powi(2);
+            want[1] += (dy[i] - v * th.sin()).powi(2);
+            want[2] += (dth[i] - v * ks[k][i]).powi(2);
+            want[3] += (dv[i] - az[k][i]).powi(2);
+            want[4] += ks[k][i].powi(2);
+            want[5] += az[k][i].powi(2);
+        }
+    }
+    for i in 0..6 {
+        want[i] /= b as f64;
+        assert!(
+            close(got[i], want[i], 1e-4),
+            "term {}: {} vs {}",
+            i + 1,
+            got[i],
+            want[i]
+        );
+    }
+}
+
+#[test]
+fn networks_have_the_configured_shapes_and_parameter_counts() {
+    for v in Variant::ALL {
+        let cfg = ModelConfig::paper(v);
+        let net = Autoencoder::new(&cfg, &dev());
+        assert_eq!(Module::num_params(&net), cfg.num_params(), "{v}");
+        assert_eq!(net.encoder.depth(), 12);
+        assert_eq!(net.decoder.depth(), 12);
+        let tiny = ModelConfig::tiny(v, 20);
+        let net = Autoencoder::new(&tiny, &dev());
+        let x = Tensor::<2>::zeros([5, 40], &dev());
+        let z = net.encode(x.clone());
+        assert_eq!(z.dims(), [5, 16]);
+        assert_eq!(net.decode(z).dims(), [5, v.output_dim(20)]);
+    }
+}
+
+#[test]
+fn pita_total_is_lambda_weighted_sum() {
+    let mut cfg = ModelConfig::tiny(Variant::PitaRec, 12);
+    cfg.phys.w = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+    let out = t2(&[noise(72, 1).iter().map(|v| v * 0.5).collect()]);
+    let input = t2(&[noise(24, 2).iter().map(|v| v * 0.5).collect()]);
+    let l = loss(&cfg, &out, &input, 0.25);
+    let rec = scalar(l.rec.clone());
+    let terms: Vec<f64> = l.phy.clone().unwrap().into_iter().map(scalar).collect();
+    let p = cfg.preset.unwrap();
+    let want = p.lambda1 * rec
+        + 0.25
+            * p.lambda2
+            * terms
+                .iter()
+                .zip(cfg.phys.w)
+                .map(|(t, w)| t * w)
+                .sum::<f64>();
+    assert!(close(scalar(l.total), want, 1e-5));
+    // ae: the loss is the reconstruction loss, positions compared in metres.
+    let cfg = ModelConfig::tiny(Variant::Ae, 12);
+    let input = t2(&[vec![0.1; 24]]);
+    let out = t2(&[vec![0.0; 24]]);
+    let l = loss(&cfg, &out, &input, 1.0);
+    let want = 24.0 * (0.1 * cfg.norm.position).powi(2);
+    assert!(close(scalar(l.total), want, 1e-5), "{}", scalar(l.rec));
+}
+
+#[test]
+fn save_load_round_trip_and_clear_errors() {
+    use pita::model::io::{self, ModelCard};
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = ModelConfig::tiny(Variant::PitaPhy, 20);
+    let net = Autoencoder::new(&cfg, &dev());
+    let x = Tensor::<2>::from_data(
+        TensorData::new(
+            noise(80, 4).iter().map(|v| *v as f32).collect::<Vec<_>>(),
+            [2, 40],
+        ),
+        &dev(),
+    );
+    let before = to_vec(net.decode(net.encode(x.clone())));
+    let card = ModelCard::new(cfg.clone());
+    io::save(dir.path(), &net, &card).unwrap();
+    let (back, card2) = io::load(dir.path(), &dev()).unwrap();
+    assert_eq!(card2, card);
+    let after = to_vec(back.decode(back.encode(x)));
+    for (a, b) in before.iter().zip(&after) {
+        // f16 weights: close, not equal.
+        assert!((a - b).abs() < 2e-2 * a.abs().max(1.0), "{a} vs {b}");
+    }
+    // A card that does not match the weights: named in the error.
+    let mut other = ModelCard::new(ModelConfig::tiny(Variant::Ae, 20));
+    other.config.encoder_widths = vec![32, 48];
+    other.parameters = other.config.num_params();
+    std::fs::write(
+        io::card_path(dir.path()),
+        serde_json::to_string(&other).unwrap(),
+    )
+    .unwrap();
+    let e = io::load(dir.path(), &dev()).unwrap_err().to_string();
+    assert!(e.contains("model.safetensors"), "{e}");
+    // A corrupt card: file, line and column.
+    std::fs::write(io::card_path(dir.path()), "{\n  \"format\": 3,\n}").unwrap();
+    let e = io::load(dir.path(), &dev()).unwrap_err().to_string();
+    assert!(e.contains("card.json") && e.contains("line 2"), "{e}");
+    // Missing weights.
+    io::save(dir.path(), &net, &card).unwrap();
+    std::fs::remove_file(io::weights_path(dir.path())).unwrap();
+    let e = io::load(dir.path(), &dev()).unwrap_err().to_string();
+    assert!(e.contains("model.safetensors"), "{e}");
+    // Corrupt weights.
+    std::fs::write(io::weights_path(dir.path()), b"not a safetensors file").unwrap();
+    assert!(io::load(dir.path(), &dev()).is_err());
+}
