@@ -286,3 +286,48 @@ fn save_load_round_trip_and_clear_errors() {
     std::fs::write(io::weights_path(dir.path()), b"not a safetensors file").unwrap();
     assert!(io::load(dir.path(), &dev()).is_err());
 }
+
+#[test]
+fn encode_decode_give_positions_states_and_controls_for_every_variant() {
+    use pita::dataset::windows::{StartPose, Window};
+    use pita::dataset::Class;
+    use pita::model::infer::Model;
+    use pita::model::io::ModelCard;
+    let t = 20;
+    let w = Window {
+        recording_id: 0,
+        location_id: 0,
+        track_id: 1,
+        class: Class::Car,
+        start_frame: 0,
+        pose: StartPose {
+            x: 0.0,
+            y: 0.0,
+            theta: 0.0,
+        },
+        xy: (0..t).map(|k| [k as f64 * 0.3, 0.0]).collect(),
+    };
+    for v in Variant::ALL {
+        let cfg = ModelConfig::tiny(v, t);
+        let m = Model::from_net(&Autoencoder::new(&cfg, &dev()), ModelCard::new(cfg.clone()));
+        let z = m.encode(&w).unwrap();
+        assert_eq!(z.len(), cfg.latent);
+        let r = m.decode(&z).unwrap();
+        assert_eq!(
+            (r.xy.len(), r.states.len(), r.controls.len()),
+            (t, t, t),
+            "{v}"
+        );
+        for (p, s) in r.xy.iter().zip(&r.states) {
+            assert!(p[0].is_finite() && (p[0] - s.x).abs() < 1e-9 && (p[1] - s.y).abs() < 1e-9);
+        }
+        let batch = m.decode_batch(&[z.clone(), z.clone()]).unwrap();
+        assert_eq!(batch[0], batch[1]);
+        assert!(m.decode(&z[1..]).is_err(), "wrong latent size is an error");
+        let short = Window {
+            xy: w.xy[..5].to_vec(),
+            ..w.clone()
+        };
+        assert!(m.encode(&short).is_err(), "wrong window length is an error");
+    }
+}

@@ -3,6 +3,7 @@
 //! at run time through the `Device` (autodiff for training, plain for inference).
 
 pub mod config;
+pub mod infer;
 pub mod io;
 pub mod loss;
 pub mod net;
