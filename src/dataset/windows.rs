@@ -74,40 +74,42 @@ impl Window {
     }
 }
 
+/// Frame indices (into `track.frames`) where the track's windows start: every `stride`
+/// frames, full length, moving at least `min_displacement`; none for VRUs.
+fn window_starts<'a>(track: &'a Track, cfg: &'a WindowConfig) -> impl Iterator<Item = usize> + 'a {
+    let f = &track.frames;
+    let n = f.len();
+    let ok = cfg.length > 0 && n >= cfg.length && track.meta.class.is_vehicle();
+    let last = if ok { n - cfg.length + 1 } else { 0 };
+    (0..last).step_by(cfg.stride.max(1)).filter(move |&i0| {
+        let i1 = i0 + cfg.length - 1;
+        (f.x[i1] - f.x[i0]).hypot(f.y[i1] - f.y[i0]) >= cfg.min_displacement
+    })
+}
+
 /// Windows of one track (`location_id` is taken from the recording).
 pub fn track_windows(track: &Track, location_id: u32, cfg: &WindowConfig) -> Vec<Window> {
     let f = &track.frames;
-    let n = f.len();
-    let mut out = Vec::new();
-    if cfg.length == 0 || n < cfg.length || !track.meta.class.is_vehicle() {
-        return out;
-    }
-    let stride = cfg.stride.max(1);
-    let mut i0 = 0;
-    while i0 + cfg.length <= n {
-        let i1 = i0 + cfg.length - 1;
-        let disp = (f.x[i1] - f.x[i0]).hypot(f.y[i1] - f.y[i0]);
-        if disp >= cfg.min_displacement {
+    window_starts(track, cfg)
+        .map(|i0| {
             let pose = StartPose {
                 x: f.x[i0],
                 y: f.y[i0],
                 theta: f.heading[i0].to_radians(),
             };
-            out.push(Window {
+            Window {
                 recording_id: track.meta.recording_id,
                 location_id,
                 track_id: track.meta.track_id,
                 class: track.meta.class,
                 start_frame: f.frame[i0],
                 pose,
-                xy: (i0..=i1)
+                xy: (i0..i0 + cfg.length)
                     .map(|i| pose.normalize([f.x[i], f.y[i]]))
                     .collect(),
-            });
-        }
-        i0 += stride;
-    }
-    out
+            }
+        })
+        .collect()
 }
 
 /// Windows of every vehicle track of a recording.
@@ -123,21 +125,7 @@ pub fn recording_windows(rec: &Recording, cfg: &WindowConfig) -> Vec<Window> {
 pub fn count_windows(rec: &Recording, cfg: &WindowConfig) -> usize {
     rec.tracks
         .iter()
-        .filter(|t| t.meta.class.is_vehicle())
-        .map(|t| {
-            let f = &t.frames;
-            let n = f.len();
-            if cfg.length == 0 || n < cfg.length {
-                return 0;
-            }
-            (0..=n - cfg.length)
-                .step_by(cfg.stride.max(1))
-                .filter(|&i0| {
-                    let i1 = i0 + cfg.length - 1;
-                    (f.x[i1] - f.x[i0]).hypot(f.y[i1] - f.y[i0]) >= cfg.min_displacement
-                })
-                .count()
-        })
+        .map(|t| window_starts(t, cfg).count())
         .sum()
 }
 

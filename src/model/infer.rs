@@ -9,6 +9,7 @@ use burn::prelude::*;
 
 use super::io::{self, ModelCard, ModelIoError};
 use super::loss::decode_outputs;
+use super::train::input_rows;
 use super::{Autoencoder, ModelConfig, Variant};
 use crate::dataset::windows::Window;
 use crate::kbm::{invert_positions, Control, State};
@@ -55,18 +56,13 @@ impl Model {
     pub fn encode_batch(&self, windows: &[&Window]) -> Result<Vec<Vec<f32>>, String> {
         let cfg = self.config();
         let t = cfg.t;
-        let s = cfg.norm.position;
-        let mut data = Vec::with_capacity(windows.len() * 2 * t);
-        for w in windows {
-            if w.xy.len() != t {
-                return Err(format!(
-                    "window of {} frames, the model takes {t}",
-                    w.xy.len()
-                ));
-            }
-            data.extend(w.xy.iter().map(|p| (p[0] / s) as f32));
-            data.extend(w.xy.iter().map(|p| (p[1] / s) as f32));
+        if let Some(w) = windows.iter().find(|w| w.xy.len() != t) {
+            return Err(format!(
+                "window of {} frames, the model takes {t}",
+                w.xy.len()
+            ));
         }
+        let data = input_rows(windows.iter().copied(), cfg);
         let x = Tensor::<2>::from_data(TensorData::new(data, [windows.len(), 2 * t]), &self.device);
         let z = self.net.encode(x);
         let flat = z

@@ -95,9 +95,12 @@ pub struct Progress {
 }
 
 /// Normalised input rows (T x then T y, divided by the position scale), f32.
-pub fn input_rows(windows: &[crate::dataset::windows::Window], cfg: &ModelConfig) -> Vec<f32> {
+pub fn input_rows<'a>(
+    windows: impl IntoIterator<Item = &'a crate::dataset::windows::Window>,
+    cfg: &ModelConfig,
+) -> Vec<f32> {
     let s = cfg.norm.position;
-    let mut out = Vec::with_capacity(windows.len() * 2 * cfg.t);
+    let mut out = Vec::new();
     for w in windows {
         out.extend(w.xy.iter().map(|p| (p[0] / s) as f32));
         out.extend(w.xy.iter().map(|p| (p[1] / s) as f32));

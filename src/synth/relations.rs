@@ -47,6 +47,8 @@ pub struct PairRel {
 pub struct Relations {
     n: usize,
     rel: Vec<PairRel>,
+    /// Per route, where its first give-way zone starts (∞ when it never gives way).
+    first_yield: Vec<f64>,
 }
 
 /// Paths closer than this (m) and aligned run on the same lane.
@@ -145,7 +147,25 @@ impl Relations {
                 rel[b * n + a] = ba;
             }
         }
-        Relations { n, rel }
+        let first_yield = (0..n)
+            .map(|a| {
+                (0..n)
+                    .flat_map(|b| rel[a * n + b].zones.iter())
+                    .filter(|z| !matches!(z.kind, ZoneKind::Merge { a_yields: false }))
+                    .map(|z| z.a0)
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .collect();
+        Relations {
+            n,
+            rel,
+            first_yield,
+        }
+    }
+
+    /// Arc length on route `a` where it may first have to give way (∞ if never).
+    pub fn first_yield(&self, a: usize) -> f64 {
+        self.first_yield[a]
     }
 
     /// Relations of route `a` with route `b`.

@@ -307,11 +307,7 @@ fn try_spawn(
     let (p, h, _) = r.path.sample(0.0);
     let mut v0 = a.driver.v_des.min(r.speed_at(0.0, a.driver.a_lat));
     // Arrive at a speed from which the first place to give way can be reached comfortably.
-    let first_yield = (0..routes.len())
-        .flat_map(|o| rel.get(a.route, o).zones.iter())
-        .filter(|z| !matches!(z.kind, ZoneKind::Merge { a_yields: false }))
-        .map(|z| z.a0)
-        .fold(f64::INFINITY, f64::min);
+    let first_yield = rel.first_yield(a.route);
     if first_yield.is_finite() {
         let d = (first_yield - a.length / 2.0 - 1.0).max(0.0);
         v0 = v0.min((2.0 * SPAWN_BRAKE * d).sqrt());
@@ -478,15 +474,15 @@ fn decide(
                 (z.b0 - o_front) / o.st.v.max(0.5)
             };
             let t_o_clear = (z.b1 - o_rear) / o.st.v.max(0.5);
+            // Gap acceptance: the other is in, or will not have cleared when I arrive and
+            // comes sooner than my critical gap.
+            let gap_refused = o_in || (t_o_clear + 0.5 > t_me && t_o < (t_me + 1.5).max(t_gap));
             let yield_now = match z.kind {
                 ZoneKind::Merge { a_yields: true } => {
-                    o_in || (t_o_clear + 0.5 > t_me && t_o < (t_me + 1.5).max(t_gap))
-                        || blocked_after(me, i, z.a1, rel, vs)
+                    gap_refused || blocked_after(me, i, z.a1, rel, vs)
                 }
                 ZoneKind::Merge { a_yields: false } => false,
-                ZoneKind::Priority { a_yields: true } => {
-                    o_in || (t_o_clear + 0.5 > t_me && t_o < (t_me + 1.5).max(t_gap))
-                }
+                ZoneKind::Priority { a_yields: true } => gap_refused,
                 ZoneKind::Priority { a_yields: false } => o_in,
                 ZoneKind::Cross => {
                     o_in || (t_o_clear + 0.3 > t_me
