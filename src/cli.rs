@@ -90,9 +90,12 @@ enum Command {
         out: PathBuf,
         #[arg(long, default_value_t = 256)]
         batch: usize,
-        /// AdamW learning rate.
+        /// AdamW learning rate (peak; cosine decay to --final-lr-ratio of it).
         #[arg(long, default_value_t = 1e-3)]
         lr: f64,
+        /// Learning rate at the last step as a share of --lr (1 = constant).
+        #[arg(long, default_value_t = 0.01)]
+        final_lr_ratio: f64,
         #[arg(long, default_value_t = 0)]
         seed: u64,
         /// Share of recordings held out for validation.
@@ -101,12 +104,37 @@ enum Command {
         /// Frames between window starts.
         #[arg(long, default_value_t = 25)]
         stride: usize,
+        /// PITA's w1..w6 as six comma-separated numbers (ẋ, ẏ, θ̇, v̇ residuals, ‖κ‖², ‖a‖²)
+        /// instead of the calibration on the first batch.
+        #[arg(long, value_delimiter = ',')]
+        phys_weights: Option<Vec<f64>>,
+        /// Stop after this epoch of the planned --epochs (continue later with --resume).
+        #[arg(long)]
+        stop_after: Option<usize>,
         /// Continue from the checkpoint in --out.
         #[arg(long)]
         resume: bool,
         /// A small network of the same shape (quick checks, not the paper's size).
         #[arg(long)]
         tiny: bool,
+    },
+    /// Measure training samples/s of each variant at the paper's size and the one-sample
+    /// decode latency (compare with `python3 benches/train_torch.py`).
+    Bench {
+        /// Variants to measure, comma-separated.
+        #[arg(long, default_value = "ae,action,pita-rec")]
+        variants: String,
+        #[arg(long, default_value_t = 256)]
+        batch: usize,
+        /// Timed training steps per variant (after 2 untimed ones).
+        #[arg(long, default_value_t = 10)]
+        steps: usize,
+        /// Timed decodes per variant (the median is reported).
+        #[arg(long, default_value_t = 200)]
+        decodes: usize,
+        /// Write the results as JSON to this file as well.
+        #[arg(long)]
+        json: Option<PathBuf>,
     },
     /// Render a recording frame over its map to a PNG (vehicles as boxes, with trails).
     Snapshot {
@@ -248,9 +276,12 @@ fn run(cli: Cli) -> Result<()> {
             out,
             batch,
             lr,
+            final_lr_ratio,
             seed,
             validation,
             stride,
+            phys_weights,
+            stop_after,
             resume,
             tiny,
         }) => {
@@ -268,10 +299,17 @@ fn run(cli: Cli) -> Result<()> {
             opts.epochs = epochs;
             opts.batch_size = batch;
             opts.learning_rate = lr;
+            opts.final_lr_ratio = final_lr_ratio;
             opts.seed = seed;
             opts.validation_ratio = validation;
             opts.window_stride = stride;
             opts.resume = resume;
+            opts.stop_after = stop_after;
+            opts.phys_weights = match phys_weights.as_deref() {
+                None => None,
+                Some(&[a, b, c, d, e, f]) => Some([a, b, c, d, e, f]),
+                Some(w) => bail!("--phys-weights takes six numbers, got {}", w.len()),
+            };
             let pb = ProgressBar::new(1);
             pb.set_style(
                 ProgressStyle::with_template(
@@ -315,6 +353,13 @@ fn run(cli: Cli) -> Result<()> {
             );
             Ok(())
         }
+        Some(Command::Bench {
+            variants,
+            batch,
+            steps,
+            decodes,
+            json,
+        }) => bench(&variants, batch, steps, decodes, json.as_deref()),
         Some(Command::Snapshot {
             dir,
             recording,
@@ -552,4 +597,38 @@ fn print_quality(r: &QualityReport) {
         "  overlapping box pairs {}, off-road frames {} of {} checked",
         r.overlapping_pairs, r.off_road_frames, r.checked_frames
     );
+}
+
+fn bench(
+    variants: &str,
+    batch: usize,
+    steps: usize,
+    decodes: usize,
+    json: Option<&Path>,
+) -> Result<()> {
+    use pita::model::bench;
+    let mut rows = Vec::new();
+    println!("variant    batch  train samples/s  decode 1 sample (median ms)");
+    for name in variants.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let v = Variant::parse(name).with_context(|| {
+            format!("unknown variant '{name}' (use ae, action, pita-rec, pita-phy)")
+        })?;
+        let t = bench::train_throughput(v, batch, 2, steps);
+        let ms = bench::decode_latency_ms(v, decodes);
+        println!(
+            "{:<10} {:>5}  {:>15.0}  {:>10.3}",
+            t.variant, t.batch, t.samples_per_s, ms
+        );
+        rows.push(serde_json::json!({
+            "variant": t.variant, "batch": t.batch, "steps": t.steps,
+            "seconds": t.seconds, "samples_per_s": t.samples_per_s, "decode_ms": ms,
+        }));
+    }
+    if let Some(p) = json {
+        let text = serde_json::to_string_pretty(&rows)? + "\n";
+        let tmp = p.with_extension("json.tmp");
+        std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
+        std::fs::rename(&tmp, p).with_context(|| format!("writing {}", p.display()))?;
+    }
+    Ok(())
 }

@@ -98,3 +98,23 @@ fn split_keeps_whole_recordings_together() {
         assert_ne!(s.is_validation(*id), s.train.contains(id));
     }
 }
+
+#[test]
+fn split_by_location_puts_every_location_in_both_sets() {
+    let recs: Vec<(u32, u32)> = (0..3)
+        .flat_map(|loc| (1..=4).map(move |s| (loc * 10 + s, loc)))
+        .collect();
+    let s = pita::dataset::windows::split_by_location(&recs, 0.2, 2024);
+    assert_eq!(s.validation.len(), 3, "{s:?}");
+    assert_eq!(s.train.len(), 9);
+    for loc in 0..3 {
+        let n_val = s.validation.iter().filter(|id| *id / 10 == loc).count();
+        assert_eq!(n_val, 1, "location {loc}: {s:?}");
+    }
+    // One recording in a location: it trains.
+    let s = pita::dataset::windows::split_by_location(&[(1, 0), (2, 1), (3, 1)], 0.5, 1);
+    assert!(s.train.contains(&1) && s.validation.len() == 1);
+    // No location with two recordings: split across them all.
+    let s = pita::dataset::windows::split_by_location(&[(1, 0), (2, 1), (3, 2)], 0.34, 1);
+    assert_eq!((s.train.len(), s.validation.len()), (2, 1));
+}

@@ -1755,9 +1755,11 @@ fn write_atomic(
         let file = File::create(&tmp).map_err(|e| io_error(&tmp, e))?;
         let mut w = BufWriter::with_capacity(4 << 20, file);
         write(&mut w).map_err(|e| io_error(&tmp, e))?;
-        let file = w.into_inner().map_err(|e| io_error(&tmp, e.into_error()))?;
-        file.sync_all().map_err(|e| io_error(&tmp, e))?;
-        drop(file);
+        {
+            // Closed before the rename.
+            let file = w.into_inner().map_err(|e| io_error(&tmp, e.into_error()))?;
+            file.sync_all().map_err(|e| io_error(&tmp, e))?;
+        }
         fs::rename(&tmp, path).map_err(|e| io_error(path, e))
     })();
     if result.is_err() {

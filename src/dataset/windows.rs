@@ -174,6 +174,41 @@ pub fn split_by_recording(recording_ids: &[u32], validation_ratio: f64, seed: u6
     Split { train, validation }
 }
 
+/// [`split_by_recording`] within each location, merged: every location with at least two
+/// recordings is represented in both sets; a location's only recording trains,
+/// unless no location has two, when the split is made across all recordings. `recordings` holds (recordingId, locationId).
+pub fn split_by_location(recordings: &[(u32, u32)], validation_ratio: f64, seed: u64) -> Split {
+    let mut locations: Vec<u32> = recordings.iter().map(|r| r.1).collect();
+    locations.sort_unstable();
+    locations.dedup();
+    let mut split = Split {
+        train: Vec::new(),
+        validation: Vec::new(),
+    };
+    for loc in locations {
+        let ids: Vec<u32> = recordings
+            .iter()
+            .filter(|r| r.1 == loc)
+            .map(|r| r.0)
+            .collect();
+        if ids.len() < 2 {
+            split.train.extend(ids);
+            continue;
+        }
+        let s = split_by_recording(&ids, validation_ratio, seed);
+        split.train.extend(s.train);
+        split.validation.extend(s.validation);
+    }
+    if split.validation.is_empty() {
+        // No location has two recordings: split across locations instead.
+        let ids: Vec<u32> = recordings.iter().map(|r| r.0).collect();
+        return split_by_recording(&ids, validation_ratio, seed);
+    }
+    split.train.sort_unstable();
+    split.validation.sort_unstable();
+    split
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -14,6 +14,19 @@ use super::{Autoencoder, ModelConfig, Variant};
 use crate::dataset::windows::Window;
 use crate::kbm::{invert_positions, Control, State};
 
+/// Why an encode or decode call was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum InferError {
+    #[error("window of {found} frames, the model takes {expected}")]
+    WindowLength { found: usize, expected: usize },
+    #[error("latent code of {found} values, the model has {expected}")]
+    LatentLength { found: usize, expected: usize },
+    #[error("window with a non-finite position at frame {frame}")]
+    NonFinite { frame: usize },
+    #[error("tensor read-back failed: {0}")]
+    Tensor(String),
+}
+
 /// A decoded trajectory in the window frame (origin at the start, heading +x), SI units.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Reconstruction {
@@ -53,14 +66,22 @@ impl Model {
     }
 
     /// Latent codes of windows of the model's length T, [n][latent].
-    pub fn encode_batch(&self, windows: &[&Window]) -> Result<Vec<Vec<f32>>, String> {
+    pub fn encode_batch(&self, windows: &[&Window]) -> Result<Vec<Vec<f32>>, InferError> {
         let cfg = self.config();
         let t = cfg.t;
-        if let Some(w) = windows.iter().find(|w| w.xy.len() != t) {
-            return Err(format!(
-                "window of {} frames, the model takes {t}",
-                w.xy.len()
-            ));
+        for w in windows {
+            if w.xy.len() != t {
+                return Err(InferError::WindowLength {
+                    found: w.xy.len(),
+                    expected: t,
+                });
+            }
+            if let Some(frame) =
+                w.xy.iter()
+                    .position(|p| !(p[0].is_finite() && p[1].is_finite()))
+            {
+                return Err(InferError::NonFinite { frame });
+            }
         }
         let data = input_rows(windows.iter().copied(), cfg);
         let x = Tensor::<2>::from_data(TensorData::new(data, [windows.len(), 2 * t]), &self.device);
@@ -68,21 +89,24 @@ impl Model {
         let flat = z
             .into_data()
             .try_into_vec::<f32>()
-            .map_err(|e| format!("{e:?}"))?;
+            .map_err(|e| InferError::Tensor(format!("{e:?}")))?;
         Ok(flat.chunks(cfg.latent).map(<[f32]>::to_vec).collect())
     }
 
     /// Latent code of one window.
-    pub fn encode(&self, w: &Window) -> Result<Vec<f32>, String> {
+    pub fn encode(&self, w: &Window) -> Result<Vec<f32>, InferError> {
         Ok(self.encode_batch(&[w])?.remove(0))
     }
 
     /// Reconstructions of latent codes, one per code.
-    pub fn decode_batch(&self, latents: &[Vec<f32>]) -> Result<Vec<Reconstruction>, String> {
+    pub fn decode_batch(&self, latents: &[Vec<f32>]) -> Result<Vec<Reconstruction>, InferError> {
         let cfg = self.config();
         let (t, l) = (cfg.t, cfg.latent);
         if let Some(bad) = latents.iter().find(|z| z.len() != l) {
-            return Err(format!("latent of {} values, the model has {l}", bad.len()));
+            return Err(InferError::LatentLength {
+                found: bad.len(),
+                expected: l,
+            });
         }
         let n = latents.len();
         let z = Tensor::<2>::from_data(TensorData::new(latents.concat(), [n, l]), &self.device);
@@ -91,7 +115,7 @@ impl Model {
         let v = |t: Tensor<2>| {
             t.into_data()
                 .try_into_vec::<f32>()
-                .map_err(|e| format!("{e:?}"))
+                .map_err(|e| InferError::Tensor(format!("{e:?}")))
         };
         let (xs, ys) = (v(x)?, v(y)?);
         let tr = match tr {
@@ -141,7 +165,7 @@ impl Model {
     }
 
     /// Reconstruction of one latent code.
-    pub fn decode(&self, z: &[f32]) -> Result<Reconstruction, String> {
+    pub fn decode(&self, z: &[f32]) -> Result<Reconstruction, InferError> {
         Ok(self.decode_batch(&[z.to_vec()])?.remove(0))
     }
 }

@@ -4,8 +4,9 @@
 
 use std::path::{Path, PathBuf};
 
+use burn::optim::OptimizerRecord;
 use burn::prelude::*;
-use burn::store::{HalfPrecisionAdapter, ModuleSnapshot, SafetensorsStore};
+use burn::store::{BurnpackStore, HalfPrecisionAdapter, ModuleSnapshot, SafetensorsStore};
 use serde::{Deserialize, Serialize};
 
 use super::{Autoencoder, ModelConfig};
@@ -41,12 +42,19 @@ pub enum ModelIoError {
 pub struct TrainSettings {
     pub batch_size: usize,
     pub epochs: usize,
+    /// Peak learning rate; cosine decay to `learning_rate · final_lr_ratio` at the end.
     pub learning_rate: f64,
+    #[serde(default = "one")]
+    pub final_lr_ratio: f64,
     pub weight_decay: f64,
     pub adam_epsilon: f64,
     pub seed: u64,
     /// Optimiser steps taken (τ_max of the PITA schedule is epochs × steps per epoch).
     pub steps: u64,
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 /// Where the training data came from.
@@ -116,23 +124,139 @@ pub fn save(dir: &Path, net: &Autoencoder, card: &ModelCard) -> Result<(), Model
         source,
     })?;
     let wp = weights_path(dir);
-    let mut store = SafetensorsStore::from_file(&wp)
+    let wtmp = dir.join("model.safetensors.tmp");
+    let mut store = SafetensorsStore::from_file(&wtmp)
         .overwrite(true)
         .metadata("variant", card.config.variant.as_str())
         .with_to_adapter(HalfPrecisionAdapter::new());
     net.save_into(&mut store)
         .map_err(|e| ModelIoError::Weights {
-            path: wp.clone(),
+            path: wtmp.clone(),
             message: e.to_string(),
         })?;
-    let cp = card_path(dir);
-    let tmp = cp.with_extension("json.tmp");
-    let text = serde_json::to_string_pretty(card).expect("card serialises");
+    rename(&wtmp, &wp)?;
+    write_json(&card_path(dir), card)
+}
+
+fn rename(from: &Path, to: &Path) -> Result<(), ModelIoError> {
+    std::fs::rename(from, to).map_err(|source| ModelIoError::Io {
+        path: to.to_path_buf(),
+        source,
+    })
+}
+
+/// Writes pretty JSON to a temporary file beside `path`, then renames it into place.
+fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), ModelIoError> {
+    let tmp = path.with_extension("json.tmp");
+    let text = serde_json::to_string_pretty(value).expect("value serialises");
     std::fs::write(&tmp, text + "\n").map_err(|source| ModelIoError::Io {
         path: tmp.clone(),
         source,
     })?;
-    std::fs::rename(&tmp, &cp).map_err(|source| ModelIoError::Io { path: cp, source })
+    rename(&tmp, path)
+}
+
+/// Where a training run is after an epoch: enough, with the checkpoint's weights and
+/// optimiser state, to continue bit for bit as if it had never stopped.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CheckpointState {
+    /// Epochs completed.
+    pub epoch: usize,
+    /// Optimiser steps taken.
+    pub step: u64,
+    /// The configuration trained (with the calibrated physics weights).
+    pub config: ModelConfig,
+    /// The run's seed (the batch order is replayed from it).
+    pub seed: u64,
+    pub batch_size: usize,
+    /// The last completed epoch's losses.
+    pub losses: FinalLosses,
+}
+
+/// The checkpoint folder of a model folder (f32 weights, optimiser state, state.json).
+pub fn checkpoint_dir(dir: &Path) -> PathBuf {
+    dir.join("checkpoint")
+}
+
+/// Saves a full-precision checkpoint into `dir/checkpoint`: weights with their parameter
+/// ids (so the optimiser state matches them on reload), AdamW moments, and the state.
+pub fn save_checkpoint(
+    dir: &Path,
+    net: &Autoencoder,
+    optim: OptimizerRecord,
+    state: &CheckpointState,
+) -> Result<(), ModelIoError> {
+    let cdir = checkpoint_dir(dir);
+    std::fs::create_dir_all(&cdir).map_err(|source| ModelIoError::Io {
+        path: cdir.clone(),
+        source,
+    })?;
+    let mtmp = cdir.join("model.bpk.tmp");
+    let mut store = BurnpackStore::from_file(&mtmp)
+        .auto_extension(false)
+        .overwrite(true);
+    net.save_into(&mut store)
+        .map_err(|e| ModelIoError::Weights {
+            path: mtmp.clone(),
+            message: e.to_string(),
+        })?;
+    rename(&mtmp, &cdir.join("model.bpk"))?;
+    let otmp = cdir.join("optimizer.bpk.tmp");
+    optim.save(&otmp).map_err(|e| ModelIoError::Weights {
+        path: otmp.clone(),
+        message: e.to_string(),
+    })?;
+    rename(&otmp, &cdir.join("optimizer.bpk"))?;
+    write_json(&cdir.join("state.json"), state)
+}
+
+/// Loads the checkpoint in `dir/checkpoint` onto `device`.
+pub fn load_checkpoint(
+    dir: &Path,
+    device: &Device,
+) -> Result<(Autoencoder, OptimizerRecord, CheckpointState), ModelIoError> {
+    let cdir = checkpoint_dir(dir);
+    let sp = cdir.join("state.json");
+    let text = std::fs::read_to_string(&sp).map_err(|source| ModelIoError::Io {
+        path: sp.clone(),
+        source,
+    })?;
+    let state: CheckpointState = serde_json::from_str(&text).map_err(|e| ModelIoError::Card {
+        path: sp.clone(),
+        line: e.line(),
+        column: e.column(),
+        message: e.to_string(),
+    })?;
+    let mp = cdir.join("model.bpk");
+    if !mp.is_file() {
+        return Err(ModelIoError::Io {
+            path: mp,
+            source: std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                "checkpoint weights not found",
+            ),
+        });
+    }
+    let mut net = Autoencoder::new(&state.config, device);
+    let mut store = BurnpackStore::from_file(&mp).auto_extension(false);
+    let res = net
+        .load_from(&mut store)
+        .map_err(|e| ModelIoError::Weights {
+            path: mp.clone(),
+            message: e.to_string(),
+        })?;
+    if !res.errors.is_empty() || !res.missing.is_empty() {
+        return Err(ModelIoError::Weights {
+            path: mp,
+            message: format!("missing {:?}, errors {:?}", res.missing, res.errors),
+        });
+    }
+    let op = cdir.join("optimizer.bpk");
+    let optim = OptimizerRecord::load(&op).map_err(|e| ModelIoError::Weights {
+        path: op.clone(),
+        message: e.to_string(),
+    })?;
+    Ok((net, optim, state))
 }
 
 /// Reads a model card.

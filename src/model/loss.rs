@@ -47,8 +47,12 @@ pub struct Trajectory {
 
 /// RK4 of the KBM from initial states (each [batch, 1]) under controls held over each
 /// step (κ, a: [batch, T]; step t → t+1 uses control t, the last control is unused):
-/// returns x, y, θ, v at the T steps, [batch, T] each. Same scheme as
-/// [`crate::kbm::rk4_step`], written out for constant controls.
+/// returns x, y, θ, v at the T steps, [batch, T] each. The same scheme as
+/// [`crate::kbm::rk4_step`], but not a loop of T steps: with controls constant over a
+/// step the KBM is a chain (v needs only a; θ needs v, κ; x, y need θ, v), so RK4's
+/// v-update is h·a, its θ-update h·κ·(v + h·a/2), and each step's x, y increments follow
+/// from (θ_k, v_k, κ_k, a_k) alone. Every state is then a prefix sum of increments, and
+/// autodiff records some forty tensor ops instead of forty per step.
 pub fn rk4_rollout(
     s0: [Tensor<2>; 4],
     kappa: &Tensor<2>,
@@ -56,39 +60,34 @@ pub fn rk4_rollout(
     dt: f64,
 ) -> [Tensor<2>; 4] {
     let [_, t] = kappa.dims();
-    let [mut x, mut y, mut th, mut v] = s0;
-    let mut out: [Vec<Tensor<2>>; 4] = Default::default();
-    for k in 0..t {
-        out[0].push(x.clone());
-        out[1].push(y.clone());
-        out[2].push(th.clone());
-        out[3].push(v.clone());
-        if k + 1 == t {
-            break;
-        }
-        let kk = cols(kappa, k, k + 1);
-        let ak = cols(a, k, k + 1);
-        let h = dt;
-        // k1 at (θ, v); k2 and k3 share v2 = v + h/2 a; k4 at v4 = v + h a.
-        let v2 = v.clone() + ak.clone().mul_scalar(h / 2.0);
-        let v4 = v.clone() + ak.clone().mul_scalar(h);
-        let th2 = th.clone() + (v.clone() * kk.clone()).mul_scalar(h / 2.0);
-        let th3 = th.clone() + (v2.clone() * kk.clone()).mul_scalar(h / 2.0);
-        let th4 = th.clone() + (v2.clone() * kk.clone()).mul_scalar(h);
-        let cx = v.clone() * th.clone().cos()
-            + (v2.clone() * th2.clone().cos()).mul_scalar(2.0)
-            + (v2.clone() * th3.clone().cos()).mul_scalar(2.0)
-            + v4.clone() * th4.clone().cos();
-        let cy = v.clone() * th.clone().sin()
-            + (v2.clone() * th2.sin()).mul_scalar(2.0)
-            + (v2.clone() * th3.sin()).mul_scalar(2.0)
-            + v4.clone() * th4.sin();
-        x = x + cx.mul_scalar(h / 6.0);
-        y = y + cy.mul_scalar(h / 6.0);
-        th = th + ((v.clone() + v2.mul_scalar(4.0) + v4) * kk).mul_scalar(h / 6.0);
-        v = v + ak.mul_scalar(h);
+    let [x0, y0, th0, v0] = s0;
+    if t < 2 {
+        return [x0, y0, th0, v0];
     }
-    out.map(|cs| Tensor::cat(cs, 1))
+    let h = dt;
+    let prefix = |start: Tensor<2>, inc: Tensor<2>| Tensor::cat(vec![start, inc], 1).cumsum(1);
+    let kk = cols(kappa, 0, t - 1);
+    let ak = cols(a, 0, t - 1);
+    let v = prefix(v0, ak.clone().mul_scalar(h));
+    let vk = cols(&v, 0, t - 1);
+    let v2 = vk.clone() + ak.clone().mul_scalar(h / 2.0);
+    let v4 = vk.clone() + ak.mul_scalar(h);
+    let th = prefix(th0, (v2.clone() * kk.clone()).mul_scalar(h));
+    let thk = cols(&th, 0, t - 1);
+    let th2 = thk.clone() + (vk.clone() * kk.clone()).mul_scalar(h / 2.0);
+    let th3 = thk.clone() + (v2.clone() * kk.clone()).mul_scalar(h / 2.0);
+    let th4 = thk.clone() + (v2.clone() * kk).mul_scalar(h);
+    let dx = vk.clone() * thk.clone().cos()
+        + (v2.clone() * th2.clone().cos()).mul_scalar(2.0)
+        + (v2.clone() * th3.clone().cos()).mul_scalar(2.0)
+        + v4.clone() * th4.clone().cos();
+    let dy = vk * thk.sin()
+        + (v2.clone() * th2.sin()).mul_scalar(2.0)
+        + (v2 * th3.sin()).mul_scalar(2.0)
+        + v4 * th4.sin();
+    let x = prefix(x0, dx.mul_scalar(h / 6.0));
+    let y = prefix(y0, dy.mul_scalar(h / 6.0));
+    [x, y, th, v]
 }
 
 /// The trajectory a variant's raw outputs describe: positions always; states and

@@ -2,6 +2,7 @@
 //! networks, losses. Burn with the pure-Rust `flex` CPU backend; the backend is chosen
 //! at run time through the `Device` (autodiff for training, plain for inference).
 
+pub mod bench;
 pub mod config;
 pub mod infer;
 pub mod io;

@@ -1,22 +1,40 @@
 //! The networks: a plain MLP encoder and decoder (the paper's "traditional layout"),
-//! GELU between layers, linear output layers.
+//! ReLU between layers, linear output layers (GELU measured 1.4× slower to train on CPU).
 
-use burn::nn::{Linear, LinearConfig};
+use burn::nn::{Initializer, Linear, LinearConfig};
 use burn::prelude::*;
 use burn::tensor::activation;
 
-/// A stack of linear layers with GELU between them (none after the last).
+/// A stack of linear layers with ReLU between them (none after the last).
 #[derive(Module, Debug)]
 pub struct Mlp {
     layers: Vec<Linear>,
 }
 
 impl Mlp {
-    /// Layers `dims[0] → dims[1] → … → dims[n]` on `device`.
+    /// Layers `dims[0] → dims[1] → … → dims[n]` on `device`. Weights are He-initialised
+    /// (normal, gain √2, keeping the activations' variance through the 12 ReLU layers;
+    /// burn's default, PyTorch's, shrinks it sixfold per layer and left the paper-size
+    /// models on a plateau that predicts the mean trajectory); the linear output layer
+    /// uses gain 1.
     pub fn new(dims: &[usize], device: &Device) -> Mlp {
+        let n = dims.len().saturating_sub(1);
         let layers = dims
             .windows(2)
-            .map(|w| LinearConfig::new(w[0], w[1]).init(device))
+            .enumerate()
+            .map(|(i, w)| {
+                let gain = if i + 1 < n {
+                    std::f64::consts::SQRT_2
+                } else {
+                    1.0
+                };
+                LinearConfig::new(w[0], w[1])
+                    .with_initializer(Initializer::KaimingNormal {
+                        gain,
+                        fan_out_only: false,
+                    })
+                    .init(device)
+            })
             .collect();
         Mlp { layers }
     }

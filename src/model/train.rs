@@ -14,7 +14,7 @@ use rand_chacha::ChaCha8Rng;
 use super::io::{self, DataInfo, FinalLosses, ModelCard, TrainSettings};
 use super::loss::{loss, Loss};
 use super::{Autoencoder, ModelConfig, PhysWeights};
-use crate::dataset::windows::{recording_windows, split_by_recording, WindowConfig};
+use crate::dataset::windows::{recording_windows, split_by_location, WindowConfig};
 use crate::dataset::Recording;
 
 /// Seed of the train/validation split: fixed, so every variant sees the same split.
@@ -27,13 +27,22 @@ pub struct TrainOptions {
     pub epochs: usize,
     pub batch_size: usize,
     pub learning_rate: f64,
+    /// Cosine decay of the learning rate over the planned steps down to this share of it
+    /// (1 keeps it constant).
+    pub final_lr_ratio: f64,
     pub weight_decay: f64,
     pub seed: u64,
     pub validation_ratio: f64,
     pub window_stride: usize,
+    /// Stop after this many epochs of the planned `epochs` (the schedules still span all
+    /// of them); `resume` continues. `None` trains to the end.
+    pub stop_after: Option<usize>,
+    /// PITA's w1..w6; `None` calibrates them on the first batch ([`calibrate`]).
+    pub phys_weights: Option<[f64; 6]>,
     /// Model folder: checkpoints and the final model are written here.
     pub out: PathBuf,
-    /// Continue from the checkpoint in `out` (weights and epoch count).
+    /// Continue from the checkpoint in `out/checkpoint` (f32 weights, AdamW moments, epoch
+    /// and step, batch order replayed): the result equals an uninterrupted run.
     pub resume: bool,
 }
 
@@ -45,14 +54,23 @@ impl TrainOptions {
             epochs: 30,
             batch_size: 256,
             learning_rate: 1e-3,
+            final_lr_ratio: 0.01,
             weight_decay: 1e-4,
             seed: 0,
             validation_ratio: 0.2,
             window_stride: 25,
+            phys_weights: None,
+            stop_after: None,
             out,
             resume: false,
         }
     }
+}
+
+/// Learning rate at `step` of `max_steps`: cosine from `lr` to `lr · final_ratio`.
+pub fn learning_rate_at(lr: f64, final_ratio: f64, step: u64, max_steps: u64) -> f64 {
+    let p = (step as f64 / max_steps.max(1) as f64).min(1.0);
+    lr * (final_ratio + (1.0 - final_ratio) * 0.5 * (1.0 + (std::f64::consts::PI * p).cos()))
 }
 
 /// Why training stopped.
@@ -120,24 +138,44 @@ fn value(t: &Tensor<1>) -> f64 {
     t.clone().into_scalar::<f32>() as f64
 }
 
-/// Unweighted physical terms of an untrained model on `input`: w_i = term_1 / term_i,
-/// so every weighted term starts at the magnitude of the x-residual term.
+/// Weights of the control regularisers ‖κ‖² and ‖a‖² (see [`calibrate`]).
+pub const REGULARIZER_WEIGHTS: [f64; 2] = [1.0, 1e-3];
+
+/// PITA's w1..w6 from the untrained model on the first training batch. The four ODE
+/// residuals get w_i = L_rec / (4 · term_i): each weighted residual starts at a quarter of
+/// the reconstruction loss, so reconstruction and physics start at the same magnitude
+/// (weighted by λ1 and α·λ2 of the preset). Calibrating to the residuals alone (w_i =
+/// term_1 / term_i) let the untrained model's huge finite-difference residuals (10⁷ m²/s²
+/// against 10⁵ m²) fill AdamW's second moments, and reconstruction stalled at the mean
+/// trajectory for tens of epochs. The regularisers cannot follow the same rule: the
+/// untrained κ and a already have data-like sizes, and equal weighting would make them
+/// outweigh reconstruction by 10³ once the residuals have shrunk; they are tie-breakers,
+/// [`REGULARIZER_WEIGHTS`] in SI units (κ ≈ 0.05 1/m, |a| ≈ 0.5 m/s² over 350 steps give
+/// about 1 and 0.1, a tenth of λ1/λ2 · L_rec at a 500 m² reconstruction).
 fn calibrate(cfg: &ModelConfig, net: &Autoencoder, input: &Tensor<2>) -> PhysWeights {
     let out = net.decode(net.encode(input.clone()));
     let l = loss(cfg, &out, input, 1.0);
     let Some(terms) = l.phy else {
         return cfg.phys.clone();
     };
+    let rec = value(&l.rec);
     let t: Vec<f64> = terms.iter().map(value).collect();
     let mut w = [1.0; 6];
-    for i in 1..6 {
-        w[i] = if t[i] > 1e-12 { t[0] / t[i] } else { 1.0 };
+    for i in 0..4 {
+        w[i] = if t[i] > 1e-12 {
+            rec / (4.0 * t[i])
+        } else {
+            1.0
+        };
     }
+    w[4] = REGULARIZER_WEIGHTS[0];
+    w[5] = REGULARIZER_WEIGHTS[1];
     PhysWeights {
         w,
         how: format!(
-            "w_i = term_1 / term_i of the untrained model on the first training batch \
-             (unweighted terms {t:?}), so all six start at the same magnitude"
+            "w1..w4 = L_rec / (4 term_i) of the untrained model on the first training batch \
+             (L_rec {rec:.6e}, unweighted terms {t:?}); w5, w6 fixed regulariser weights \
+             (pita::model::train::REGULARIZER_WEIGHTS)"
         ),
     }
 }
@@ -180,8 +218,11 @@ pub fn train(
         stride: opts.window_stride,
         ..Default::default()
     };
-    let ids: Vec<u32> = recs.iter().map(|r| r.meta.recording_id).collect();
-    let split = split_by_recording(&ids, opts.validation_ratio, SPLIT_SEED);
+    let ids: Vec<(u32, u32)> = recs
+        .iter()
+        .map(|r| (r.meta.recording_id, r.meta.location_id))
+        .collect();
+    let split = split_by_location(&ids, opts.validation_ratio, SPLIT_SEED);
     let mut train_w = Vec::new();
     let mut val_w = Vec::new();
     for r in recs {
@@ -204,34 +245,68 @@ pub fn train(
 
     let device = Device::flex().autodiff();
     device.seed(opts.seed);
-    let mut start_epoch = 0;
-    let mut net = if opts.resume && io::card_path(&opts.out).is_file() {
-        let (net, card) = io::load(&opts.out, &device)?;
-        cfg = card.config.clone();
-        start_epoch = card.training.as_ref().map_or(0, |t| t.epochs);
-        net
-    } else {
-        Autoencoder::new(&cfg, &device)
-    };
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
     let mut order: Vec<usize> = (0..train_w.len()).collect();
     let bs = opts.batch_size.max(1);
     let steps_per_epoch = train_w.len().div_ceil(bs) as u64;
     let max_steps = steps_per_epoch * opts.epochs as u64;
-    if cfg.variant.is_pita() && !opts.resume {
-        order.shuffle(&mut rng);
-        let first = batch(&train_rows, &order[..bs.min(order.len())], width, &device);
-        cfg.phys = calibrate(&cfg, &net, &first);
-    }
     let mut optim = AdamWConfig::new()
         .with_beta_1(0.9)
         .with_beta_2(0.999)
         .with_epsilon(1e-8)
         .with_weight_decay(opts.weight_decay as f32)
         .init();
-    let mut step = start_epoch as u64 * steps_per_epoch;
-    let mut last = FinalLosses::default();
-    for epoch in start_epoch..opts.epochs {
+    let (mut net, start_epoch, mut step, mut last);
+    if opts.resume {
+        let (n, record, state) = io::load_checkpoint(&opts.out, &device)?;
+        let found = format!(
+            "variant {}, seed {}, batch {}",
+            state.config.variant.as_str(),
+            state.seed,
+            state.batch_size
+        );
+        let expected = format!(
+            "variant {}, seed {}, batch {}",
+            cfg.variant.as_str(),
+            opts.seed,
+            bs
+        );
+        if found != expected {
+            return Err(io::ModelIoError::Mismatch {
+                path: io::checkpoint_dir(&opts.out).join("state.json"),
+                expected,
+                found,
+            }
+            .into());
+        }
+        cfg = state.config;
+        net = n;
+        optim = optim.load_record(record);
+        start_epoch = state.epoch;
+        step = state.step;
+        last = state.losses;
+        // Replay the batch order: the calibration draw, then one shuffle per epoch.
+        let replays = start_epoch + usize::from(cfg.variant.is_pita());
+        for _ in 0..replays {
+            order.shuffle(&mut rng);
+        }
+    } else {
+        net = Autoencoder::new(&cfg, &device);
+        (start_epoch, step, last) = (0, 0, FinalLosses::default());
+        if cfg.variant.is_pita() {
+            order.shuffle(&mut rng);
+            let first = batch(&train_rows, &order[..bs.min(order.len())], width, &device);
+            cfg.phys = match opts.phys_weights {
+                Some(w) => PhysWeights {
+                    w,
+                    how: "set by the user (pita train --phys-weights)".into(),
+                },
+                None => calibrate(&cfg, &net, &first),
+            };
+        }
+    }
+    let end_epoch = opts.stop_after.map_or(opts.epochs, |s| s.min(opts.epochs));
+    for epoch in start_epoch..end_epoch {
         order.shuffle(&mut rng);
         let t0 = Instant::now();
         let (mut sum_total, mut sum_rec, mut n_seen) = (0.0, 0.0, 0usize);
@@ -252,7 +327,8 @@ pub fn train(
             }
             n_seen += chunk.len();
             let grads = GradientsParams::from_grads(l.total.backward(), &net);
-            net = optim.step(opts.learning_rate, net, grads);
+            let lr = learning_rate_at(opts.learning_rate, opts.final_lr_ratio, step, max_steps);
+            net = optim.step(lr, net, grads);
             step += 1;
             let n = n_seen as f64;
             progress(&Progress {
@@ -302,6 +378,7 @@ pub fn train(
             batch_size: bs,
             epochs: epoch + 1,
             learning_rate: opts.learning_rate,
+            final_lr_ratio: opts.final_lr_ratio,
             weight_decay: opts.weight_decay,
             adam_epsilon: 1e-8,
             seed: opts.seed,
@@ -317,6 +394,15 @@ pub fn train(
         });
         card.losses = Some(last);
         io::save(&opts.out, &net.valid(), &card)?;
+        let state = io::CheckpointState {
+            epoch: epoch + 1,
+            step,
+            config: cfg.clone(),
+            seed: opts.seed,
+            batch_size: bs,
+            losses: last,
+        };
+        io::save_checkpoint(&opts.out, &net, optim.to_record(), &state)?;
     }
     let mut card = io::read_card(&opts.out)?;
     card.losses = Some(last);

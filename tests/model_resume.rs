@@ -1,0 +1,79 @@
+//! Checkpoint and resume: one epoch, stop, resume for a second must equal two epochs
+//! straight, bit for bit (weights, AdamW moments, batch order and PITA schedule).
+//! Alone in its test binary: burn's flex RNG is process-global.
+
+use std::path::Path;
+
+use burn::prelude::*;
+
+use pita::dataset::round;
+use pita::model::io;
+use pita::model::train::{train, TrainOptions};
+use pita::model::{ModelConfig, Variant};
+
+/// The checkpointed network's output on a fixed input (equal outputs ⇔ equal weights here).
+fn outputs(dir: &Path) -> Vec<f32> {
+    let device = Device::flex();
+    let (net, _, _) = io::load_checkpoint(dir, &device).expect("checkpoint loads");
+    let x: Vec<f32> = (0..2 * 48).map(|i| (i as f32 * 0.37).sin()).collect();
+    let x = Tensor::<2>::from_data(TensorData::new(x, [2, 48]), &device);
+    net.decode(net.encode(x))
+        .into_data()
+        .try_into_vec::<f32>()
+        .unwrap()
+}
+
+#[test]
+fn resume_equals_an_uninterrupted_run() {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/sample");
+    let recs = round::read_dir(&data).expect("sample reads");
+    let tmp = tempfile::tempdir().unwrap();
+    let opts = |out: &Path, epochs: usize, resume: bool| {
+        let mut o = TrainOptions::new(ModelConfig::tiny(Variant::PitaRec, 24), out.to_path_buf());
+        o.epochs = epochs;
+        o.batch_size = 64;
+        o.window_stride = 150;
+        o.validation_ratio = 0.34;
+        o.seed = 3;
+        o.resume = resume;
+        o
+    };
+    let straight = tmp.path().join("straight");
+    let split = tmp.path().join("split");
+    let a = train(&recs, &data, &opts(&straight, 2, false), &mut |_| {}).unwrap();
+    let mut first = opts(&split, 2, false);
+    first.stop_after = Some(1);
+    train(&recs, &data, &first, &mut |_| {}).unwrap();
+    let b = train(&recs, &data, &opts(&split, 2, true), &mut |_| {}).unwrap();
+    assert_eq!(a.losses, b.losses, "final losses differ after resume");
+    assert_eq!(
+        a.config, b.config,
+        "calibrated weights w1..w6 must survive resume"
+    );
+    assert_eq!(
+        outputs(&straight),
+        outputs(&split),
+        "weights differ after resume"
+    );
+
+    // A checkpoint of another variant is refused with the file named.
+    let mut other = opts(&split, 3, true);
+    other.config = ModelConfig::tiny(Variant::Ae, 24);
+    let err = train(&recs, &data, &other, &mut |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("state.json") && err.contains("variant"),
+        "{err}"
+    );
+    // No checkpoint: a clear error naming the file.
+    let err = train(
+        &recs,
+        &data,
+        &opts(&tmp.path().join("none"), 1, true),
+        &mut |_| {},
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("checkpoint"), "{err}");
+}
