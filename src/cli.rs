@@ -192,7 +192,8 @@ fn run(cli: Cli) -> Result<()> {
                 "no subcommand: summarising the bundled sample {} (see `pita --help`)",
                 dir.display()
             );
-            info(&dir, 350, 25, false, false, &cat)
+            info(&dir, 350, 25, false, false, &cat)?;
+            bundled_models(&dir)
         }
         Some(Command::Info {
             dir,
@@ -629,6 +630,48 @@ fn bench(
         let tmp = p.with_extension("json.tmp");
         std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
         std::fs::rename(&tmp, p).with_context(|| format!("writing {}", p.display()))?;
+    }
+    Ok(())
+}
+
+/// The bundled models (`models/` beside the sample): each one's reconstruction RMSE on the
+/// sample's windows, so the default job exercises loading and inference end to end.
+fn bundled_models(sample: &Path) -> Result<()> {
+    use pita::model::infer::{position_rmse, Model};
+    let root = sample
+        .parent()
+        .and_then(Path::parent)
+        .map_or_else(|| PathBuf::from("models"), |p| p.join("models"));
+    let recs = round::read_dir(sample)?;
+    let wcfg = WindowConfig {
+        stride: 50,
+        ..Default::default()
+    };
+    let windows: Vec<_> = recs
+        .iter()
+        .flat_map(|r| pita::dataset::windows::recording_windows(r, &wcfg))
+        .collect();
+    let refs: Vec<_> = windows.iter().collect();
+    println!(
+        "\nbundled models in {} on {} sample windows:",
+        root.display(),
+        refs.len()
+    );
+    for name in ["ae", "action", "pita-rec", "pita-phy"] {
+        let dir = root.join(name);
+        if !dir.join("card.json").is_file() {
+            println!("  {name:<9} not found");
+            continue;
+        }
+        let m = Model::load(&dir).with_context(|| format!("loading model {}", dir.display()))?;
+        let t0 = std::time::Instant::now();
+        let out = m.reconstruct(&refs, 256)?;
+        println!(
+            "  {name:<9} reconstruction RMSE {:.3} m ({} windows in {:.2} s)",
+            position_rmse(&refs, &out),
+            refs.len(),
+            t0.elapsed().as_secs_f64()
+        );
     }
     Ok(())
 }

@@ -323,11 +323,24 @@ fn encode_decode_give_positions_states_and_controls_for_every_variant() {
         }
         let batch = m.decode_batch(&[z.clone(), z.clone()]).unwrap();
         assert_eq!(batch[0], batch[1]);
+        // A large batch goes through burn's kernels, a small one through DenseMlp: same numbers.
+        let many = vec![z.clone(); pita::model::infer::DENSE_MAX_BATCH + 1];
+        let big = m.decode_batch(&many).unwrap();
+        for (a, b) in r.xy.iter().zip(&big[0].xy) {
+            let d = (a[0] - b[0]).abs() + (a[1] - b[1]).abs();
+            assert!(d < 1e-4, "{v}: dense and batched decodes differ by {d} m");
+        }
         assert!(m.decode(&z[1..]).is_err(), "wrong latent size is an error");
         let short = Window {
             xy: w.xy[..5].to_vec(),
             ..w.clone()
         };
         assert!(m.encode(&short).is_err(), "wrong window length is an error");
+        let mut bad = w.clone();
+        bad.xy[3][1] = f64::NAN;
+        assert_eq!(
+            m.encode(&bad).unwrap_err(),
+            pita::model::infer::InferError::NonFinite { frame: 3 }
+        );
     }
 }

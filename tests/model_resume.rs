@@ -76,4 +76,16 @@ fn resume_equals_an_uninterrupted_run() {
     .unwrap_err()
     .to_string();
     assert!(err.contains("checkpoint"), "{err}");
+
+    // A learning rate that blows the weights up stops at the step with the term named.
+    let mut wild = opts(&tmp.path().join("wild"), 2, false);
+    wild.learning_rate = 1e30;
+    let err = train(&recs, &data, &wild, &mut |_| {}).unwrap_err();
+    match &err {
+        pita::model::train::TrainError::Diverged { step, term, .. } => {
+            assert!(*step >= 1 && !term.is_empty(), "{err}");
+        }
+        e => panic!("expected Diverged, got {e}"),
+    }
+    assert!(err.to_string().contains("became"), "{err}");
 }

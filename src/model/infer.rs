@@ -8,11 +8,11 @@ use std::path::Path;
 use burn::prelude::*;
 
 use super::io::{self, ModelCard, ModelIoError};
-use super::loss::decode_outputs;
+use super::net::DenseMlp;
 use super::train::input_rows;
 use super::{Autoencoder, ModelConfig, Variant};
 use crate::dataset::windows::Window;
-use crate::kbm::{invert_positions, Control, State};
+use crate::kbm::{invert_positions, rollout, Control, State};
 
 /// Why an encode or decode call was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -35,12 +35,17 @@ pub struct Reconstruction {
     pub controls: Vec<Control>,
 }
 
+/// Batches up to this size decode through [`DenseMlp`].
+pub const DENSE_MAX_BATCH: usize = 8;
+
 /// A model ready for inference on the plain (non-autodiff) CPU device.
 #[derive(Debug)]
 pub struct Model {
     pub net: Autoencoder,
     pub card: ModelCard,
     device: Device,
+    /// The decoder as plain numbers for single codes (None: burn's path only).
+    dense: Option<DenseMlp>,
 }
 
 impl Model {
@@ -48,15 +53,24 @@ impl Model {
     pub fn load(dir: &Path) -> Result<Model, ModelIoError> {
         let device = Device::flex();
         let (net, card) = io::load(dir, &device)?;
-        Ok(Model { net, card, device })
+        let dense = DenseMlp::from_mlp(&net.decoder).ok();
+        Ok(Model {
+            net,
+            card,
+            device,
+            dense,
+        })
     }
 
     /// Wraps a network (e.g. one just trained) for inference.
     pub fn from_net(net: &Autoencoder, card: ModelCard) -> Model {
+        let net = net.valid();
+        let dense = DenseMlp::from_mlp(&net.decoder).ok();
         Model {
-            net: net.valid(),
+            net,
             card,
             device: Device::flex(),
+            dense,
         }
     }
 
@@ -98,74 +112,134 @@ impl Model {
         Ok(self.encode_batch(&[w])?.remove(0))
     }
 
-    /// Reconstructions of latent codes, one per code.
+    /// Reconstructions of latent codes, one per code. A few codes go through the
+    /// single-vector path ([`DenseMlp`]), larger batches through burn's matrix kernels.
     pub fn decode_batch(&self, latents: &[Vec<f32>]) -> Result<Vec<Reconstruction>, InferError> {
         let cfg = self.config();
-        let (t, l) = (cfg.t, cfg.latent);
+        let l = cfg.latent;
         if let Some(bad) = latents.iter().find(|z| z.len() != l) {
             return Err(InferError::LatentLength {
                 found: bad.len(),
                 expected: l,
             });
         }
-        let n = latents.len();
-        let z = Tensor::<2>::from_data(TensorData::new(latents.concat(), [n, l]), &self.device);
-        let out = self.net.decode(z);
-        let (x, y, tr) = decode_outputs(cfg, &out);
-        let v = |t: Tensor<2>| {
-            t.into_data()
-                .try_into_vec::<f32>()
-                .map_err(|e| InferError::Tensor(format!("{e:?}")))
-        };
-        let (xs, ys) = (v(x)?, v(y)?);
-        let tr = match tr {
-            Some(tr) => Some([v(tr.theta)?, v(tr.v)?, v(tr.kappa)?, v(tr.a)?]),
-            None => None,
-        };
-        Ok((0..n)
-            .map(|b| {
-                let xy: Vec<[f64; 2]> = (0..t)
-                    .map(|k| [xs[b * t + k] as f64, ys[b * t + k] as f64])
-                    .collect();
-                match (&tr, cfg.variant) {
-                    (
-                        Some([th, sp, ka, ac]),
-                        Variant::Action | Variant::PitaRec | Variant::PitaPhy,
-                    ) => {
-                        let i = |k: usize| b * t + k;
-                        Reconstruction {
-                            states: (0..t)
-                                .map(|k| State {
-                                    x: xy[k][0],
-                                    y: xy[k][1],
-                                    theta: th[i(k)] as f64,
-                                    v: sp[i(k)] as f64,
-                                })
-                                .collect(),
-                            controls: (0..t)
-                                .map(|k| Control {
-                                    kappa: ka[i(k)] as f64,
-                                    a: ac[i(k)] as f64,
-                                })
-                                .collect(),
-                            xy,
-                        }
-                    }
-                    _ => {
-                        let sc = invert_positions(&xy, cfg.dt);
-                        Reconstruction {
-                            xy,
-                            states: sc.states,
-                            controls: sc.controls,
-                        }
-                    }
-                }
-            })
+        let raw = self.decode_raw(latents)?;
+        let width = cfg.variant.output_dim(cfg.t);
+        Ok(raw
+            .chunks(width)
+            .map(|r| reconstruction_from_outputs(cfg, r))
             .collect())
+    }
+
+    /// The decoder's raw (normalised) outputs, [n × output_dim] row-major.
+    pub fn decode_raw(&self, latents: &[Vec<f32>]) -> Result<Vec<f32>, InferError> {
+        let n = latents.len();
+        if let Some(dense) = self.dense.as_ref().filter(|_| n <= DENSE_MAX_BATCH) {
+            return Ok(latents.iter().flat_map(|z| dense.forward(z)).collect());
+        }
+        let z = Tensor::<2>::from_data(
+            TensorData::new(latents.concat(), [n, self.config().latent]),
+            &self.device,
+        );
+        self.net
+            .decode(z)
+            .into_data()
+            .try_into_vec::<f32>()
+            .map_err(|e| InferError::Tensor(format!("{e:?}")))
     }
 
     /// Reconstruction of one latent code.
     pub fn decode(&self, z: &[f32]) -> Result<Reconstruction, InferError> {
         Ok(self.decode_batch(&[z.to_vec()])?.remove(0))
+    }
+
+    /// Encodes and decodes windows in batches of `batch`: the model's reconstruction of each.
+    pub fn reconstruct(
+        &self,
+        windows: &[&Window],
+        batch: usize,
+    ) -> Result<Vec<Reconstruction>, InferError> {
+        let mut out = Vec::with_capacity(windows.len());
+        for chunk in windows.chunks(batch.max(1)) {
+            let z = self.encode_batch(chunk)?;
+            out.extend(self.decode_batch(&z)?);
+        }
+        Ok(out)
+    }
+}
+
+/// Root-mean-square position error (m) over all frames of `windows` against their
+/// reconstructions (the paper's reconstruction RMSE).
+pub fn position_rmse(windows: &[&Window], recs: &[Reconstruction]) -> f64 {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for (w, r) in windows.iter().zip(recs) {
+        for (p, q) in w.xy.iter().zip(&r.xy) {
+            sum += (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2);
+            n += 1;
+        }
+    }
+    (sum / n.max(1) as f64).sqrt()
+}
+
+/// A reconstruction from one sample's raw decoder outputs (layouts of
+/// [`super::loss::decode_outputs`]), in f64: `ae` positions with states and controls from
+/// finite differences, `action` the KBM integrated by RK4 from its initial state and
+/// controls, PITA its states and controls as output.
+pub fn reconstruction_from_outputs(cfg: &ModelConfig, raw: &[f32]) -> Reconstruction {
+    let t = cfg.t;
+    let n = &cfg.norm;
+    let at = |i: usize, scale: f64| raw[i] as f64 * scale;
+    match cfg.variant {
+        Variant::Ae => {
+            let xy: Vec<[f64; 2]> = (0..t)
+                .map(|k| [at(k, n.position), at(t + k, n.position)])
+                .collect();
+            let sc = invert_positions(&xy, cfg.dt);
+            Reconstruction {
+                xy,
+                states: sc.states,
+                controls: sc.controls,
+            }
+        }
+        Variant::Action => {
+            let s0 = State {
+                x: at(0, n.position),
+                y: at(1, n.position),
+                theta: at(2, n.heading),
+                v: at(3, n.speed),
+            };
+            let controls: Vec<Control> = (0..t)
+                .map(|k| Control {
+                    kappa: at(4 + k, n.curvature),
+                    a: at(4 + t + k, n.acceleration),
+                })
+                .collect();
+            let states = rollout(s0, &controls[..t.saturating_sub(1)], cfg.dt);
+            Reconstruction {
+                xy: states.iter().map(|s| [s.x, s.y]).collect(),
+                states,
+                controls,
+            }
+        }
+        Variant::PitaRec | Variant::PitaPhy => {
+            let states: Vec<State> = (0..t)
+                .map(|k| State {
+                    x: at(k, n.position),
+                    y: at(t + k, n.position),
+                    theta: at(2 * t + k, n.heading),
+                    v: at(3 * t + k, n.speed),
+                })
+                .collect();
+            Reconstruction {
+                xy: states.iter().map(|s| [s.x, s.y]).collect(),
+                states,
+                controls: (0..t)
+                    .map(|k| Control {
+                        kappa: at(4 * t + k, n.curvature),
+                        a: at(5 * t + k, n.acceleration),
+                    })
+                    .collect(),
+            }
+        }
     }
 }

@@ -13,7 +13,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::io::{self, DataInfo, FinalLosses, ModelCard, TrainSettings};
 use super::loss::{loss, Loss};
-use super::{Autoencoder, ModelConfig, PhysWeights};
+use super::{Autoencoder, ModelConfig, PhysWeights, Preset, Variant};
 use crate::dataset::windows::{recording_windows, split_by_location, WindowConfig};
 use crate::dataset::Recording;
 
@@ -142,16 +142,18 @@ fn value(t: &Tensor<1>) -> f64 {
 pub const REGULARIZER_WEIGHTS: [f64; 2] = [1.0, 1e-3];
 
 /// PITA's w1..w6 from the untrained model on the first training batch. The four ODE
-/// residuals get w_i = L_rec / (4 · term_i): each weighted residual starts at a quarter of
-/// the reconstruction loss, so reconstruction and physics start at the same magnitude
-/// (weighted by λ1 and α·λ2 of the preset). Calibrating to the residuals alone (w_i =
-/// term_1 / term_i) let the untrained model's huge finite-difference residuals (10⁷ m²/s²
-/// against 10⁵ m²) fill AdamW's second moments, and reconstruction stalled at the mean
-/// trajectory for tens of epochs. The regularisers cannot follow the same rule: the
+/// residuals get w_i = (λ1/λ2 of `pita-rec`) · L_rec / (4 · term_i): with `pita-rec`'s λ at
+/// α = 1 the four weighted residuals together start at the magnitude of the weighted
+/// reconstruction loss; `pita-phy` (λ2/λ1 5.6 times larger) starts physics-heavy, as the
+/// paper's λ intend. The same rule serves both presets, so their λ and γ remain the only
+/// difference. Calibrating to the residuals alone (w_i = term_1 / term_i) let the
+/// untrained model's huge finite-difference residuals (10⁷ m²/s² against 10⁵ m²) fill
+/// AdamW's second moments, and reconstruction stalled at the mean trajectory for tens of
+/// epochs (`pita-phy` never left it). The regularisers cannot follow the same rule: the
 /// untrained κ and a already have data-like sizes, and equal weighting would make them
 /// outweigh reconstruction by 10³ once the residuals have shrunk; they are tie-breakers,
 /// [`REGULARIZER_WEIGHTS`] in SI units (κ ≈ 0.05 1/m, |a| ≈ 0.5 m/s² over 350 steps give
-/// about 1 and 0.1, a tenth of λ1/λ2 · L_rec at a 500 m² reconstruction).
+/// about 1 and 0.1: times λ2/λ1 of `pita-rec`, a tenth of a 500 m² reconstruction loss).
 fn calibrate(cfg: &ModelConfig, net: &Autoencoder, input: &Tensor<2>) -> PhysWeights {
     let out = net.decode(net.encode(input.clone()));
     let l = loss(cfg, &out, input, 1.0);
@@ -160,10 +162,12 @@ fn calibrate(cfg: &ModelConfig, net: &Autoencoder, input: &Tensor<2>) -> PhysWei
     };
     let rec = value(&l.rec);
     let t: Vec<f64> = terms.iter().map(value).collect();
+    let reference = Preset::of(Variant::PitaRec).expect("pita-rec has a preset");
+    let ratio = reference.lambda1 / reference.lambda2;
     let mut w = [1.0; 6];
     for i in 0..4 {
         w[i] = if t[i] > 1e-12 {
-            rec / (4.0 * t[i])
+            ratio * rec / (4.0 * t[i])
         } else {
             1.0
         };
@@ -173,7 +177,7 @@ fn calibrate(cfg: &ModelConfig, net: &Autoencoder, input: &Tensor<2>) -> PhysWei
     PhysWeights {
         w,
         how: format!(
-            "w1..w4 = L_rec / (4 term_i) of the untrained model on the first training batch \
+            "w1..w4 = (λ1/λ2 of pita-rec) L_rec / (4 term_i) of the untrained model on the first training batch \
              (L_rec {rec:.6e}, unweighted terms {t:?}); w5, w6 fixed regulariser weights \
              (pita::model::train::REGULARIZER_WEIGHTS)"
         ),
