@@ -5,6 +5,7 @@
 //! See ARCHITECTURE.md for the data flow and a table of modules.
 
 pub mod dataset;
+pub mod eval;
 pub mod geometry;
 pub mod kbm;
 pub mod map;
