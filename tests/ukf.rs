@@ -58,7 +58,12 @@ fn ukf_and_rts_smoother_match_filterpy() {
             let wx = vec6(&want_x[k]);
             let wp = mat::<6>(&want_p[k]);
             for i in 0..6 {
-                assert!(close(gx[i], wx[i]), "{name} x[{k}][{i}]: {} vs {}", gx[i], wx[i]);
+                assert!(
+                    close(gx[i], wx[i]),
+                    "{name} x[{k}][{i}]: {} vs {}",
+                    gx[i],
+                    wx[i]
+                );
                 for j in 0..6 {
                     assert!(
                         close(gp[(i, j)], wp[(i, j)]),

@@ -139,12 +139,13 @@ where
             .ok_or(UkfError::NotPositiveDefinite { step, what: "P" })?;
         let f: Vec<_> = pts.iter().map(|s| (self.fx)(s, dt)).collect();
         (self.x, self.p) = unscented_transform(&f, &self.wm, &self.wc, &self.q);
-        self.sigmas = self.points.points(&self.x, &self.p).ok_or(
-            UkfError::NotPositiveDefinite {
-                step,
-                what: "predicted P",
-            },
-        )?;
+        self.sigmas =
+            self.points
+                .points(&self.x, &self.p)
+                .ok_or(UkfError::NotPositiveDefinite {
+                    step,
+                    what: "predicted P",
+                })?;
         Ok(())
     }
 
