@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 
 use burn::optim::OptimizerRecord;
 use burn::prelude::*;
-use burn::store::{BurnpackStore, HalfPrecisionAdapter, ModuleSnapshot, SafetensorsStore};
+use burn::store::{
+    BurnpackStore, HalfPrecisionAdapter, ModuleSnapshot, ModuleStore, SafetensorsStore,
+};
 use serde::{Deserialize, Serialize};
 
 use super::{Autoencoder, ModelConfig};
@@ -156,6 +158,41 @@ fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), ModelIoError> 
     rename(&tmp, path)
 }
 
+/// Reads and parses a JSON file, naming file, line and column on error.
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, ModelIoError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ModelIoError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    serde_json::from_str(&text).map_err(|e| ModelIoError::Card {
+        path: path.to_path_buf(),
+        line: e.line(),
+        column: e.column(),
+        message: e.to_string(),
+    })
+}
+
+/// Loads `store` (the file `path`) into `net`; every tensor must be present and fit.
+/// `hint` is appended to a read error.
+fn apply_weights<S: ModuleStore>(
+    net: &mut Autoencoder,
+    store: &mut S,
+    path: &Path,
+    hint: &str,
+) -> Result<(), ModelIoError> {
+    let res = net.load_from(store).map_err(|e| ModelIoError::Weights {
+        path: path.to_path_buf(),
+        message: format!("{e}{hint}"),
+    })?;
+    if !res.errors.is_empty() || !res.missing.is_empty() {
+        return Err(ModelIoError::Weights {
+            path: path.to_path_buf(),
+            message: format!("missing {:?}, errors {:?}", res.missing, res.errors),
+        });
+    }
+    Ok(())
+}
+
 /// Where a training run is after an epoch: enough, with the checkpoint's weights and
 /// optimiser state, to continue bit for bit as if it had never stopped.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -217,16 +254,7 @@ pub fn load_checkpoint(
 ) -> Result<(Autoencoder, OptimizerRecord, CheckpointState), ModelIoError> {
     let cdir = checkpoint_dir(dir);
     let sp = cdir.join("state.json");
-    let text = std::fs::read_to_string(&sp).map_err(|source| ModelIoError::Io {
-        path: sp.clone(),
-        source,
-    })?;
-    let state: CheckpointState = serde_json::from_str(&text).map_err(|e| ModelIoError::Card {
-        path: sp.clone(),
-        line: e.line(),
-        column: e.column(),
-        message: e.to_string(),
-    })?;
+    let state: CheckpointState = read_json(&sp)?;
     let mp = cdir.join("model.bpk");
     if !mp.is_file() {
         return Err(ModelIoError::Io {
@@ -239,18 +267,7 @@ pub fn load_checkpoint(
     }
     let mut net = Autoencoder::new(&state.config, device);
     let mut store = BurnpackStore::from_file(&mp).auto_extension(false);
-    let res = net
-        .load_from(&mut store)
-        .map_err(|e| ModelIoError::Weights {
-            path: mp.clone(),
-            message: e.to_string(),
-        })?;
-    if !res.errors.is_empty() || !res.missing.is_empty() {
-        return Err(ModelIoError::Weights {
-            path: mp,
-            message: format!("missing {:?}, errors {:?}", res.missing, res.errors),
-        });
-    }
+    apply_weights(&mut net, &mut store, &mp, "")?;
     let op = cdir.join("optimizer.bpk");
     let optim = OptimizerRecord::load(&op).map_err(|e| ModelIoError::Weights {
         path: op.clone(),
@@ -262,16 +279,7 @@ pub fn load_checkpoint(
 /// Reads a model card.
 pub fn read_card(dir: &Path) -> Result<ModelCard, ModelIoError> {
     let cp = card_path(dir);
-    let text = std::fs::read_to_string(&cp).map_err(|source| ModelIoError::Io {
-        path: cp.clone(),
-        source,
-    })?;
-    let card: ModelCard = serde_json::from_str(&text).map_err(|e| ModelIoError::Card {
-        path: cp.clone(),
-        line: e.line(),
-        column: e.column(),
-        message: e.to_string(),
-    })?;
+    let card: ModelCard = read_json(&cp)?;
     if card.format != CARD_FORMAT {
         return Err(ModelIoError::Mismatch {
             path: cp,
@@ -304,20 +312,7 @@ pub fn load(dir: &Path, device: &Device) -> Result<(Autoencoder, ModelCard), Mod
         });
     }
     let mut store = SafetensorsStore::from_file(&wp).with_from_adapter(HalfPrecisionAdapter::new());
-    let res = net
-        .load_from(&mut store)
-        .map_err(|e| ModelIoError::Weights {
-            path: wp.clone(),
-            message: format!(
-                "{e} (does {} belong to this card?)",
-                card_path(dir).display()
-            ),
-        })?;
-    if !res.errors.is_empty() || !res.missing.is_empty() {
-        return Err(ModelIoError::Weights {
-            path: wp,
-            message: format!("missing {:?}, errors {:?}", res.missing, res.errors),
-        });
-    }
+    let hint = format!(" (does {} belong to this card?)", card_path(dir).display());
+    apply_weights(&mut net, &mut store, &wp, &hint)?;
     Ok((net, card))
 }
