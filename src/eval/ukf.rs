@@ -241,3 +241,11 @@ pub fn kbm_process(s: &SVector<f64, 6>, dt: f64) -> SVector<f64, 6> {
 pub fn position_measurement(s: &SVector<f64, 6>) -> SVector<f64, 2> {
     SVector::<f64, 2>::new(s[0], s[1])
 }
+
+/// The KBM filter of the smoothness metric: [x, y, θ, v, κ, a] measured by position.
+pub type KbmUkf = Ukf<
+    6,
+    2,
+    fn(&SVector<f64, 6>, f64) -> SVector<f64, 6>,
+    fn(&SVector<f64, 6>) -> SVector<f64, 2>,
+>;
