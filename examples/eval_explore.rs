@@ -6,15 +6,11 @@
 use std::path::{Path, PathBuf};
 
 use pita::dataset::round;
+use pita::dataset::stats::Percentiles;
 use pita::dataset::windows::{recording_windows, WindowConfig};
 use pita::eval::metrics::{control_effort, rmse, smoothness, SmootherSettings};
 use pita::kbm::DT;
 use pita::model::infer::Model;
-
-fn quantile(mut v: Vec<f64>, q: f64) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[((v.len() - 1) as f64 * q) as usize]
-}
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
@@ -41,7 +37,7 @@ fn main() -> anyhow::Result<()> {
     let refs: Vec<_> = windows.iter().collect();
     let set = SmootherSettings::default();
     let truth: Vec<Vec<[f64; 2]>> = refs.iter().map(|w| w.xy.clone()).collect();
-    println!("{} windows; medians (p90) per model", refs.len());
+    println!("{} windows; medians (p95) per model", refs.len());
     let summary = |name: &str, preds: &[Vec<[f64; 2]>]| -> anyhow::Result<()> {
         let r: Vec<f64> = preds.iter().zip(&truth).map(|(p, g)| rmse(p, g)).collect();
         let (mut a, mut k, mut sm) = (Vec::new(), Vec::new(), Vec::new());
@@ -51,14 +47,15 @@ fn main() -> anyhow::Result<()> {
             k.extend(y);
             sm.push(smoothness(p, DT, &set)?);
         }
+        let (r, a, k, sm) = (
+            Percentiles::of(r),
+            Percentiles::of(a),
+            Percentiles::of(k),
+            Percentiles::of(sm),
+        );
         println!(
             "{name:<9} RMSE {:.3} m | |a| {:.3} ({:.3}) m/s² | |κ| {:.4} ({:.4}) 1/m | UKF distance {:.4} m",
-            quantile(r, 0.5),
-            quantile(a.clone(), 0.5),
-            quantile(a, 0.9),
-            quantile(k.clone(), 0.5),
-            quantile(k, 0.9),
-            quantile(sm, 0.5)
+            r.median, a.median, a.p95, k.median, k.p95, sm.median
         );
         Ok(())
     };
