@@ -136,6 +136,10 @@ enum Command {
         #[arg(long)]
         json: Option<PathBuf>,
     },
+    /// Evaluate models as in the paper: reconstruction RMSE, control effort, UKF
+    /// smoothness, on the validation windows; writes figures, report.md, metrics.json and
+    /// trajectories.csv.
+    Eval(EvalArgs),
     /// Render a recording frame over its map to a PNG (vehicles as boxes, with trails).
     Snapshot {
         dir: PathBuf,
@@ -152,6 +156,39 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+}
+
+#[derive(clap::Args)]
+struct EvalArgs {
+    /// Model folders (with card.json), or folders holding them (e.g. models/).
+    #[arg(long, num_args = 1.., default_value = "models")]
+    models: Vec<PathBuf>,
+    /// rounD data folder with the recordings the models were trained on.
+    #[arg(long)]
+    data: PathBuf,
+    /// Output folder (created if missing).
+    #[arg(long, default_value = "report")]
+    out: PathBuf,
+    /// Recordings to evaluate, comma-separated [default: the models' validation
+    /// recordings, which must agree].
+    #[arg(long, value_delimiter = ',')]
+    recordings: Option<Vec<u32>>,
+    /// Frames between window starts [default: the models' training stride].
+    #[arg(long)]
+    stride: Option<usize>,
+    /// Evaluate at most this many windows, evenly spread over all of them.
+    #[arg(long)]
+    max_windows: Option<usize>,
+    /// Reconstruction batch size.
+    #[arg(long, default_value_t = 256)]
+    batch: usize,
+    /// Load each model's f32 training checkpoint (NAME/checkpoint/) instead of its f16
+    /// model.safetensors.
+    #[arg(long)]
+    checkpoint: bool,
+    /// Also write steps.csv: every step's |a| and |κ| (large: 350 rows per window and series).
+    #[arg(long)]
+    per_step: bool,
 }
 
 /// Entry point of the binary: errors are printed with their context chain, exit code 1.
@@ -195,6 +232,7 @@ fn run(cli: Cli) -> Result<()> {
             info(&dir, 350, 25, false, false, &cat)?;
             bundled_models(&dir)
         }
+        Some(Command::Eval(args)) => eval(&args),
         Some(Command::Info {
             dir,
             window,
@@ -380,10 +418,7 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("renaming to {}", path.display()))?;
-    Ok(())
+    Ok(pita::fsutil::write_bytes_atomic(path, bytes)?)
 }
 
 #[derive(serde::Serialize)]
@@ -600,6 +635,195 @@ fn print_quality(r: &QualityReport) {
     );
 }
 
+/// Model folders named by `paths`: each path is a model folder or holds model folders.
+/// Sorted in the paper's order (ae, action, pita-rec, pita-phy), then by name.
+fn model_dirs(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    use pita::model::io::card_path;
+    let mut dirs = Vec::new();
+    for p in paths {
+        if card_path(p).is_file() {
+            dirs.push(p.clone());
+            continue;
+        }
+        let mut found: Vec<PathBuf> = std::fs::read_dir(p)
+            .with_context(|| format!("reading model folder {}", p.display()))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|d| card_path(d).is_file())
+            .collect();
+        if found.is_empty() {
+            bail!(
+                "{}: no card.json in it or in its subfolders (expected a model folder)",
+                p.display()
+            );
+        }
+        found.sort();
+        dirs.extend(found);
+    }
+    Ok(dirs)
+}
+
+fn eval(args: &EvalArgs) -> Result<()> {
+    use pita::dataset::windows::recording_windows;
+    use pita::eval::metrics::SmootherSettings;
+    use pita::eval::report::{write_report, RunInfo};
+    use pita::eval::suite::{evaluate, Entry, Metric};
+    use pita::model::infer::Model;
+
+    let mut entries = Vec::new();
+    for dir in model_dirs(&args.models)? {
+        let model = if args.checkpoint {
+            Model::load_checkpoint(&dir)
+        } else {
+            Model::load(&dir)
+        }
+        .with_context(|| format!("loading model {}", dir.display()))?;
+        let name = dir.file_name().map_or_else(
+            || dir.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+        entries.push((dir, Entry { name, model }));
+    }
+    entries.sort_by_key(|(d, e)| {
+        let v = e.model.config().variant;
+        (Variant::ALL.iter().position(|&x| x == v), d.clone())
+    });
+    let data_of = |e: &Entry| e.model.card.data.clone();
+    let first = data_of(&entries[0].1);
+    let recordings = match (&args.recordings, &first) {
+        (Some(r), _) => r.clone(),
+        (None, None) => bail!(
+            "{}: its card names no training data; choose recordings with --recordings",
+            entries[0].0.display()
+        ),
+        (None, Some(f)) => {
+            for (d, e) in &entries[1..] {
+                let v = data_of(e).map(|x| x.validation_recordings);
+                if v.as_ref() != Some(&f.validation_recordings) {
+                    bail!(
+                        "{} validates on recordings {v:?} but {} on {:?}; choose with --recordings",
+                        d.display(),
+                        entries[0].0.display(),
+                        f.validation_recordings
+                    );
+                }
+            }
+            f.validation_recordings.clone()
+        }
+    };
+    let stride = args
+        .stride
+        .unwrap_or(first.map_or(50, |f| f.window_stride.max(1)));
+    let recs = round::read_dir(&args.data)
+        .with_context(|| format!("reading recordings in {}", args.data.display()))?;
+    let missing: Vec<u32> = recordings
+        .iter()
+        .copied()
+        .filter(|id| !recs.iter().any(|r| r.meta.recording_id == *id))
+        .collect();
+    if !missing.is_empty() {
+        bail!(
+            "{}: recordings {missing:?} not found (the models validate on {recordings:?})",
+            args.data.display()
+        );
+    }
+    let wcfg = WindowConfig {
+        stride,
+        ..Default::default()
+    };
+    let mut windows: Vec<_> = recs
+        .iter()
+        .filter(|r| recordings.contains(&r.meta.recording_id))
+        .flat_map(|r| recording_windows(r, &wcfg))
+        .collect();
+    if let Some(m) = args.max_windows {
+        if m > 0 && windows.len() > m {
+            let n = windows.len();
+            windows = (0..m).map(|i| windows[i * n / m].clone()).collect();
+        }
+    }
+    if windows.is_empty() {
+        bail!(
+            "{}: recordings {recordings:?} have no full 350-frame vehicle windows",
+            args.data.display()
+        );
+    }
+    let refs: Vec<_> = windows.iter().collect();
+    eprintln!(
+        "evaluating {} models on {} windows of recordings {recordings:?} (stride {stride})",
+        entries.len(),
+        refs.len()
+    );
+    let pb = ProgressBar::new(1);
+    pb.set_style(
+        ProgressStyle::with_template("{msg:>24} [{bar:40}] {pos}/{len} {elapsed_precise}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    let progress = |stage: &str, done: u64, total: u64| {
+        if pb.message() != stage {
+            pb.set_message(stage.to_string());
+            pb.set_length(total);
+        }
+        pb.set_position(done);
+    };
+    let t0 = std::time::Instant::now();
+    let (dirs, models): (Vec<PathBuf>, Vec<Entry>) = entries.into_iter().unzip();
+    let ev = evaluate(
+        &models,
+        &refs,
+        args.batch,
+        &SmootherSettings::default(),
+        &progress,
+    )?;
+    let seconds = t0.elapsed().as_secs_f64();
+    pb.finish_and_clear();
+    let run = RunInfo {
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+        data_dir: args.data.display().to_string(),
+        recordings,
+        window_stride: stride,
+        model_dirs: dirs.iter().map(|d| d.display().to_string()).collect(),
+        seconds,
+    };
+    let (checks, files) = write_report(&ev, &run, &args.out, args.per_step)
+        .with_context(|| format!("writing the report into {}", args.out.display()))?;
+    println!(
+        "{} windows × {} models in {seconds:.1} s; medians:",
+        refs.len(),
+        models.len()
+    );
+    println!(
+        "{:<14} {:>9} {:>12} {:>12} {:>14}",
+        "series", "RMSE m", "|a| m/s²", "|κ| 1/m", "UKF dist. m"
+    );
+    for s in &ev.series {
+        let m = |x: Metric| pita::eval::suite::sig(s.summary(x).median);
+        println!(
+            "{:<14} {:>9} {:>12} {:>12} {:>14}",
+            s.name,
+            if s.is_truth() {
+                "—".into()
+            } else {
+                m(Metric::Rmse)
+            },
+            m(Metric::AbsAccel),
+            m(Metric::AbsKappa),
+            m(Metric::UkfDistance)
+        );
+    }
+    println!("\nthe paper's findings:");
+    for c in &checks {
+        let mark = match c.holds {
+            Some(true) => "holds        ",
+            Some(false) => "DOES NOT HOLD",
+            None => "not tested   ",
+        };
+        println!("  {mark}  {} ({})", c.claim, c.detail);
+    }
+    println!("\nwrote {} files into {}", files.len(), args.out.display());
+    Ok(())
+}
+
 fn bench(
     variants: &str,
     batch: usize,
@@ -627,9 +851,7 @@ fn bench(
     }
     if let Some(p) = json {
         let text = serde_json::to_string_pretty(&rows)? + "\n";
-        let tmp = p.with_extension("json.tmp");
-        std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
-        std::fs::rename(&tmp, p).with_context(|| format!("writing {}", p.display()))?;
+        write_atomic(p, text.as_bytes())?;
     }
     Ok(())
 }

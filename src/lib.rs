@@ -6,6 +6,7 @@
 
 pub mod dataset;
 pub mod eval;
+pub mod fsutil;
 pub mod geometry;
 pub mod kbm;
 pub mod map;

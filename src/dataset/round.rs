@@ -1741,31 +1741,12 @@ fn format_track(buf: &mut Vec<u8>, recording_id: u32, t: &Track) {
     }
 }
 
-/// Writes `path` atomically: `<name>.tmp` next to it, flushed and synced, then renamed.
+/// Writes `path` atomically (see [`crate::fsutil::write_atomic`]).
 fn write_atomic(
     path: &Path,
     write: impl FnOnce(&mut BufWriter<File>) -> io::Result<()>,
 ) -> Result<(), RoundError> {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!("{name}.tmp"));
-    let result = (|| -> Result<(), RoundError> {
-        let file = File::create(&tmp).map_err(|e| io_error(&tmp, e))?;
-        let mut w = BufWriter::with_capacity(4 << 20, file);
-        write(&mut w).map_err(|e| io_error(&tmp, e))?;
-        {
-            // Closed before the rename.
-            let file = w.into_inner().map_err(|e| io_error(&tmp, e.into_error()))?;
-            file.sync_all().map_err(|e| io_error(&tmp, e))?;
-        }
-        fs::rename(&tmp, path).map_err(|e| io_error(path, e))
-    })();
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
-    }
-    result
+    crate::fsutil::write_atomic(path, write).map_err(|e| io_error(&e.path, e.source))
 }
 
 /// Writes recording `rec` into `dir` as rounD files (`NN_tracks.csv`, `NN_tracksMeta.csv`,

@@ -31,7 +31,7 @@ pub fn control_effort(xy: &[[f64; 2]], dt: f64) -> (Vec<f64>, Vec<f64>) {
 
 /// Settings of the smoothness metric's filter. State [x, y, θ, v, κ, a]; κ and a are
 /// random walks, so the reference path is a KBM path with slowly varying controls.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct SmootherSettings {
     /// Position measurement noise (m): the size of jitter the reference path ignores.
     pub sigma_position: f64,

@@ -1,5 +1,9 @@
 //! The paper's evaluation: reconstruction error, control effort and smoothness of decoded
-//! trajectories. `ukf` holds the filter and smoother behind the smoothness metric.
+//! trajectories (`metrics`, with the UKF and smoother in `ukf`), run over many windows and
+//! models (`suite`), drawn (`plots`) and written as a report (`report`).
 
 pub mod metrics;
+pub mod plots;
+pub mod report;
+pub mod suite;
 pub mod ukf;

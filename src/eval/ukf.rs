@@ -17,7 +17,7 @@ pub enum UkfError {
 }
 
 /// Merwe's scaled sigma points (filterpy `MerweScaledSigmaPoints(n, alpha, beta, kappa)`).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct MerwePoints {
     pub alpha: f64,
     pub beta: f64,

@@ -62,6 +62,26 @@ impl Model {
         })
     }
 
+    /// Loads the full-precision (f32) checkpoint of a training run in `dir`, with the
+    /// card beside it when there is one: to evaluate a paused run, or to measure what the
+    /// f16 model file costs.
+    pub fn load_checkpoint(dir: &Path) -> Result<Model, ModelIoError> {
+        let device = Device::flex();
+        let (net, _, state) = io::load_checkpoint(dir, &device)?;
+        let mut card = match io::read_card(dir) {
+            Ok(c) => c,
+            Err(_) => ModelCard::new(state.config.clone()),
+        };
+        card.config = state.config;
+        let dense = DenseMlp::from_mlp(&net.decoder).ok();
+        Ok(Model {
+            net,
+            card,
+            device,
+            dense,
+        })
+    }
+
     /// Wraps a network (e.g. one just trained) for inference.
     pub fn from_net(net: &Autoencoder, card: ModelCard) -> Model {
         let net = net.valid();

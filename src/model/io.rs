@@ -149,13 +149,13 @@ fn rename(from: &Path, to: &Path) -> Result<(), ModelIoError> {
 
 /// Writes pretty JSON to a temporary file beside `path`, then renames it into place.
 fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), ModelIoError> {
-    let tmp = path.with_extension("json.tmp");
     let text = serde_json::to_string_pretty(value).expect("value serialises");
-    std::fs::write(&tmp, text + "\n").map_err(|source| ModelIoError::Io {
-        path: tmp.clone(),
-        source,
-    })?;
-    rename(&tmp, path)
+    crate::fsutil::write_bytes_atomic(path, (text + "\n").as_bytes()).map_err(|e| {
+        ModelIoError::Io {
+            path: e.path,
+            source: e.source,
+        }
+    })
 }
 
 /// Reads and parses a JSON file, naming file, line and column on error.
