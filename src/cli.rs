@@ -778,7 +778,10 @@ fn eval(args: &EvalArgs) -> Result<()> {
     let seconds = t0.elapsed().as_secs_f64();
     pb.finish_and_clear();
     let run = RunInfo {
-        command: std::env::args().collect::<Vec<_>>().join(" "),
+        command: std::iter::once("pita".to_string())
+            .chain(std::env::args().skip(1))
+            .collect::<Vec<_>>()
+            .join(" "),
         data_dir: args.data.display().to_string(),
         recordings,
         window_stride: stride,
