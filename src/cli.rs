@@ -140,6 +140,28 @@ enum Command {
     /// smoothness, on the validation windows; writes figures, report.md, metrics.json and
     /// trajectories.csv.
     Eval(EvalArgs),
+    /// Check a trajectory: KBM limits (feasible / aggressive / infeasible), contacts with
+    /// the recording's other vehicles, closest approach, time to collision, PET.
+    Check {
+        /// rounD data folder.
+        #[arg(long)]
+        data: PathBuf,
+        /// recordingId.
+        #[arg(long)]
+        recording: u32,
+        /// trackId of the ego (its recorded trajectory, or the one --trajectory replaces).
+        #[arg(long)]
+        track: u32,
+        /// CSV with columns frame, x, y [, heading in degrees] that replaces the track.
+        #[arg(long)]
+        trajectory: Option<PathBuf>,
+        /// JSON file replacing limit values, e.g. {"car": {"speed": {"aggressive": 13.9}}}.
+        #[arg(long)]
+        limits: Option<PathBuf>,
+        /// Print the verdict as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Render a recording frame over its map to a PNG (vehicles as boxes, with trails).
     Snapshot {
         dir: PathBuf,
@@ -233,6 +255,21 @@ fn run(cli: Cli) -> Result<()> {
             bundled_models(&dir)
         }
         Some(Command::Eval(args)) => eval(&args),
+        Some(Command::Check {
+            data,
+            recording,
+            track,
+            trajectory,
+            limits,
+            json,
+        }) => check(
+            &data,
+            recording,
+            track,
+            trajectory.as_deref(),
+            limits.as_deref(),
+            json,
+        ),
         Some(Command::Info {
             dir,
             window,
@@ -824,6 +861,110 @@ fn eval(args: &EvalArgs) -> Result<()> {
         println!("  {mark}  {} ({})", c.claim, c.detail);
     }
     println!("\nwrote {} files into {}", files.len(), args.out.display());
+    Ok(())
+}
+
+fn check(
+    data: &Path,
+    recording: u32,
+    track: u32,
+    trajectory: Option<&Path>,
+    limits: Option<&Path>,
+    json: bool,
+) -> Result<()> {
+    use pita::check::{self, input, kinematics::Tier, CheckOptions, EgoTrajectory, Safety};
+    let mut opts = CheckOptions::default();
+    if let Some(p) = limits {
+        opts.limits = check::limits::Limits::load(p)?;
+    }
+    let recs = round::read_dir(data)
+        .with_context(|| format!("reading recordings in {}", data.display()))?;
+    let rec = recs
+        .iter()
+        .find(|r| r.meta.recording_id == recording)
+        .with_context(|| format!("{}: no recording {recording:02}", data.display()))?;
+    let t = rec.track(track).with_context(|| {
+        format!(
+            "{}: recording {recording:02} has no track {track}",
+            data.display()
+        )
+    })?;
+    let ego = match trajectory {
+        Some(p) => input::read_trajectory(p, t)?,
+        None => EgoTrajectory::from_track(t),
+    };
+    let others = check::others(rec, ego.replaces);
+    let v = check::check(&ego, &others, &opts)
+        .with_context(|| format!("checking track {track} of recording {recording:02}"))?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    let secs = (v.last_frame - v.first_frame + 1) as f64 * pita::kbm::DT;
+    println!(
+        "track {} ({}, frames {}–{}, {secs:.1} s){}",
+        v.track_id,
+        v.class.as_str(),
+        v.first_frame,
+        v.last_frame,
+        if trajectory.is_some() {
+            " — trajectory from file"
+        } else {
+            ""
+        }
+    );
+    let tier = |t: Tier| match t {
+        Tier::Feasible => "feasible",
+        Tier::Aggressive => "aggressive",
+        Tier::Infeasible => "INFEASIBLE",
+    };
+    println!("feasibility: {}", tier(v.feasibility));
+    for s in &v.violations {
+        println!(
+            "  {:<10} {}: {} steps, frames {}–{}, worst {:.3} at frame {} (limit {})",
+            tier(s.tier),
+            s.quantity.label(),
+            s.steps,
+            v.first_frame + s.first_step as u32,
+            v.first_frame + s.last_step as u32,
+            s.worst,
+            v.first_frame + s.worst_step as u32,
+            s.limit
+        );
+    }
+    if let Some(r) = v.max_residual {
+        println!("  largest KBM residual {r:.4}");
+    }
+    let th = &v.thresholds;
+    println!(
+        "safety: {} (contact deeper than {} m; near miss below {} m, TTC {} s, PET {} s)",
+        match v.safety {
+            Safety::Safe => "safe",
+            Safety::NearMiss => "NEAR MISS",
+            Safety::Collides => "COLLIDES",
+        },
+        th.min_contact_depth,
+        th.near_miss_distance,
+        th.near_miss_ttc,
+        th.near_miss_pet
+    );
+    for c in &v.contacts {
+        println!(
+            "  contact with track {}: frames {}–{}, depth up to {:.3} m at frame {}",
+            c.other_track_id, c.first_frame, c.last_frame, c.max_depth, c.max_depth_frame
+        );
+    }
+    let show = |name: &str, unit: &str, x: Option<(u32, check::criticality::AtFrame)>| match x {
+        Some((id, a)) => println!(
+            "  {name}: {:.2} {unit} to track {id} at frame {}",
+            a.value, a.frame
+        ),
+        None => println!("  {name}: none"),
+    };
+    show("closest approach", "m", v.min_distance);
+    show("shortest time to collision", "s", v.min_ttc);
+    show("shortest post-encroachment time", "s", v.min_pet);
+    println!("  {} other vehicles in range", v.pairs.len());
     Ok(())
 }
 

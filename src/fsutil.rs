@@ -37,10 +37,11 @@ pub fn write_atomic(
         let file = File::create(&tmp).map_err(at(&tmp))?;
         let mut w = BufWriter::with_capacity(1 << 20, file);
         write(&mut w).map_err(at(&tmp))?;
-        // Closed before the rename.
-        let file = w.into_inner().map_err(|e| at(&tmp)(e.into_error()))?;
-        file.sync_all().map_err(at(&tmp))?;
-        drop(file);
+        {
+            // Closed before the rename.
+            let file = w.into_inner().map_err(|e| at(&tmp)(e.into_error()))?;
+            file.sync_all().map_err(at(&tmp))?;
+        }
         fs::rename(&tmp, path).map_err(at(path))
     })();
     if result.is_err() {

@@ -4,6 +4,7 @@
 //! The library is headless; the `pita` binary and the app are thin shells over it.
 //! See ARCHITECTURE.md for the data flow and a table of modules.
 
+pub mod check;
 pub mod dataset;
 pub mod eval;
 pub mod fsutil;

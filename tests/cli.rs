@@ -156,3 +156,71 @@ fn default_run_summarises_the_bundled_sample() {
         assert!(text.contains(name), "{text}");
     }
 }
+
+#[test]
+fn check_prints_a_verdict_and_refuses_bad_trajectories() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let sample = root.join("assets/sample");
+    let st = pita()
+        .args(["check", "--data"])
+        .arg(&sample)
+        .args(["--recording", "1", "--track", "4", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
+    assert_eq!(v["track_id"], 4);
+    assert!(["feasible", "aggressive", "infeasible"].contains(&v["feasibility"].as_str().unwrap()));
+    // A trajectory file with a gap in its frames names the line and field.
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("t.csv");
+    std::fs::write(&f, "frame,x,y\n100,1.0,2.0\n101,1.1,2.0\n103,1.2,2.0\n").unwrap();
+    let st = pita()
+        .args(["check", "--data"])
+        .arg(&sample)
+        .args(["--recording", "1", "--track", "4", "--trajectory"])
+        .arg(&f)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&st.stderr);
+    assert!(!st.status.success());
+    assert!(err.contains("t.csv: line 4, field `frame`"), "{err}");
+    // A trajectory that drives into another vehicle collides.
+    let rec = pita::dataset::round::read_recording(&sample, 1).unwrap();
+    let other = rec
+        .tracks
+        .iter()
+        .find(|t| t.meta.track_id != 4 && t.meta.class.is_vehicle())
+        .unwrap();
+    let mut csv = String::from("frame,x,y,heading\n");
+    for i in 0..other.frames.len().min(50) {
+        let fr = &other.frames;
+        csv += &format!(
+            "{},{},{},{}\n",
+            fr.frame[i], fr.x[i], fr.y[i], fr.heading[i]
+        );
+    }
+    std::fs::write(&f, csv).unwrap();
+    let st = pita()
+        .args(["check", "--data"])
+        .arg(&sample)
+        .args(["--recording", "1", "--track", "4", "--trajectory"])
+        .arg(&f)
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&st.stdout);
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    assert!(out.contains("safety: COLLIDES"), "{out}");
+    assert!(
+        out.contains(&format!("contact with track {}", other.meta.track_id)),
+        "{out}"
+    );
+}

@@ -17,6 +17,7 @@ use crate::fsutil::{write_bytes_atomic, WriteError};
 use crate::kbm::DT;
 use crate::model::Variant;
 
+#[cfg(not(target_arch = "wasm32"))]
 static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 const FAMILY: &str = "sans-serif";
 
@@ -29,10 +30,13 @@ pub enum PlotError {
     Write(#[from] WriteError),
 }
 
+/// Registers the embedded font once. In the browser plotters draws text with the canvas's
+/// own fonts instead.
 fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // The font is compiled in; it parses.
+        #[cfg(not(target_arch = "wasm32"))]
         let _ = plotters::style::register_font(FAMILY, FontStyle::Normal, FONT);
     });
 }

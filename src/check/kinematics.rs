@@ -1,0 +1,293 @@
+//! The KBM check of one trajectory: per step, the motion quantities a [`LimitProfile`]
+//! bounds, which limits each step violates and by how much, and the paper's ODE residual.
+//!
+//! Every step gets every value (nothing is downsampled). From positions, velocity comes from
+//! central differences and acceleration from the three-point second difference, the
+//! tightest stencils, so that one-step spikes stay visible at 25 Hz. The third-order
+//! quantities, jerk and curvature rate, are differences over ±[`RATE_HALF_WINDOW`] steps:
+//! a one-step difference of a second difference turns centimetres of position noise into
+//! tens of m/s³, and their limits concern sustained rates (a steering wheel turning, a
+//! brake pedal pressed) anyway.
+
+use serde::Serialize;
+
+use super::limits::{Bounds, LimitProfile};
+use crate::geometry::P2;
+use crate::kbm::{gradient, ode_residual, Control, State};
+
+/// The motion quantities of one step (SI units).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct StepMotion {
+    pub speed: f64,
+    /// Longitudinal acceleration (signed: negative brakes).
+    pub a_lon: f64,
+    /// Lateral acceleration v²κ (signed: positive turns left).
+    pub a_lat: f64,
+    pub curvature: f64,
+    pub curvature_rate: f64,
+    pub jerk: f64,
+}
+
+/// The motion of a whole trajectory, one entry per step.
+pub fn motion_from_positions(xy: &[P2], dt: f64) -> Vec<StepMotion> {
+    let n = xy.len();
+    if n < 3 {
+        return vec![zero_motion(); n];
+    }
+    let xs: Vec<f64> = xy.iter().map(|p| p[0]).collect();
+    let ys: Vec<f64> = xy.iter().map(|p| p[1]).collect();
+    let (vx, vy) = (gradient(&xs, dt), gradient(&ys, dt));
+    let second = |v: &[f64]| -> Vec<f64> {
+        let mut a = vec![0.0; n];
+        for k in 1..n - 1 {
+            a[k] = (v[k + 1] - 2.0 * v[k] + v[k - 1]) / (dt * dt);
+        }
+        a[0] = a[1];
+        a[n - 1] = a[n - 2];
+        a
+    };
+    let (ax, ay) = (second(&xs), second(&ys));
+    let mut speed = vec![0.0; n];
+    let mut a_lon = vec![0.0; n];
+    let mut kappa = vec![0.0; n];
+    for k in 0..n {
+        let v = vx[k].hypot(vy[k]);
+        speed[k] = v;
+        if v > 1e-6 {
+            a_lon[k] = (ax[k] * vx[k] + ay[k] * vy[k]) / v;
+            kappa[k] = (vx[k] * ay[k] - vy[k] * ax[k]) / (v * v * v);
+        } else {
+            a_lon[k] = ax[k].hypot(ay[k]);
+        }
+    }
+    assemble(&speed, &a_lon, &kappa, dt)
+}
+
+/// The motion of a trajectory given as KBM states and controls (e.g. PITA's outputs).
+pub fn motion_from_states(states: &[State], controls: &[Control], dt: f64) -> Vec<StepMotion> {
+    let n = states.len().min(controls.len());
+    let speed: Vec<f64> = states[..n].iter().map(|s| s.v).collect();
+    let a: Vec<f64> = controls[..n].iter().map(|u| u.a).collect();
+    let k: Vec<f64> = controls[..n].iter().map(|u| u.kappa).collect();
+    assemble(&speed, &a, &k, dt)
+}
+
+fn zero_motion() -> StepMotion {
+    StepMotion {
+        speed: 0.0,
+        a_lon: 0.0,
+        a_lat: 0.0,
+        curvature: 0.0,
+        curvature_rate: 0.0,
+        jerk: 0.0,
+    }
+}
+
+/// Half width (steps) of the difference behind jerk and curvature rate: ±0.2 s.
+pub const RATE_HALF_WINDOW: usize = 5;
+
+/// Rate of change by a central difference over ±`w` steps (fewer near the ends).
+fn rate(v: &[f64], w: usize, dt: f64) -> Vec<f64> {
+    let n = v.len();
+    (0..n)
+        .map(|k| {
+            let (lo, hi) = (k.saturating_sub(w), (k + w).min(n - 1));
+            if hi == lo {
+                0.0
+            } else {
+                (v[hi] - v[lo]) / ((hi - lo) as f64 * dt)
+            }
+        })
+        .collect()
+}
+
+fn assemble(speed: &[f64], a_lon: &[f64], kappa: &[f64], dt: f64) -> Vec<StepMotion> {
+    let n = speed.len();
+    if n < 2 {
+        return vec![zero_motion(); n];
+    }
+    let jerk = rate(a_lon, RATE_HALF_WINDOW, dt);
+    let kdot = rate(kappa, RATE_HALF_WINDOW, dt);
+    (0..n)
+        .map(|k| StepMotion {
+            speed: speed[k],
+            a_lon: a_lon[k],
+            a_lat: speed[k] * speed[k] * kappa[k],
+            curvature: kappa[k],
+            curvature_rate: kdot[k],
+            jerk: jerk[k],
+        })
+        .collect()
+}
+
+/// A bounded quantity.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Quantity {
+    Speed,
+    Acceleration,
+    Braking,
+    Curvature,
+    CurvatureRate,
+    LateralAcceleration,
+    CombinedAcceleration,
+    Jerk,
+}
+
+impl Quantity {
+    pub const ALL: [Quantity; 8] = [
+        Quantity::Speed,
+        Quantity::Acceleration,
+        Quantity::Braking,
+        Quantity::Curvature,
+        Quantity::CurvatureRate,
+        Quantity::LateralAcceleration,
+        Quantity::CombinedAcceleration,
+        Quantity::Jerk,
+    ];
+
+    /// Name with unit, for messages.
+    pub fn label(self) -> &'static str {
+        match self {
+            Quantity::Speed => "speed (m/s)",
+            Quantity::Acceleration => "acceleration (m/s²)",
+            Quantity::Braking => "braking (m/s²)",
+            Quantity::Curvature => "|curvature| (1/m)",
+            Quantity::CurvatureRate => "|curvature rate| (1/(m·s))",
+            Quantity::LateralAcceleration => "|lateral acceleration| (m/s²)",
+            Quantity::CombinedAcceleration => "combined acceleration (m/s²)",
+            Quantity::Jerk => "|jerk| (m/s³)",
+        }
+    }
+
+    fn bounds(self, p: &LimitProfile) -> Bounds {
+        match self {
+            Quantity::Speed => p.speed,
+            Quantity::Acceleration => p.acceleration,
+            Quantity::Braking => p.braking,
+            Quantity::Curvature => p.curvature,
+            Quantity::CurvatureRate => p.curvature_rate,
+            Quantity::LateralAcceleration => p.lateral_acceleration,
+            Quantity::CombinedAcceleration => p.combined_acceleration,
+            Quantity::Jerk => p.jerk,
+        }
+    }
+
+    /// The magnitude this quantity bounds at one step; None where the limit does not
+    /// apply (curvature terms below the profile's minimum speed).
+    fn value(self, m: &StepMotion, p: &LimitProfile) -> Option<f64> {
+        let curving = m.speed >= p.min_speed_for_curvature;
+        Some(match self {
+            Quantity::Speed => m.speed,
+            Quantity::Acceleration => m.a_lon.max(0.0),
+            Quantity::Braking => (-m.a_lon).max(0.0),
+            Quantity::Curvature if curving => m.curvature.abs(),
+            Quantity::CurvatureRate if curving => m.curvature_rate.abs(),
+            Quantity::LateralAcceleration if curving => m.a_lat.abs(),
+            Quantity::CombinedAcceleration => {
+                let lat = if curving { m.a_lat } else { 0.0 };
+                m.a_lon.hypot(lat)
+            }
+            Quantity::Jerk => m.jerk.abs(),
+            _ => return None,
+        })
+    }
+}
+
+/// How far beyond normal a step or a trajectory goes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Tier {
+    Feasible,
+    Aggressive,
+    Infeasible,
+}
+
+/// One limit one step exceeds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct StepViolation {
+    pub step: usize,
+    pub quantity: Quantity,
+    pub tier: Tier,
+    pub value: f64,
+    /// The threshold of `tier` that `value` exceeds.
+    pub limit: f64,
+}
+
+/// Every limit exceeded at every step, in step order.
+pub fn violations(motion: &[StepMotion], profile: &LimitProfile) -> Vec<StepViolation> {
+    let mut out = Vec::new();
+    for (step, m) in motion.iter().enumerate() {
+        for q in Quantity::ALL {
+            let Some(v) = q.value(m, profile) else {
+                continue;
+            };
+            let bd = q.bounds(profile);
+            let (tier, limit) = if v > bd.infeasible || v.is_nan() {
+                (Tier::Infeasible, bd.infeasible)
+            } else if v > bd.aggressive {
+                (Tier::Aggressive, bd.aggressive)
+            } else {
+                continue;
+            };
+            out.push(StepViolation {
+                step,
+                quantity: q,
+                tier,
+                value: v,
+                limit,
+            });
+        }
+    }
+    out
+}
+
+/// The violations of one quantity and tier over a trajectory, for a verdict.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ViolationSummary {
+    pub quantity: Quantity,
+    pub tier: Tier,
+    pub steps: usize,
+    pub first_step: usize,
+    pub last_step: usize,
+    /// The largest value and where.
+    pub worst: f64,
+    pub worst_step: usize,
+    pub limit: f64,
+}
+
+/// Groups step violations by quantity and tier (most severe first).
+pub fn summarize(v: &[StepViolation]) -> Vec<ViolationSummary> {
+    let mut map: std::collections::BTreeMap<(std::cmp::Reverse<Tier>, Quantity), ViolationSummary> =
+        Default::default();
+    for s in v {
+        let e = map
+            .entry((std::cmp::Reverse(s.tier), s.quantity))
+            .or_insert(ViolationSummary {
+                quantity: s.quantity,
+                tier: s.tier,
+                steps: 0,
+                first_step: s.step,
+                last_step: s.step,
+                worst: s.value,
+                worst_step: s.step,
+                limit: s.limit,
+            });
+        e.steps += 1;
+        e.last_step = s.step;
+        if s.value > e.worst {
+            e.worst = s.value;
+            e.worst_step = s.step;
+        }
+    }
+    map.into_values().collect()
+}
+
+/// The paper's ODE residual (ẋ − v cos θ, ẏ − v sin θ, θ̇ − vκ, v̇ − a) per step, as its
+/// Euclidean norm; zero by construction for states recovered from positions.
+pub fn residual_norms(states: &[State], controls: &[Control], dt: f64) -> Vec<f64> {
+    ode_residual(states, controls, dt)
+        .iter()
+        .map(|r| (r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3]).sqrt())
+        .collect()
+}

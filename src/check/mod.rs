@@ -1,0 +1,416 @@
+//! The physics check of a trajectory: KBM limits per step (`kinematics`, `limits`),
+//! contacts with the other vehicles of the recording (`collision`, rapier) and criticality
+//! (`criticality`, parry), gathered into a [`Verdict`] that export and the app use.
+
+pub mod collision;
+pub mod criticality;
+pub mod input;
+pub mod kinematics;
+pub mod limits;
+
+use serde::Serialize;
+
+use crate::dataset::windows::Window;
+use crate::dataset::{Class, Recording, Track};
+use crate::geometry::P2;
+use crate::kbm::{gradient, invert_positions, Control, State, DT};
+use crate::model::infer::Reconstruction;
+use collision::ContactSpan;
+use criticality::{AtFrame, CriticalityOptions, PairCriticality};
+use kinematics::{Tier, ViolationSummary};
+use limits::Limits;
+
+/// A vehicle as the checks see it: an oriented box with a pose and a velocity per frame,
+/// frames consecutive from `first_frame`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Actor {
+    pub track_id: u32,
+    pub class: Class,
+    pub length: f64,
+    pub width: f64,
+    pub first_frame: u32,
+    /// x, y (m), heading (rad), one per frame.
+    pub poses: Vec<[f64; 3]>,
+    /// Velocity (m/s), central differences of the positions.
+    pub velocities: Vec<[f64; 2]>,
+    /// Bounding box of the positions: x0, y0, x1, y1.
+    pub bbox: [f64; 4],
+}
+
+impl Actor {
+    /// An actor from poses (frames consecutive from `first_frame`).
+    pub fn new(
+        track_id: u32,
+        class: Class,
+        length: f64,
+        width: f64,
+        first_frame: u32,
+        poses: Vec<[f64; 3]>,
+    ) -> Actor {
+        let xs: Vec<f64> = poses.iter().map(|p| p[0]).collect();
+        let ys: Vec<f64> = poses.iter().map(|p| p[1]).collect();
+        let velocities = if poses.len() >= 2 {
+            let (vx, vy) = (gradient(&xs, DT), gradient(&ys, DT));
+            vx.into_iter().zip(vy).map(|(a, b)| [a, b]).collect()
+        } else {
+            vec![[0.0, 0.0]; poses.len()]
+        };
+        let mut bbox = [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        for p in &poses {
+            bbox = [
+                bbox[0].min(p[0]),
+                bbox[1].min(p[1]),
+                bbox[2].max(p[0]),
+                bbox[3].max(p[1]),
+            ];
+        }
+        Actor {
+            track_id,
+            class,
+            length,
+            width,
+            first_frame,
+            poses,
+            velocities,
+            bbox,
+        }
+    }
+
+    /// A recorded track (heading from the file, degrees → radians).
+    pub fn from_track(t: &Track) -> Actor {
+        let f = &t.frames;
+        let poses = (0..f.len())
+            .map(|i| [f.x[i], f.y[i], f.heading[i].to_radians()])
+            .collect();
+        Actor::new(
+            t.meta.track_id,
+            t.meta.class,
+            t.meta.length,
+            t.meta.width,
+            t.meta.initial_frame,
+            poses,
+        )
+    }
+
+    /// First and last frame.
+    pub fn frame_range(&self) -> (u32, u32) {
+        let n = self.poses.len().max(1) as u32;
+        (self.first_frame, self.first_frame + n - 1)
+    }
+
+    /// Pose at an absolute frame, if present then.
+    pub fn pose_at(&self, frame: u32) -> Option<[f64; 3]> {
+        let i = frame.checked_sub(self.first_frame)? as usize;
+        self.poses.get(i).copied()
+    }
+
+    /// Velocity at an absolute frame (zero when absent).
+    pub fn velocity_at(&self, frame: u32) -> [f64; 2] {
+        frame
+            .checked_sub(self.first_frame)
+            .and_then(|i| self.velocities.get(i as usize).copied())
+            .unwrap_or([0.0, 0.0])
+    }
+
+    /// Radius of the box's circumscribed circle.
+    pub fn radius(&self) -> f64 {
+        0.5 * self.length.hypot(self.width)
+    }
+}
+
+/// The trajectory under check: positions per frame, with KBM states and controls when a
+/// model gave them (PITA), replacing `replaces` (a recorded track) if set.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EgoTrajectory {
+    pub track_id: u32,
+    pub class: Class,
+    pub length: f64,
+    pub width: f64,
+    pub first_frame: u32,
+    pub xy: Vec<P2>,
+    /// Heading per frame (rad); from the direction of motion when None.
+    pub heading: Option<Vec<f64>>,
+    pub states_controls: Option<(Vec<State>, Vec<Control>)>,
+    /// The recorded track this trajectory stands in for (left out of the others).
+    pub replaces: Option<u32>,
+}
+
+impl EgoTrajectory {
+    /// A recorded track as the ego (it replaces itself).
+    pub fn from_track(t: &Track) -> EgoTrajectory {
+        let f = &t.frames;
+        EgoTrajectory {
+            track_id: t.meta.track_id,
+            class: t.meta.class,
+            length: t.meta.length,
+            width: t.meta.width,
+            first_frame: t.meta.initial_frame,
+            xy: (0..f.len()).map(|i| [f.x[i], f.y[i]]).collect(),
+            heading: Some(f.heading.iter().map(|h| h.to_radians()).collect()),
+            states_controls: None,
+            replaces: Some(t.meta.track_id),
+        }
+    }
+
+    /// A model's reconstruction (or edit) of `window` as the ego, back in the scene frame,
+    /// standing in for the window's track (`track` gives the box and class). PITA and the
+    /// action model's states and controls are checked as given; `ae` gives them from
+    /// finite differences, which [`check`] recomputes the same way.
+    pub fn from_reconstruction(window: &Window, rec: &Reconstruction, track: &Track) -> Self {
+        let pose = window.pose;
+        let states: Vec<State> = rec
+            .states
+            .iter()
+            .map(|s| {
+                let p = pose.denormalize([s.x, s.y]);
+                State {
+                    x: p[0],
+                    y: p[1],
+                    theta: s.theta + pose.theta,
+                    v: s.v,
+                }
+            })
+            .collect();
+        EgoTrajectory {
+            track_id: track.meta.track_id,
+            class: track.meta.class,
+            length: track.meta.length,
+            width: track.meta.width,
+            first_frame: window.start_frame,
+            xy: rec.xy.iter().map(|p| pose.denormalize(*p)).collect(),
+            heading: Some(states.iter().map(|s| s.theta).collect()),
+            states_controls: Some((states, rec.controls.clone())),
+            replaces: Some(track.meta.track_id),
+        }
+    }
+
+    /// The ego as an [`Actor`].
+    pub fn actor(&self) -> Actor {
+        let heading = match &self.heading {
+            Some(h) => h.clone(),
+            None => invert_positions(&self.xy, DT)
+                .states
+                .iter()
+                .map(|s| s.theta)
+                .collect(),
+        };
+        let poses = self
+            .xy
+            .iter()
+            .zip(heading)
+            .map(|(p, h)| [p[0], p[1], h])
+            .collect();
+        Actor::new(
+            self.track_id,
+            self.class,
+            self.length,
+            self.width,
+            self.first_frame,
+            poses,
+        )
+    }
+}
+
+/// Thresholds of the safety verdict.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SafetyThresholds {
+    /// Overlaps shallower than this are not contacts (m): box annotation noise.
+    pub min_contact_depth: f64,
+    /// A near miss: closer than this (m) …
+    pub near_miss_distance: f64,
+    /// … or a time to collision below this (s) …
+    pub near_miss_ttc: f64,
+    /// … or a post-encroachment time below this (s).
+    pub near_miss_pet: f64,
+}
+
+impl Default for SafetyThresholds {
+    /// 1 cm contact depth; near miss below 0.5 m, TTC 1.5 s (a common critical TTC) or
+    /// PET 1 s.
+    fn default() -> Self {
+        SafetyThresholds {
+            min_contact_depth: 0.01,
+            near_miss_distance: 0.5,
+            near_miss_ttc: 1.5,
+            near_miss_pet: 1.0,
+        }
+    }
+}
+
+/// Whether the ego collides.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Safety {
+    Safe,
+    NearMiss,
+    Collides,
+}
+
+/// Settings of a check.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct CheckOptions {
+    pub limits: Limits,
+    pub thresholds: SafetyThresholds,
+    pub criticality: CriticalityOptions,
+}
+
+/// The outcome of checking one trajectory.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Verdict {
+    pub track_id: u32,
+    pub class: Class,
+    pub first_frame: u32,
+    pub last_frame: u32,
+    /// Worst tier over all steps and limits.
+    pub feasibility: Tier,
+    /// Why: each limit exceeded, per tier (frames relative to `first_frame` are steps).
+    pub violations: Vec<ViolationSummary>,
+    /// Largest norm of the paper's ODE residual when states and controls were given.
+    pub max_residual: Option<f64>,
+    pub safety: Safety,
+    pub thresholds: SafetyThresholds,
+    pub contacts: Vec<ContactSpan>,
+    /// Closest approach, shortest TTC and PET over all other vehicles, with whom.
+    pub min_distance: Option<(u32, AtFrame)>,
+    pub min_ttc: Option<(u32, AtFrame)>,
+    pub min_pet: Option<(u32, AtFrame)>,
+    /// Per other vehicle, closest first.
+    pub pairs: Vec<PairCriticality>,
+}
+
+/// Why a check could not run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CheckError {
+    #[error("trajectory of track {track_id} has no frames")]
+    Empty { track_id: u32 },
+    #[error("trajectory of track {track_id}: non-finite position at frame {frame}")]
+    NonFinite { track_id: u32, frame: u32 },
+    #[error("no limit profile for class {class:?} (vehicles only)")]
+    NoProfile { class: Class },
+}
+
+/// Checks many candidate trajectories (e.g. latent-space variants of one vehicle) against
+/// the same other vehicles, in parallel.
+pub fn check_batch(
+    candidates: &[EgoTrajectory],
+    others: &[Actor],
+    opts: &CheckOptions,
+) -> Vec<Result<Verdict, CheckError>> {
+    use rayon::prelude::*;
+    candidates
+        .par_iter()
+        .map(|c| check(c, others, opts))
+        .collect()
+}
+
+/// The other vehicles of `rec` as actors (VRUs and the replaced track left out).
+pub fn others(rec: &Recording, exclude: Option<u32>) -> Vec<Actor> {
+    rec.tracks
+        .iter()
+        .filter(|t| t.meta.class.is_vehicle() && Some(t.meta.track_id) != exclude)
+        .map(Actor::from_track)
+        .collect()
+}
+
+/// Checks `ego` against its class's limits and against `others`.
+pub fn check(
+    ego: &EgoTrajectory,
+    others: &[Actor],
+    opts: &CheckOptions,
+) -> Result<Verdict, CheckError> {
+    if ego.xy.is_empty() {
+        return Err(CheckError::Empty {
+            track_id: ego.track_id,
+        });
+    }
+    if let Some(i) = ego
+        .xy
+        .iter()
+        .position(|p| !p[0].is_finite() || !p[1].is_finite())
+    {
+        return Err(CheckError::NonFinite {
+            track_id: ego.track_id,
+            frame: ego.first_frame + i as u32,
+        });
+    }
+    let profile = opts
+        .limits
+        .profile(ego.class)
+        .ok_or(CheckError::NoProfile { class: ego.class })?;
+    let motion = match &ego.states_controls {
+        Some((s, c)) => kinematics::motion_from_states(s, c, DT),
+        None => kinematics::motion_from_positions(&ego.xy, DT),
+    };
+    let steps = kinematics::violations(&motion, profile);
+    let violations = kinematics::summarize(&steps);
+    let feasibility = violations
+        .iter()
+        .map(|v| v.tier)
+        .max()
+        .unwrap_or(Tier::Feasible);
+    let max_residual = ego.states_controls.as_ref().map(|(s, c)| {
+        kinematics::residual_norms(s, c, DT)
+            .into_iter()
+            .fold(0.0, f64::max)
+    });
+
+    let actor = ego.actor();
+    // Vehicles sharing frames with the ego, or within the PET window of them.
+    let (f0, f1) = actor.frame_range();
+    let pad = (opts.criticality.pet_window / DT).ceil() as u32;
+    let others: Vec<&Actor> = others
+        .iter()
+        .filter(|o| {
+            let (a, b) = o.frame_range();
+            Some(o.track_id) != ego.replaces
+                && o.track_id != ego.track_id
+                && a <= f1.saturating_add(pad)
+                && b.saturating_add(pad) >= f0
+        })
+        .collect();
+    let contacts = collision::contacts(&actor, &others, opts.thresholds.min_contact_depth);
+    let pairs = criticality::criticality(&actor, &others, &opts.criticality);
+    let min_by = |f: &dyn Fn(&PairCriticality) -> Option<AtFrame>| {
+        pairs
+            .iter()
+            .filter_map(|p| f(p).map(|a| (p.other_track_id, a)))
+            .filter(|(_, a)| a.value.is_finite())
+            .min_by(|a, b| a.1.value.total_cmp(&b.1.value))
+    };
+    let min_distance = min_by(&|p| Some(p.min_distance));
+    let min_ttc = min_by(&|p| p.min_ttc);
+    let min_pet = min_by(&|p| p.pet);
+    let t = &opts.thresholds;
+    let safety = if !contacts.is_empty() {
+        Safety::Collides
+    } else if min_distance.is_some_and(|(_, a)| a.value < t.near_miss_distance)
+        || min_ttc.is_some_and(|(_, a)| a.value < t.near_miss_ttc)
+        || min_pet.is_some_and(|(_, a)| a.value < t.near_miss_pet)
+    {
+        Safety::NearMiss
+    } else {
+        Safety::Safe
+    };
+    let (first_frame, last_frame) = actor.frame_range();
+    Ok(Verdict {
+        track_id: ego.track_id,
+        class: ego.class,
+        first_frame,
+        last_frame,
+        feasibility,
+        violations,
+        max_residual,
+        safety,
+        thresholds: *t,
+        contacts,
+        min_distance,
+        min_ttc,
+        min_pet,
+        pairs,
+    })
+}
