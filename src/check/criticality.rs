@@ -220,6 +220,9 @@ pub struct PathGrid {
     nx: usize,
     ny: usize,
     cells: Vec<Vec<(u32, [f64; 2])>>,
+    /// Per cell: whether any of the 3 × 3 cells around it holds a position (one lookup
+    /// rejects most queries).
+    near_any: Vec<bool>,
     /// Bounding box of the positions: x0, y0, x1, y1.
     bbox: [f64; 4],
 }
@@ -253,14 +256,35 @@ impl PathGrid {
             nx,
             ny,
             cells: vec![Vec::new(); nx * ny],
+            near_any: vec![false; nx * ny],
             bbox: b,
         };
         for (i, p) in ego.poses.iter().enumerate() {
             let (cx, cy) = g.index(p[0], p[1]);
             let k = cy as usize * nx + cx as usize;
             g.cells[k].push((ego.first_frame + i as u32, [p[0], p[1]]));
+            for j in (cy - 1).max(0)..=(cy + 1).min(ny as i64 - 1) {
+                for i in (cx - 1).max(0)..=(cx + 1).min(nx as i64 - 1) {
+                    g.near_any[j as usize * nx + i as usize] = true;
+                }
+            }
         }
         g
+    }
+
+    /// Whether (x, y) may lie within one cell of a position (false: certainly not).
+    fn maybe_near(&self, x: f64, y: f64) -> bool {
+        let (cx, cy) = self.index(x, y);
+        // Outside the grid by more than a cell is far; one cell outside checks the edge.
+        let (i, j) = (cx.clamp(-1, self.nx as i64), cy.clamp(-1, self.ny as i64));
+        if i != cx || j != cy {
+            return false;
+        }
+        let (i, j) = (
+            cx.clamp(0, self.nx as i64 - 1),
+            cy.clamp(0, self.ny as i64 - 1),
+        );
+        self.near_any[j as usize * self.nx + i as usize]
     }
 
     fn index(&self, x: f64, y: f64) -> (i64, i64) {
@@ -305,7 +329,7 @@ fn pet(ego: &Actor, grid: &PathGrid, other: &Actor, opts: &CriticalityOptions) -
         let Some(po) = other.pose_at(fo) else {
             continue;
         };
-        if po[0] < b[0] - r || po[0] > b[2] + r || po[1] < b[1] - r || po[1] > b[3] + r {
+        if !grid.maybe_near(po[0], po[1]) {
             continue;
         }
         for &(fe, pe) in grid.near(po[0], po[1]) {

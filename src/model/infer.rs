@@ -53,13 +53,18 @@ impl Model {
     pub fn load(dir: &Path) -> Result<Model, ModelIoError> {
         let device = Device::flex();
         let (net, card) = io::load(dir, &device)?;
+        Ok(Model::on_device(net, card, device))
+    }
+
+    /// A network already on the plain inference device, with its dense decoder copy.
+    fn on_device(net: Autoencoder, card: ModelCard, device: Device) -> Model {
         let dense = DenseMlp::from_mlp(&net.decoder).ok();
-        Ok(Model {
+        Model {
             net,
             card,
             device,
             dense,
-        })
+        }
     }
 
     /// Loads the full-precision (f32) checkpoint of a training run in `dir`, with the
@@ -73,25 +78,12 @@ impl Model {
             Err(_) => ModelCard::new(state.config.clone()),
         };
         card.config = state.config;
-        let dense = DenseMlp::from_mlp(&net.decoder).ok();
-        Ok(Model {
-            net,
-            card,
-            device,
-            dense,
-        })
+        Ok(Model::on_device(net, card, device))
     }
 
     /// Wraps a network (e.g. one just trained) for inference.
     pub fn from_net(net: &Autoencoder, card: ModelCard) -> Model {
-        let net = net.valid();
-        let dense = DenseMlp::from_mlp(&net.decoder).ok();
-        Model {
-            net,
-            card,
-            device: Device::flex(),
-            dense,
-        }
+        Model::on_device(net.valid(), card, Device::flex())
     }
 
     /// The model's configuration.
