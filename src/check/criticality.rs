@@ -231,20 +231,7 @@ impl PathGrid {
     /// Bins `ego`'s positions into cells of `cell` metres (at least the largest search
     /// radius used with it).
     pub fn new(ego: &Actor, cell: f64) -> PathGrid {
-        let mut b = [
-            f64::INFINITY,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::NEG_INFINITY,
-        ];
-        for p in &ego.poses {
-            b = [
-                b[0].min(p[0]),
-                b[1].min(p[1]),
-                b[2].max(p[0]),
-                b[3].max(p[1]),
-            ];
-        }
+        let mut b = ego.bbox;
         if !b[0].is_finite() {
             b = [0.0; 4];
         }

@@ -62,9 +62,42 @@ pub struct Series {
     pub ukf_failures: usize,
     /// Positions of the example window (window frame, m).
     pub example: Vec<[f64; 2]>,
+    /// The distribution of each metric, in [`Metric::ALL`] order, computed once by
+    /// [`Series::new`] (sorting 10⁶ pooled steps per call is not free).
+    summaries: [Summary; 4],
 }
 
 impl Series {
+    /// A series with its metric distributions.
+    pub fn new(
+        name: String,
+        variant: Option<Variant>,
+        trajectories: Vec<TrajectoryMetrics>,
+        abs_accel: Vec<f32>,
+        abs_kappa: Vec<f32>,
+        ukf_failures: usize,
+        example: Vec<[f64; 2]>,
+    ) -> Series {
+        let summaries = Metric::ALL.map(|m| {
+            Summary::of(match m {
+                Metric::Rmse => trajectories.iter().map(|t| t.rmse).collect(),
+                Metric::AbsAccel => abs_accel.iter().map(|&x| x as f64).collect(),
+                Metric::AbsKappa => abs_kappa.iter().map(|&x| x as f64).collect(),
+                Metric::UkfDistance => trajectories.iter().map(|t| t.ukf_distance).collect(),
+            })
+        });
+        Series {
+            name,
+            variant,
+            trajectories,
+            abs_accel,
+            abs_kappa,
+            ukf_failures,
+            example,
+            summaries,
+        }
+    }
+
     /// Whether this is the ground truth.
     pub fn is_truth(&self) -> bool {
         self.variant.is_none()
@@ -72,13 +105,11 @@ impl Series {
 
     /// The distribution of one metric over this series.
     pub fn summary(&self, metric: Metric) -> Summary {
-        let v: Vec<f64> = match metric {
-            Metric::Rmse => self.trajectories.iter().map(|t| t.rmse).collect(),
-            Metric::AbsAccel => self.abs_accel.iter().map(|&x| x as f64).collect(),
-            Metric::AbsKappa => self.abs_kappa.iter().map(|&x| x as f64).collect(),
-            Metric::UkfDistance => self.trajectories.iter().map(|t| t.ukf_distance).collect(),
-        };
-        Summary::of(v)
+        let i = Metric::ALL
+            .iter()
+            .position(|&m| m == metric)
+            .expect("listed");
+        self.summaries[i]
     }
 }
 
@@ -267,22 +298,24 @@ fn series(
             (m, a, k, ukf.is_err())
         })
         .collect();
-    let mut s = Series {
-        name: name.to_string(),
-        variant,
-        trajectories: Vec::with_capacity(per.len()),
-        abs_accel: Vec::new(),
-        abs_kappa: Vec::new(),
-        ukf_failures: 0,
-        example: preds[example].clone(),
-    };
+    let (mut trajectories, mut abs_accel, mut abs_kappa) =
+        (Vec::with_capacity(per.len()), Vec::new(), Vec::new());
+    let mut ukf_failures = 0;
     for (m, a, k, failed) in per {
-        s.trajectories.push(m);
-        s.abs_accel.extend(a.iter().map(|&x| x as f32));
-        s.abs_kappa.extend(k.iter().map(|&x| x as f32));
-        s.ukf_failures += failed as usize;
+        trajectories.push(m);
+        abs_accel.extend(a.iter().map(|&x| x as f32));
+        abs_kappa.extend(k.iter().map(|&x| x as f32));
+        ukf_failures += failed as usize;
     }
-    s
+    Series::new(
+        name.to_string(),
+        variant,
+        trajectories,
+        abs_accel,
+        abs_kappa,
+        ukf_failures,
+        preds[example].clone(),
+    )
 }
 
 fn mean(v: &[f64]) -> f64 {
@@ -485,15 +518,15 @@ mod tests {
             median_abs_kappa: effort as f64 / 10.0,
             ukf_distance: ukf,
         };
-        Series {
-            name: variant.map_or("ground truth", |v| v.as_str()).into(),
+        Series::new(
+            variant.map_or("ground truth", |v| v.as_str()).into(),
             variant,
-            trajectories: vec![t],
-            abs_accel: vec![effort; 3],
-            abs_kappa: vec![effort / 10.0; 3],
-            ukf_failures: 0,
-            example: vec![[0.0, 0.0]],
-        }
+            vec![t],
+            vec![effort; 3],
+            vec![effort / 10.0; 3],
+            0,
+            vec![[0.0, 0.0]],
+        )
     }
 
     fn evaluation(series: Vec<Series>) -> Evaluation {
