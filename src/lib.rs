@@ -6,11 +6,16 @@
 
 pub mod check;
 pub mod dataset;
+pub mod edit;
 pub mod eval;
+pub mod export;
 pub mod fsutil;
 pub mod geometry;
 pub mod kbm;
+pub mod latent;
 pub mod map;
+pub mod mine;
 pub mod model;
 pub mod render;
+pub mod scenario;
 pub mod synth;

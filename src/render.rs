@@ -185,3 +185,96 @@ pub fn scene_png(
     }
     pm.encode_png().map_err(|e| RenderError::Png(e.to_string()))
 }
+
+/// The drivable area of a map as a raster: which points a vehicle's centre may occupy.
+/// Made once per map; a lookup is one array read.
+#[derive(Debug, Clone)]
+pub struct DrivableMask {
+    x0: f64,
+    y1: f64,
+    res: f64,
+    w: usize,
+    h: usize,
+    alpha: Vec<u8>,
+}
+
+impl DrivableMask {
+    /// The drivable lanelets of `map` at `res` metres per cell, grown by `tol` metres.
+    pub fn new(map: &LaneletMap, res: f64, tol: f64) -> DrivableMask {
+        let (lo, hi) = map.bounds();
+        let pad = tol + 2.0 * res;
+        let (x0, y0, x1, y1) = (lo[0] - pad, lo[1] - pad, hi[0] + pad, hi[1] + pad);
+        let w = ((x1 - x0) / res).ceil().max(1.0) as usize;
+        let h = ((y1 - y0) / res).ceil().max(1.0) as usize;
+        let mut pm = Pixmap::new(w as u32, h as u32).expect("mask size");
+        let px = |p: P2| (((p[0] - x0) / res) as f32, ((y1 - p[1]) / res) as f32);
+        let ink = paint(255, 255, 255, 255);
+        let stroke = Stroke {
+            width: (2.0 * tol / res) as f32,
+            ..Default::default()
+        };
+        for l in map.lanelets.iter().filter(|l| l.is_drivable()) {
+            if let Some(path) = polyline(&l.polygon(), true, px) {
+                pm.fill_path(&path, &ink, FillRule::Winding, Transform::identity(), None);
+                if tol > 0.0 {
+                    pm.stroke_path(&path, &ink, &stroke, Transform::identity(), None);
+                }
+            }
+        }
+        let alpha = pm.pixels().iter().map(|p| p.alpha()).collect();
+        DrivableMask {
+            x0,
+            y1,
+            res,
+            w,
+            h,
+            alpha,
+        }
+    }
+
+    /// True when `p` is on the (grown) drivable area.
+    pub fn contains(&self, p: P2) -> bool {
+        let c = ((p[0] - self.x0) / self.res).floor();
+        let r = ((self.y1 - p[1]) / self.res).floor();
+        if c < 0.0 || r < 0.0 || c >= self.w as f64 || r >= self.h as f64 {
+            return false;
+        }
+        self.alpha[r as usize * self.w + c as usize] >= 128
+    }
+
+    /// How many of `points` are off the drivable area.
+    pub fn count_off(&self, points: &[P2]) -> usize {
+        points.iter().filter(|p| !self.contains(**p)).count()
+    }
+}
+
+#[cfg(test)]
+mod mask_tests {
+    use super::*;
+
+    #[test]
+    fn drivable_mask_agrees_with_the_polygons() {
+        let map = crate::map::builtin("DEU_Neuweiler-1").unwrap();
+        let mask = DrivableMask::new(&map, 0.25, 0.0);
+        let (lo, hi) = map.bounds();
+        let (mut agree, mut n) = (0, 0);
+        for i in 0..40 {
+            for j in 0..40 {
+                let p = [
+                    lo[0] + (hi[0] - lo[0]) * (i as f64 + 0.37) / 40.0,
+                    lo[1] + (hi[1] - lo[1]) * (j as f64 + 0.61) / 40.0,
+                ];
+                n += 1;
+                agree += usize::from(mask.contains(p) == map.on_drivable(p, 0.0));
+            }
+        }
+        // Cells straddling an edge may disagree: at 0.25 m, a few percent at most.
+        assert!(agree as f64 / n as f64 > 0.97, "{agree}/{n}");
+        assert!(!mask.contains([lo[0] - 50.0, lo[1]]));
+        let grown = DrivableMask::new(&map, 0.25, 1.0);
+        assert!(
+            grown.alpha.iter().filter(|a| **a >= 128).count()
+                > mask.alpha.iter().filter(|a| **a >= 128).count()
+        );
+    }
+}

@@ -224,3 +224,160 @@ fn check_prints_a_verdict_and_refuses_bad_trajectories() {
         "{out}"
     );
 }
+
+fn sample() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/sample")
+}
+
+fn ok(out: &std::process::Output) -> String {
+    assert!(
+        out.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+#[test]
+fn generate_writes_each_format_and_refuses_to_overwrite() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("gen");
+    let args = |o: &std::path::Path| {
+        let mut c = pita();
+        c.arg("generate")
+            .arg("--data")
+            .arg(sample())
+            .args(["--recording", "0", "--track", "14", "--model", "action"])
+            .args([
+                "--slider",
+                "1=1.0",
+                "--offset",
+                "2=-0.5",
+                "--time-shift",
+                "-12",
+            ])
+            .args([
+                "--format",
+                "json,csv,commonroad,openscenario,round",
+                "--out",
+            ])
+            .arg(o);
+        c
+    };
+    let text = ok(&args(&out).output().unwrap());
+    assert!(
+        text.contains("shift -12") && text.contains("sliders (σ): +1.00"),
+        "{text}"
+    );
+    for f in [
+        "scenario.json",
+        "ego.csv",
+        "scenario.cr.xml",
+        "scenario.xosc",
+        "round/00_tracks.csv",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let before = std::fs::read(out.join("scenario.json")).unwrap();
+    let again = args(&out).output().unwrap();
+    assert!(!again.status.success());
+    let err = String::from_utf8_lossy(&again.stderr);
+    assert!(err.contains("exists") && err.contains("--force"), "{err}");
+    assert_eq!(std::fs::read(out.join("scenario.json")).unwrap(), before);
+    ok(&args(&out).arg("--force").output().unwrap());
+
+    let bad = pita()
+        .arg("generate")
+        .arg("--data")
+        .arg(sample())
+        .args(["--recording", "0", "--track", "5", "--out"])
+        .arg(dir.path().join("x.json"))
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains("track 5 has 76 frames"), "{err}");
+}
+
+#[test]
+fn mine_in_shards_then_merge() {
+    let dir = tempfile::tempdir().unwrap();
+    let mine = |shard: &str, out: &str| {
+        pita()
+            .arg("mine")
+            .arg("--data")
+            .arg(sample())
+            .args([
+                "--recordings",
+                "0",
+                "--tracks",
+                "12,13,27,29",
+                "--model",
+                "pita-phy",
+            ])
+            .args([
+                "--target",
+                "collision",
+                "--budget",
+                "96",
+                "--format",
+                "json,openscenario",
+            ])
+            .args(["--shard", shard, "--out"])
+            .arg(dir.path().join(out))
+            .output()
+            .unwrap()
+    };
+    ok(&mine("0/2", "s0"));
+    ok(&mine("1/2", "s1"));
+    let m0: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("s0/manifest.json")).unwrap())
+            .unwrap();
+    let n0 = m0["entries"].as_array().unwrap().len();
+    for e in m0["entries"].as_array().unwrap() {
+        assert_eq!(e["safety"], "collides");
+        for f in e["files"].as_array().unwrap() {
+            assert!(dir.path().join("s0").join(f.as_str().unwrap()).is_file());
+        }
+    }
+    let merged = dir.path().join("all");
+    let text = ok(&pita()
+        .arg("merge")
+        .arg(dir.path().join("s0"))
+        .arg(dir.path().join("s1"))
+        .arg("--out")
+        .arg(&merged)
+        .output()
+        .unwrap());
+    assert!(text.contains("2 of 2 shards"), "{text}");
+    let m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(merged.join("manifest.json")).unwrap()).unwrap();
+    let entries = m["entries"].as_array().unwrap();
+    assert!(entries.len() >= n0 && n0 > 0);
+    assert_eq!(m["candidates"], 96);
+    for (i, e) in entries.iter().enumerate() {
+        assert_eq!(e["rank"], i + 1);
+        for f in e["files"].as_array().unwrap() {
+            assert!(merged.join(f.as_str().unwrap()).is_file(), "{f}");
+        }
+    }
+    assert!(
+        std::fs::read_to_string(merged.join("manifest.csv"))
+            .unwrap()
+            .lines()
+            .count()
+            == entries.len() + 1
+    );
+    // The same shard twice is refused.
+    let dup = pita()
+        .arg("merge")
+        .arg(dir.path().join("s0"))
+        .arg(dir.path().join("s0"))
+        .arg("--out")
+        .arg(dir.path().join("dup"))
+        .output()
+        .unwrap();
+    assert!(!dup.status.success());
+    assert!(String::from_utf8_lossy(&dup.stderr).contains("given twice"));
+}

@@ -9,12 +9,12 @@
 
 use rapier2d::parry::query;
 use rapier2d::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::Actor;
 
 /// One stretch of frames in which the ego's box overlaps another vehicle's.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ContactSpan {
     pub other_track_id: u32,
     pub first_frame: u32,
@@ -22,6 +22,9 @@ pub struct ContactSpan {
     /// Deepest penetration over the span (m).
     pub max_depth: f64,
     pub max_depth_frame: u32,
+    /// Speed of the ego relative to the other at the first contact frame (m/s): how hard
+    /// they hit.
+    pub impact_speed: f64,
 }
 
 fn pose(p: [f64; 3]) -> Pose {
@@ -108,7 +111,7 @@ pub fn contacts(ego: &Actor, others: &[&Actor], min_depth: f64) -> Vec<ContactSp
         if !near_frames[(frame - first) as usize] {
             for (i, slot) in open.iter_mut().enumerate() {
                 if let Some((f0, d, fd, f1)) = slot.take() {
-                    spans.push(span(others[i], f0, d, fd, f1));
+                    spans.push(span(ego, others[i], f0, d, fd, f1));
                 }
             }
             continue;
@@ -163,7 +166,7 @@ pub fn contacts(ego: &Actor, others: &[&Actor], min_depth: f64) -> Vec<ContactSp
                 (Some(d), slot @ None) => *slot = Some((frame, d, frame, frame)),
                 (None, slot @ Some(_)) => {
                     let (f0, d, fd, f1) = slot.take().expect("open span");
-                    spans.push(span(others[i], f0, d, fd, f1));
+                    spans.push(span(ego, others[i], f0, d, fd, f1));
                 }
                 (None, None) => {}
             }
@@ -171,19 +174,28 @@ pub fn contacts(ego: &Actor, others: &[&Actor], min_depth: f64) -> Vec<ContactSp
     }
     for (i, s) in open.into_iter().enumerate() {
         if let Some((f0, d, fd, f1)) = s {
-            spans.push(span(others[i], f0, d, fd, f1));
+            spans.push(span(ego, others[i], f0, d, fd, f1));
         }
     }
     spans.sort_by_key(|s| (s.first_frame, s.other_track_id));
     spans
 }
 
-fn span(o: &Actor, first: u32, depth: f64, depth_frame: u32, last: u32) -> ContactSpan {
+fn span(
+    ego: &Actor,
+    o: &Actor,
+    first: u32,
+    depth: f64,
+    depth_frame: u32,
+    last: u32,
+) -> ContactSpan {
+    let (ve, vo) = (ego.velocity_at(first), o.velocity_at(first));
     ContactSpan {
         other_track_id: o.track_id,
         first_frame: first,
         last_frame: last,
         max_depth: depth,
         max_depth_frame: depth_frame,
+        impact_speed: (ve[0] - vo[0]).hypot(ve[1] - vo[1]),
     }
 }

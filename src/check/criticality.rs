@@ -8,13 +8,13 @@
 use rapier2d::parry::query::{self, ShapeCastOptions, ShapeCastStatus};
 use rapier2d::parry::shape::Cuboid;
 use rapier2d::prelude::{Pose, Vector};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::Actor;
 use crate::kbm::DT;
 
 /// Settings of the criticality measures.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CriticalityOptions {
     /// Longest time to collision looked for (s).
     pub ttc_horizon: f64,
@@ -33,14 +33,14 @@ impl Default for CriticalityOptions {
 }
 
 /// A value and the ego frame where it occurs.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct AtFrame {
     pub value: f64,
     pub frame: u32,
 }
 
 /// The criticality of the ego against one other vehicle.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PairCriticality {
     pub other_track_id: u32,
     /// Smallest box-to-box distance over the shared frames (m; 0 when they touch).

@@ -9,14 +9,14 @@
 //! tens of m/s³, and their limits concern sustained rates (a steering wheel turning, a
 //! brake pedal pressed) anyway.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::limits::{Bounds, LimitProfile};
 use crate::geometry::P2;
 use crate::kbm::{gradient, ode_residual, Control, State};
 
 /// The motion quantities of one step (SI units).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct StepMotion {
     pub speed: f64,
     /// Longitudinal acceleration (signed: negative brakes).
@@ -121,7 +121,7 @@ fn assemble(speed: &[f64], a_lon: &[f64], kappa: &[f64], dt: f64) -> Vec<StepMot
 }
 
 /// A bounded quantity.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Quantity {
     Speed,
@@ -195,7 +195,7 @@ impl Quantity {
 }
 
 /// How far beyond normal a step or a trajectory goes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Tier {
     Feasible,
@@ -204,7 +204,7 @@ pub enum Tier {
 }
 
 /// One limit one step exceeds.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct StepViolation {
     pub step: usize,
     pub quantity: Quantity,
@@ -243,7 +243,7 @@ pub fn violations(motion: &[StepMotion], profile: &LimitProfile) -> Vec<StepViol
 }
 
 /// The violations of one quantity and tier over a trajectory, for a verdict.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ViolationSummary {
     pub quantity: Quantity,
     pub tier: Tier,

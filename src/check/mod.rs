@@ -8,7 +8,7 @@ pub mod input;
 pub mod kinematics;
 pub mod limits;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::dataset::windows::Window;
 use crate::dataset::{Class, Recording, Track};
@@ -31,7 +31,8 @@ pub struct Actor {
     pub first_frame: u32,
     /// x, y (m), heading (rad), one per frame.
     pub poses: Vec<[f64; 3]>,
-    /// Velocity (m/s), central differences of the positions.
+    /// Velocity (m/s): central differences of the positions, or the states' v along θ
+    /// for a model's trajectory.
     pub velocities: Vec<[f64; 2]>,
     /// Bounding box of the positions: x0, y0, x1, y1.
     pub bbox: [f64; 4],
@@ -205,19 +206,28 @@ impl EgoTrajectory {
             .zip(heading)
             .map(|(p, h)| [p[0], p[1], h])
             .collect();
-        Actor::new(
+        let mut a = Actor::new(
             self.track_id,
             self.class,
             self.length,
             self.width,
             self.first_frame,
             poses,
-        )
+        );
+        // A model's states give the velocity directly (v along θ): the TTC and impact speed
+        // then follow the vehicle's motion, not its position jitter.
+        if let Some((states, _)) = &self.states_controls {
+            a.velocities = states
+                .iter()
+                .map(|s| [s.v * s.theta.cos(), s.v * s.theta.sin()])
+                .collect();
+        }
+        a
     }
 }
 
 /// Thresholds of the safety verdict.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SafetyThresholds {
     /// Overlaps shallower than this are not contacts (m): box annotation noise.
     pub min_contact_depth: f64,
@@ -243,7 +253,7 @@ impl Default for SafetyThresholds {
 }
 
 /// Whether the ego collides.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Safety {
     Safe,
@@ -260,7 +270,7 @@ pub struct CheckOptions {
 }
 
 /// The outcome of checking one trajectory.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Verdict {
     pub track_id: u32,
     pub class: Class,
@@ -373,8 +383,23 @@ pub fn check(
                 && b.saturating_add(pad) >= f0
         })
         .collect();
-    let contacts = collision::contacts(&actor, &others, opts.thresholds.min_contact_depth);
     let pairs = criticality::criticality(&actor, &others, &opts.criticality);
+    // Boxes in contact have a minimum distance of 0: only those pairs go through the
+    // contact pipeline (the same contacts as with every vehicle, at a fraction of the cost).
+    let touching: Vec<&Actor> = others
+        .iter()
+        .copied()
+        .filter(|o| {
+            pairs
+                .iter()
+                .any(|p| p.other_track_id == o.track_id && p.min_distance.value == 0.0)
+        })
+        .collect();
+    let contacts = if touching.is_empty() {
+        Vec::new()
+    } else {
+        collision::contacts(&actor, &touching, opts.thresholds.min_contact_depth)
+    };
     let min_by = |f: &dyn Fn(&PairCriticality) -> Option<AtFrame>| {
         pairs
             .iter()

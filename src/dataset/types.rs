@@ -146,6 +146,71 @@ impl TrackFrames {
     pub fn is_empty(&self) -> bool {
         self.frame.is_empty()
     }
+
+    /// Frames `start..start + len` (all columns).
+    pub fn slice(&self, start: usize, len: usize) -> TrackFrames {
+        let r = start..start + len;
+        let c = |v: &Vec<f64>| v[r.clone()].to_vec();
+        TrackFrames {
+            frame: self.frame[r.clone()].to_vec(),
+            x: c(&self.x),
+            y: c(&self.y),
+            heading: c(&self.heading),
+            width: c(&self.width),
+            length: c(&self.length),
+            x_velocity: c(&self.x_velocity),
+            y_velocity: c(&self.y_velocity),
+            x_acceleration: c(&self.x_acceleration),
+            y_acceleration: c(&self.y_acceleration),
+            lon_velocity: c(&self.lon_velocity),
+            lat_velocity: c(&self.lat_velocity),
+            lon_acceleration: c(&self.lon_acceleration),
+            lat_acceleration: c(&self.lat_acceleration),
+        }
+    }
+
+    /// Every column from consecutive frames' positions and headings (rad): velocities and
+    /// accelerations are central differences of the positions (what a differentiating
+    /// reader computes), their lon/lat parts rotated by the heading.
+    pub fn from_poses(
+        first_frame: u32,
+        x: Vec<f64>,
+        y: Vec<f64>,
+        theta: &[f64],
+        width: f64,
+        length: f64,
+    ) -> TrackFrames {
+        use crate::kbm::{gradient, DT};
+        let n = x.len();
+        let vx = gradient(&x, DT);
+        let vy = gradient(&y, DT);
+        let ax = gradient(&vx, DT);
+        let ay = gradient(&vy, DT);
+        let mut f = TrackFrames {
+            frame: (first_frame..first_frame + n as u32).collect(),
+            heading: theta
+                .iter()
+                .map(|t| crate::geometry::rad_to_heading_deg(*t))
+                .collect(),
+            width: vec![width; n],
+            length: vec![length; n],
+            ..Default::default()
+        };
+        for i in 0..n {
+            let (s, c) = theta[i].sin_cos();
+            f.lon_velocity.push(vx[i] * c + vy[i] * s);
+            f.lat_velocity.push(-vx[i] * s + vy[i] * c);
+            f.lon_acceleration.push(ax[i] * c + ay[i] * s);
+            f.lat_acceleration.push(-ax[i] * s + ay[i] * c);
+        }
+        f.x = x;
+        f.y = y;
+        f.x_velocity = vx;
+        f.y_velocity = vy;
+        f.x_acceleration = ax;
+        f.y_acceleration = ay;
+        f
+    }
 }
 
 /// One road user: its meta row and its frames.

@@ -404,6 +404,31 @@ impl MapCatalog {
     }
 }
 
+/// The CommonRoad XML text of one of the compiled-in maps.
+pub fn builtin_xml(name: &str) -> Option<&'static str> {
+    BUILTIN.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
+}
+
+impl MapCatalog {
+    /// The CommonRoad XML text of `location_id`'s map (compiled in or read from its file).
+    pub fn xml(&self, location_id: u32) -> Result<std::borrow::Cow<'static, str>, MapError> {
+        match self.entries.get(&location_id) {
+            Some(MapSource::Builtin(name)) => Ok(builtin_xml(name)
+                .expect("catalog names built-in maps")
+                .into()),
+            Some(MapSource::File(p)) => {
+                std::fs::read_to_string(p)
+                    .map(Into::into)
+                    .map_err(|source| MapError::Io {
+                        path: p.display().to_string(),
+                        source,
+                    })
+            }
+            None => self.load(location_id).map(|_| "".into()),
+        }
+    }
+}
+
 /// Parses one of the compiled-in maps by benchmark id.
 pub fn builtin(name: &str) -> Result<LaneletMap, MapError> {
     let (n, text) = BUILTIN

@@ -2,7 +2,7 @@
 //! (forward, loss, backward, AdamW step on one batch) and one-sample decode latency.
 //! `pita bench` prints them; `benches/train_torch.py` measures the same in PyTorch.
 
-use std::time::Instant;
+use web_time::Instant;
 
 use burn::optim::{AdamWConfig, GradientsParams};
 use burn::prelude::*;

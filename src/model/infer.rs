@@ -13,6 +13,7 @@ use super::train::input_rows;
 use super::{Autoencoder, ModelConfig, Variant};
 use crate::dataset::windows::Window;
 use crate::kbm::{invert_positions, rollout, Control, State};
+use crate::latent::LatentSpace;
 
 /// Why an encode or decode call was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -43,6 +44,8 @@ pub const DENSE_MAX_BATCH: usize = 8;
 pub struct Model {
     pub net: Autoencoder,
     pub card: ModelCard,
+    /// The PCA of its training latents (`latent.json`), when fitted.
+    pub latent: Option<LatentSpace>,
     device: Device,
     /// The decoder as plain numbers for single codes (None: burn's path only).
     dense: Option<DenseMlp>,
@@ -53,7 +56,9 @@ impl Model {
     pub fn load(dir: &Path) -> Result<Model, ModelIoError> {
         let device = Device::flex();
         let (net, card) = io::load(dir, &device)?;
-        Ok(Model::on_device(net, card, device))
+        let mut m = Model::on_device(net, card, device);
+        m.latent = LatentSpace::load(dir)?;
+        Ok(m)
     }
 
     /// A network already on the plain inference device, with its dense decoder copy.
@@ -62,6 +67,7 @@ impl Model {
         Model {
             net,
             card,
+            latent: None,
             device,
             dense,
         }
@@ -78,7 +84,9 @@ impl Model {
             Err(_) => ModelCard::new(state.config.clone()),
         };
         card.config = state.config;
-        Ok(Model::on_device(net, card, device))
+        let mut m = Model::on_device(net, card, device);
+        m.latent = LatentSpace::load(dir)?;
+        Ok(m)
     }
 
     /// Wraps a network (e.g. one just trained) for inference.

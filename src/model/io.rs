@@ -37,6 +37,8 @@ pub enum ModelIoError {
         expected: String,
         found: String,
     },
+    #[error(transparent)]
+    Latent(#[from] crate::latent::LatentError),
 }
 
 /// Training settings recorded in the card.

@@ -3,7 +3,7 @@
 //! step and the loss term when a value turns NaN or infinite.
 
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use web_time::Instant;
 
 use burn::optim::{AdamWConfig, GradientsParams};
 use burn::prelude::*;

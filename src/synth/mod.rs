@@ -18,8 +18,8 @@ use rand_distr::{Distribution, Exp, Normal};
 
 use crate::dataset::stats::find_overlaps;
 use crate::dataset::{Class, Recording, RecordingMeta, Track, TrackFrames, TrackMeta};
-use crate::geometry::{rad_to_heading_deg, Path};
-use crate::kbm::{gradient, DT};
+use crate::geometry::Path;
+use crate::kbm::DT;
 use crate::map::{LaneletMap, RouteOptions, Site, Turn};
 
 use relations::Relations;
@@ -300,7 +300,6 @@ fn build_track(
     noise_x: &[f64],
     noise_y: &[f64],
 ) -> Track {
-    let n = tr.samples.len();
     let x: Vec<f64> = tr
         .samples
         .iter()
@@ -314,30 +313,8 @@ fn build_track(
         .map(|(s, e)| s.state.y + e)
         .collect();
     let theta: Vec<f64> = tr.samples.iter().map(|s| s.state.theta).collect();
-    let vx = gradient(&x, DT);
-    let vy = gradient(&y, DT);
-    let ax = gradient(&vx, DT);
-    let ay = gradient(&vy, DT);
-    let mut f = TrackFrames {
-        frame: tr.samples.iter().map(|s| s.frame).collect(),
-        heading: theta.iter().map(|t| rad_to_heading_deg(*t)).collect(),
-        width: vec![a.width; n],
-        length: vec![a.length; n],
-        ..Default::default()
-    };
-    for i in 0..n {
-        let (s, c) = theta[i].sin_cos();
-        f.lon_velocity.push(vx[i] * c + vy[i] * s);
-        f.lat_velocity.push(-vx[i] * s + vy[i] * c);
-        f.lon_acceleration.push(ax[i] * c + ay[i] * s);
-        f.lat_acceleration.push(-ax[i] * s + ay[i] * c);
-    }
-    f.x = x;
-    f.y = y;
-    f.x_velocity = vx;
-    f.y_velocity = vy;
-    f.x_acceleration = ax;
-    f.y_acceleration = ay;
+    let f = TrackFrames::from_poses(tr.samples[0].frame, x, y, &theta, a.width, a.length);
+    debug_assert!(tr.samples.iter().zip(&f.frame).all(|(s, f)| s.frame == *f));
     let initial = f.frame[0];
     let last = *f.frame.last().unwrap_or(&initial);
     Track {

@@ -3,6 +3,8 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+mod scenario;
+
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -118,6 +120,16 @@ enum Command {
         #[arg(long)]
         tiny: bool,
     },
+    /// Fit and store each model's latent PCA (latent.json: the sliders' axes and σ).
+    Latent(scenario::LatentArgs),
+    /// Generate one scenario: a track's encoding moved by latent sliders and a time
+    /// shift, checked, and exported (json, csv, round, commonroad, openscenario).
+    Generate(scenario::GenerateArgs),
+    /// Search the latent space for edge cases (collision, near miss, TTC below a bound)
+    /// within the hard limits; writes each found scenario and a ranked manifest.
+    Mine(scenario::MineArgs),
+    /// Join the manifests of `pita mine --shard I/N` runs.
+    Merge(scenario::MergeArgs),
     /// Measure training samples/s of each variant at the paper's size and the one-sample
     /// decode latency (compare with `python3 benches/train_torch.py`).
     Bench {
@@ -255,6 +267,10 @@ fn run(cli: Cli) -> Result<()> {
             bundled_models(&dir)
         }
         Some(Command::Eval(args)) => eval(&args),
+        Some(Command::Latent(args)) => scenario::latent(&args),
+        Some(Command::Generate(args)) => scenario::generate(&args, &cat),
+        Some(Command::Mine(args)) => scenario::mine(&args, &cat),
+        Some(Command::Merge(args)) => scenario::merge(&args),
         Some(Command::Check {
             data,
             recording,
@@ -426,6 +442,15 @@ fn run(cli: Cli) -> Result<()> {
                 card.parameters,
                 l.validation_total,
                 l.validation_rec
+            );
+            // The latent PCA the sliders need, from the model just written.
+            let model = pita::model::infer::Model::load(&out)?;
+            let space = pita::latent::fit_model(&model, &recs, &|_| {})?;
+            space.save(&out)?;
+            println!(
+                "wrote {} (PCA of {} training codes)",
+                pita::latent::LatentSpace::path(&out).display(),
+                space.fit.codes
             );
             Ok(())
         }
@@ -950,8 +975,13 @@ fn check(
     );
     for c in &v.contacts {
         println!(
-            "  contact with track {}: frames {}–{}, depth up to {:.3} m at frame {}",
-            c.other_track_id, c.first_frame, c.last_frame, c.max_depth, c.max_depth_frame
+            "  contact with track {}: frames {}–{}, at {:.1} m/s, depth up to {:.3} m at frame {}",
+            c.other_track_id,
+            c.first_frame,
+            c.last_frame,
+            c.impact_speed,
+            c.max_depth,
+            c.max_depth_frame
         );
     }
     let show = |name: &str, unit: &str, x: Option<(u32, check::criticality::AtFrame)>| match x {

@@ -1,0 +1,630 @@
+//! `pita latent`, `pita generate`, `pita mine`, `pita merge`: latent PCA, one edited
+//! scenario, edge-case search and joining shard manifests.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use pita::check::{self, CheckOptions, Safety};
+use pita::dataset::{round, Recording};
+use pita::edit::{self, Edit};
+use pita::export::{self, Format};
+use pita::latent;
+use pita::map::MapCatalog;
+use pita::mine::{self, Manifest, ManifestEntry, MineOptions, Shard, Target};
+use pita::model::infer::Model;
+use pita::render::DrivableMask;
+use pita::scenario::{guard_overwrite, Provenance, Scenario};
+
+/// Arguments of `pita latent`.
+#[derive(clap::Args)]
+pub struct LatentArgs {
+    /// Model folders (or names under models/).
+    #[arg(long, num_args = 1.., required = true)]
+    pub model: Vec<String>,
+    /// rounD data folder with the model's training recordings.
+    #[arg(long)]
+    pub data: PathBuf,
+}
+
+/// Arguments of `pita generate`.
+#[derive(clap::Args)]
+pub struct GenerateArgs {
+    /// rounD data folder.
+    #[arg(long)]
+    pub data: PathBuf,
+    #[arg(long)]
+    pub recording: u32,
+    /// trackId of the vehicle to edit (it is replaced by the variant).
+    #[arg(long)]
+    pub track: u32,
+    /// Model name under models/ (ae, action, pita-rec, pita-phy) or a model folder.
+    #[arg(long, default_value = "pita-phy")]
+    pub model: String,
+    /// Slider K (1-based PCA component) set to VALUE σ; repeatable.
+    #[arg(long = "slider", value_name = "K=VALUE")]
+    pub sliders: Vec<String>,
+    /// Slider K moved by DELTA σ from the encoded trajectory's value; repeatable.
+    #[arg(long = "offset", value_name = "K=DELTA")]
+    pub offsets: Vec<String>,
+    /// Number of sliders.
+    #[arg(long, default_value_t = latent::DEFAULT_SLIDERS)]
+    pub k: usize,
+    /// Start from a draw of the fitted Gaussian with this seed instead of the encoding.
+    #[arg(long, value_name = "SEED")]
+    pub sample: Option<u64>,
+    /// Start from the code a fraction T of the way to another track's: TRACK:T.
+    #[arg(long, value_name = "TRACK:T")]
+    pub interpolate_to: Option<String>,
+    /// Move the variant by this many frames (25 per second; negative: earlier).
+    #[arg(long, default_value_t = 0, allow_hyphen_values = true)]
+    pub time_shift: i64,
+    /// Absolute frame where the encoded window starts [default: centred on the track].
+    #[arg(long)]
+    pub start_frame: Option<u32>,
+    /// Output formats, comma-separated: json, csv, round, commonroad, openscenario.
+    #[arg(long, value_delimiter = ',', default_value = "json")]
+    pub format: Vec<Format>,
+    /// Output file (one format) or folder (several, or round).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Recording id of a rounD export [default: the source's].
+    #[arg(long)]
+    pub recording_id: Option<u32>,
+    /// JSON file replacing limit values (see `pita check`).
+    #[arg(long)]
+    pub limits: Option<PathBuf>,
+    /// Overwrite existing outputs.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Arguments of `pita mine`.
+#[derive(clap::Args)]
+pub struct MineArgs {
+    /// rounD data folder.
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Recordings to search, comma-separated [default: all].
+    #[arg(long, value_delimiter = ',')]
+    pub recordings: Option<Vec<u32>>,
+    /// Only these tracks, comma-separated [default: every vehicle with a full window].
+    #[arg(long, value_delimiter = ',')]
+    pub tracks: Option<Vec<u32>>,
+    /// Model name under models/ or a model folder.
+    #[arg(long, default_value = "pita-phy")]
+    pub model: String,
+    /// collision, near-miss or ttc:SECONDS.
+    #[arg(long, default_value = "collision")]
+    pub target: Target,
+    /// Candidates decoded and checked by the whole job (split over the tracks and shards).
+    #[arg(long, default_value_t = 10_000)]
+    pub budget: usize,
+    /// Output folder: one folder per edge case and manifest.json / manifest.csv.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// This process's part of the job, I/N (0-based): tracks i with i mod N = I.
+    #[arg(long, default_value = "0/1")]
+    pub shard: Shard,
+    /// Formats written per edge case, comma-separated.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "json,csv,commonroad,openscenario"
+    )]
+    pub format: Vec<Format>,
+    /// Sliders searched.
+    #[arg(long, default_value_t = latent::DEFAULT_SLIDERS)]
+    pub k: usize,
+    /// CMA-ES population per generation.
+    #[arg(long, default_value_t = 12)]
+    pub population: usize,
+    /// Largest time shift searched (s).
+    #[arg(long, default_value_t = 2.0)]
+    pub max_shift: f64,
+    /// Most edge cases kept per track.
+    #[arg(long, default_value_t = 3)]
+    pub per_track: usize,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// JSON file replacing limit values (see `pita check`).
+    #[arg(long)]
+    pub limits: Option<PathBuf>,
+    /// Allow variants whose centre leaves the map's drivable lanelets (by default a
+    /// variant may not leave them more often than the unedited reconstruction does).
+    #[arg(long)]
+    pub off_road: bool,
+    /// Replace an existing output folder's files.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Arguments of `pita merge`.
+#[derive(clap::Args)]
+pub struct MergeArgs {
+    /// Shard output folders of one `pita mine` job.
+    #[arg(required = true, num_args = 1..)]
+    pub shards: Vec<PathBuf>,
+    /// Where the merged manifest goes (entries point into the shard folders).
+    #[arg(long)]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// A model given by name (a folder under `models/`, here or beside the crate) or path.
+pub fn resolve_model(name: &str) -> Result<(PathBuf, String)> {
+    let p = PathBuf::from(name);
+    let candidates = [
+        p.clone(),
+        PathBuf::from("models").join(name),
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("models")
+            .join(name),
+    ];
+    for c in &candidates {
+        if c.join("card.json").is_file() {
+            let label = c
+                .file_name()
+                .map_or_else(|| name.to_string(), |n| n.to_string_lossy().into_owned());
+            return Ok((c.clone(), label));
+        }
+    }
+    bail!(
+        "no model {name:?}: not a folder with card.json, nor under models/ (bundled: ae, \
+         action, pita-rec, pita-phy)"
+    )
+}
+
+fn load_model(name: &str) -> Result<(Model, String)> {
+    let (dir, label) = resolve_model(name)?;
+    let m = Model::load(&dir).with_context(|| format!("loading model {}", dir.display()))?;
+    Ok((m, label))
+}
+
+fn read_recording(data: &Path, id: u32) -> Result<Recording> {
+    round::read_recording(data, id)
+        .with_context(|| format!("reading recording {id:02} in {}", data.display()))
+}
+
+fn check_options(limits: Option<&Path>) -> Result<CheckOptions> {
+    let mut opts = CheckOptions::default();
+    if let Some(p) = limits {
+        opts.limits = check::limits::Limits::load(p)?;
+    }
+    Ok(opts)
+}
+
+fn bar(len: u64, msg: &str) -> ProgressBar {
+    let pb = ProgressBar::new(len);
+    pb.set_style(
+        ProgressStyle::with_template(
+            "{msg:>10} [{bar:40}] {pos}/{len} {per_sec} {elapsed_precise} eta {eta}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    pb.set_message(msg.to_string());
+    pb
+}
+
+/// `pita latent`: fits and stores each model's latent PCA.
+pub fn latent(args: &LatentArgs) -> Result<()> {
+    let recs = round::read_dir(&args.data)
+        .with_context(|| format!("reading recordings in {}", args.data.display()))?;
+    for name in &args.model {
+        let (dir, label) = resolve_model(name)?;
+        let model =
+            Model::load(&dir).with_context(|| format!("loading model {}", dir.display()))?;
+        let pb = bar(0, &label);
+        let space = latent::fit_model(&model, &recs, &|n| pb.inc(n as u64))
+            .with_context(|| format!("fitting the latent PCA of {}", dir.display()))?;
+        pb.finish_and_clear();
+        space.save(&dir)?;
+        let top: f64 = space.explained.iter().take(latent::DEFAULT_SLIDERS).sum();
+        println!(
+            "{label}: PCA of {} codes (recordings {:?}, stride {}) → {}; the first {} components \
+             explain {:.1} % of the variance (σ₁ = {:.3})",
+            space.fit.codes,
+            space.fit.recordings,
+            space.fit.stride,
+            latent::LatentSpace::path(&dir).display(),
+            latent::DEFAULT_SLIDERS,
+            100.0 * top,
+            space.sigma.first().copied().unwrap_or(0.0)
+        );
+    }
+    Ok(())
+}
+
+fn parse_slider(s: &str) -> Result<(usize, f64)> {
+    let (k, v) = s
+        .split_once('=')
+        .with_context(|| format!("slider {s:?}: expected K=VALUE, e.g. 1=2.5"))?;
+    let k: usize = k
+        .trim()
+        .parse()
+        .with_context(|| format!("slider {s:?}: K is not a number"))?;
+    let v: f64 = v
+        .trim()
+        .parse()
+        .with_context(|| format!("slider {s:?}: VALUE is not a number"))?;
+    if k == 0 || !v.is_finite() {
+        bail!("slider {s:?}: K counts from 1 and VALUE must be finite");
+    }
+    Ok((k - 1, v))
+}
+
+/// Where each format goes: `out` itself for a single format (a folder for rounD), else
+/// `out/<default name>` per format.
+fn outputs(formats: &[Format], out: &Path) -> Vec<(Format, PathBuf)> {
+    let mut f: Vec<Format> = formats.to_vec();
+    f.sort();
+    f.dedup();
+    if f.len() == 1 {
+        return vec![(f[0], out.to_path_buf())];
+    }
+    f.into_iter()
+        .map(|x| (x, out.join(x.default_name())))
+        .collect()
+}
+
+/// Writes `s` in every format; returns the paths written.
+fn write_all(
+    s: &Scenario,
+    recording: &Recording,
+    catalog: &MapCatalog,
+    formats: &[(Format, PathBuf)],
+    recording_id: u32,
+    force: bool,
+) -> Result<Vec<PathBuf>> {
+    let map_xml = if formats.iter().any(|(f, _)| *f == Format::CommonRoad) {
+        catalog.xml(s.recording.location_id)?
+    } else {
+        "".into()
+    };
+    let ctx = export::Context {
+        recording,
+        map_xml: &map_xml,
+        force,
+    };
+    // Refuse before writing anything when an output exists.
+    for (f, p) in formats {
+        if *f != Format::Round {
+            guard_overwrite(p, force)?;
+        }
+    }
+    let mut written = Vec::new();
+    for (f, p) in formats {
+        if let Some(parent) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(parent)
+                .with_context(|| format!("creating {}", parent.display()))?;
+        }
+        let path = match f {
+            Format::Round => export::round::write(p, recording, s, recording_id, force)?,
+            _ => export::write(*f, p, s, &ctx)?,
+        };
+        written.push(path);
+    }
+    Ok(written)
+}
+
+/// `pita generate`: one edited variant of a track, checked and exported.
+pub fn generate(args: &GenerateArgs, catalog: &MapCatalog) -> Result<()> {
+    let (model, label) = load_model(&args.model)?;
+    let rec = read_recording(&args.data, args.recording)?;
+    let mut e = Edit::new(&model, &label, &rec, args.track, args.start_frame, args.k)?;
+    let space = edit::space(&model, &label)?;
+    if let Some(seed) = args.sample {
+        e.sample(space, seed);
+    }
+    if let Some(spec) = &args.interpolate_to {
+        let (track, t) = spec
+            .split_once(':')
+            .with_context(|| format!("--interpolate-to {spec:?}: expected TRACK:T, e.g. 12:0.5"))?;
+        let track: u32 = track.trim().parse().context("--interpolate-to: TRACK")?;
+        let t: f64 = t.trim().parse().context("--interpolate-to: T")?;
+        let w = edit::window(&rec, track, None, model.config().t)?;
+        let other = model.encode(&w)?;
+        e.interpolate(space, &other, t);
+    }
+    for s in &args.sliders {
+        let (k, v) = parse_slider(s)?;
+        e.sliders.set(k, v)?;
+    }
+    for s in &args.offsets {
+        let (k, d) = parse_slider(s)?;
+        let v = e.sliders.values.get(k).copied().unwrap_or(0.0) + d;
+        e.sliders.set(k, v)?;
+    }
+    e.time_shift = args.time_shift;
+    let opts = check_options(args.limits.as_deref())?;
+    let others = check::others(&rec, Some(args.track));
+    let g = e.generate(&model, space, &rec, &others, &opts)?;
+    let s = e.scenario(&model, &label, space, &rec, &g);
+    let outs = outputs(&args.format, &args.out);
+    let written = write_all(
+        &s,
+        &rec,
+        catalog,
+        &outs,
+        args.recording_id.unwrap_or(rec.meta.recording_id),
+        args.force,
+    )?;
+    let v = &g.verdict;
+    println!(
+        "track {} of recording {:02}, frames {}..={} (shift {}), model {label}: {:?}, {:?}; \
+         closest {}; largest KBM residual {}; decode {:.2} ms, check {:.2} ms",
+        args.track,
+        args.recording,
+        s.window.first,
+        s.window.last,
+        e.time_shift,
+        v.feasibility,
+        v.safety,
+        v.min_distance.map_or("none".into(), |(id, a)| format!(
+            "{:.2} m to track {id}",
+            a.value
+        )),
+        v.max_residual.map_or("-".into(), |r| format!("{r:.2}")),
+        g.decode_ms,
+        g.check_ms
+    );
+    println!(
+        "sliders (σ): {}",
+        e.sliders
+            .values
+            .iter()
+            .map(|v| format!("{v:+.2}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
+    for p in written {
+        println!("wrote {}", p.display());
+    }
+    Ok(())
+}
+
+/// `pita mine`: edge-case search, scenarios and a ranked manifest.
+pub fn mine(args: &MineArgs, catalog: &MapCatalog) -> Result<()> {
+    let (model, label) = load_model(&args.model)?;
+    let space = edit::space(&model, &label)?;
+    let mut ids = round::list_recordings(&args.data)
+        .with_context(|| format!("listing recordings in {}", args.data.display()))?;
+    if let Some(want) = &args.recordings {
+        for r in want {
+            if !ids.contains(r) {
+                bail!("{}: no recording {r:02}", args.data.display());
+            }
+        }
+        ids.retain(|r| want.contains(r));
+    }
+    let recs: Vec<Recording> = ids
+        .iter()
+        .map(|r| read_recording(&args.data, *r))
+        .collect::<Result<_>>()?;
+    let manifest_path = args.out.join(mine::MANIFEST_FILE);
+    guard_overwrite(&manifest_path, args.force)?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let opts = MineOptions {
+        target: args.target,
+        budget: args.budget,
+        sliders: args.k,
+        population: args.population,
+        max_shift: args.max_shift,
+        max_per_track: args.per_track,
+        seed: args.seed,
+        shard: args.shard,
+        tracks: args.tracks.clone().unwrap_or_default(),
+        stay_on_road: !args.off_road,
+        check: check_options(args.limits.as_deref())?,
+        ..Default::default()
+    };
+    let all = mine::tasks(&recs, model.config().t, &opts.tracks);
+    let share: usize = all
+        .iter()
+        .filter(|t| t.index % opts.shard.count == opts.shard.index)
+        .map(|t| mine::task_budget(opts.budget, all.len().max(1), t.index))
+        .sum();
+    eprintln!(
+        "mining {} for {} with {label}: {} of {} tracks (shard {}/{}), {share} of {} candidates",
+        ids.iter()
+            .map(|r| format!("{r:02}"))
+            .collect::<Vec<_>>()
+            .join(","),
+        opts.target,
+        all.iter()
+            .filter(|t| t.index % opts.shard.count == opts.shard.index)
+            .count(),
+        all.len(),
+        opts.shard.index,
+        opts.shard.count,
+        opts.budget
+    );
+    let pb = bar(share as u64, "mining");
+    let drivable: Vec<DrivableMask> = recs
+        .iter()
+        .map(|r| {
+            let map = catalog.load(r.meta.location_id).with_context(|| {
+                format!("loading the map of recording {:02}", r.meta.recording_id)
+            })?;
+            Ok(DrivableMask::new(&map, 0.25, mine::DRIVABLE_TOLERANCE))
+        })
+        .collect::<Result<_>>()?;
+    let report = mine::mine(&model, space, &recs, &drivable, &opts, &|n| {
+        pb.inc(n as u64)
+    })?;
+    pb.finish_and_clear();
+
+    let mut entries = Vec::new();
+    let mut per_track: std::collections::BTreeMap<(u32, u32), usize> = Default::default();
+    let wb = bar(report.found.len() as u64, "writing");
+    for f in &report.found {
+        let ri = recs
+            .iter()
+            .position(|r| r.meta.recording_id == f.recording_id)
+            .expect("found in a searched recording");
+        let rec = &recs[ri];
+        let n = per_track.entry((f.recording_id, f.track_id)).or_default();
+        *n += 1;
+        let dir_name = format!("r{:02}_t{:04}_{}", f.recording_id, f.track_id, n);
+        let dir = args.out.join(&dir_name);
+        let s = Scenario::build(
+            rec,
+            &f.ego,
+            f.time_shift,
+            f.verdict.clone(),
+            Provenance {
+                tool: format!("pita {}", env!("CARGO_PKG_VERSION")),
+                model: label.clone(),
+                variant: model.config().variant.as_str().to_string(),
+                latent: f.latent.clone(),
+                sliders: Some(f.sliders.clone()),
+                seed: Some(opts.seed),
+                method: format!("mine {}", opts.target),
+            },
+        );
+        let outs: Vec<(Format, PathBuf)> = {
+            let mut fs = args.format.clone();
+            fs.sort();
+            fs.dedup();
+            fs.into_iter()
+                .map(|x| (x, dir.join(x.default_name())))
+                .collect()
+        };
+        let written = write_all(&s, rec, catalog, &outs, rec.meta.recording_id, args.force)?;
+        let v = &f.verdict;
+        entries.push(ManifestEntry {
+            rank: entries.len() + 1,
+            dir: dir_name.clone(),
+            recording_id: f.recording_id,
+            track_id: f.track_id,
+            first_frame: v.first_frame,
+            last_frame: v.last_frame,
+            time_shift: f.time_shift,
+            sliders: f.sliders.values.clone(),
+            safety: v.safety,
+            feasibility: v.feasibility,
+            criticality: f.criticality,
+            loss: f.loss,
+            min_distance: v.min_distance.map(|(_, a)| a.value),
+            min_ttc: v.min_ttc.map(|(_, a)| a.value),
+            min_pet: v.min_pet.map(|(_, a)| a.value),
+            contacts: v.contacts.iter().map(|c| c.other_track_id).collect(),
+            files: written
+                .iter()
+                .map(|p| {
+                    p.strip_prefix(&args.out)
+                        .unwrap_or(p)
+                        .to_string_lossy()
+                        .into_owned()
+                })
+                .collect(),
+        });
+        wb.inc(1);
+    }
+    wb.finish_and_clear();
+    let manifest = Manifest {
+        format: mine::MANIFEST_FORMAT.into(),
+        model: label.clone(),
+        target: opts.target,
+        budget: opts.budget,
+        seed: opts.seed,
+        shards: vec![opts.shard],
+        tasks: report.tasks,
+        candidates: report.candidates,
+        infeasible: report.infeasible,
+        hits: report.hits,
+        seconds: report.seconds,
+        entries,
+    };
+    manifest.write(&args.out)?;
+    let collisions = manifest
+        .entries
+        .iter()
+        .filter(|e| e.safety == Safety::Collides)
+        .count();
+    println!(
+        "{} candidates on {} tracks in {:.1} s ({:.0}/s): {} rejected, {} hits → {} \
+         edge cases ({} collisions) in {}",
+        report.candidates,
+        report.tasks,
+        report.seconds,
+        report.candidates as f64 / report.seconds.max(1e-9),
+        report.infeasible,
+        report.hits,
+        manifest.entries.len(),
+        collisions,
+        manifest_path.display()
+    );
+    println!(
+        "  rejected: {} beyond the hard limits, {} by the residual guard, {} off the road; \
+         time: decode {:.2} s, place + check {:.2} s",
+        report.rejected_limits,
+        report.rejected_residual,
+        report.rejected_off_road,
+        report.decode_seconds,
+        report.check_seconds
+    );
+    for e in manifest.entries.iter().take(10) {
+        println!(
+            "  #{:<3} recording {:02} track {:<5} shift {:+4} frames: {:?}, criticality {:.3}, \
+             closest {}",
+            e.rank,
+            e.recording_id,
+            e.track_id,
+            e.time_shift,
+            e.safety,
+            e.criticality,
+            e.min_distance.map_or("-".into(), |d| format!("{d:.2} m"))
+        );
+    }
+    Ok(())
+}
+
+/// `pita merge`: joins shard manifests.
+pub fn merge(args: &MergeArgs) -> Result<()> {
+    let out_file = args.out.join(mine::MANIFEST_FILE);
+    guard_overwrite(&out_file, args.force)?;
+    let mut parts = Vec::new();
+    for d in &args.shards {
+        let m = Manifest::read(d)?;
+        let prefix = relative_to(d, &args.out);
+        parts.push((prefix, m));
+    }
+    let merged = mine::merge(&parts).map_err(anyhow::Error::msg)?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    merged.write(&args.out)?;
+    let covered = merged.shards.len();
+    let count = merged.shards.first().map_or(0, |s| s.count);
+    println!(
+        "merged {} manifests ({covered} of {count} shards{}): {} edge cases from {} candidates → {}",
+        parts.len(),
+        if covered < count { ", INCOMPLETE" } else { "" },
+        merged.entries.len(),
+        merged.candidates,
+        out_file.display()
+    );
+    Ok(())
+}
+
+/// `path` as seen from folder `base` (both relative to the working directory, or both
+/// absolute); falls back to `path` as given.
+fn relative_to(path: &Path, base: &Path) -> String {
+    let abs = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    let (p, b) = (abs(path), abs(base));
+    let pc: Vec<_> = p.components().collect();
+    let bc: Vec<_> = b.components().collect();
+    let common = pc.iter().zip(&bc).take_while(|(a, b)| a == b).count();
+    let mut r = PathBuf::new();
+    for _ in common..bc.len() {
+        r.push("..");
+    }
+    for c in &pc[common..] {
+        r.push(c);
+    }
+    r.to_string_lossy().into_owned()
+}

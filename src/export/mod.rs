@@ -1,0 +1,209 @@
+//! Writing scenarios out: scenario JSON, an ego CSV, a rounD recording folder with the
+//! ego's rows replaced, CommonRoad 2020a XML and ASAM OpenSCENARIO 1.2. Every file is
+//! written atomically (temporary file, then rename); an existing output is replaced only
+//! with `force`.
+
+pub mod commonroad;
+pub mod openscenario;
+pub mod round;
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+
+use crate::dataset::{Class, Recording};
+use crate::fsutil;
+use crate::scenario::{guard_overwrite, Scenario, ScenarioError};
+
+/// An output format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Format {
+    /// `scenario.json` (format `pita-scenario/1`).
+    Json,
+    /// The ego's trajectory: t, frame, x, y, θ, v, κ, a.
+    Csv,
+    /// A rounD recording folder (four files) with the ego's rows replaced.
+    Round,
+    /// CommonRoad 2020a XML.
+    CommonRoad,
+    /// ASAM OpenSCENARIO 1.2 XML.
+    OpenScenario,
+}
+
+impl Format {
+    /// Every format, in the order they are written.
+    pub const ALL: [Format; 5] = [
+        Format::Json,
+        Format::Csv,
+        Format::Round,
+        Format::CommonRoad,
+        Format::OpenScenario,
+    ];
+
+    /// The name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::Json => "json",
+            Format::Csv => "csv",
+            Format::Round => "round",
+            Format::CommonRoad => "commonroad",
+            Format::OpenScenario => "openscenario",
+        }
+    }
+
+    /// The file (or, for rounD, folder) name inside a scenario folder.
+    pub fn default_name(self) -> &'static str {
+        match self {
+            Format::Json => "scenario.json",
+            Format::Csv => "ego.csv",
+            Format::Round => "round",
+            Format::CommonRoad => "scenario.cr.xml",
+            Format::OpenScenario => "scenario.xosc",
+        }
+    }
+}
+
+impl FromStr for Format {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Format, String> {
+        let q = s.trim().to_ascii_lowercase();
+        Format::ALL
+            .into_iter()
+            .find(|f| f.name() == q || (q == "xosc" && *f == Format::OpenScenario))
+            .ok_or_else(|| {
+                let names: Vec<_> = Format::ALL.iter().map(|f| f.name()).collect();
+                format!("unknown format {s:?}; one of {}", names.join(", "))
+            })
+    }
+}
+
+impl std::fmt::Display for Format {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// What an exporter may need beyond the scenario.
+#[derive(Debug, Clone, Copy)]
+pub struct Context<'a> {
+    /// The whole recording the scenario comes from (rounD export).
+    pub recording: &'a Recording,
+    /// The location's CommonRoad lanelet XML (CommonRoad export).
+    pub map_xml: &'a str,
+    /// Replace existing outputs.
+    pub force: bool,
+}
+
+/// Writes `s` in `format` to `path` (a file, or a folder for rounD).
+pub fn write(
+    format: Format,
+    path: &Path,
+    s: &Scenario,
+    ctx: &Context,
+) -> Result<PathBuf, ScenarioError> {
+    match format {
+        Format::Round => round::write(
+            path,
+            ctx.recording,
+            s,
+            ctx.recording.meta.recording_id,
+            ctx.force,
+        ),
+        _ => {
+            guard_overwrite(path, ctx.force)?;
+            match format {
+                Format::Json => s.write_json(path)?,
+                Format::Csv => write_ego_csv(path, s)?,
+                Format::CommonRoad => {
+                    let xml = commonroad::to_xml(s, ctx.map_xml, &today())?;
+                    fsutil::write_bytes_atomic(path, xml.as_bytes())?;
+                }
+                Format::OpenScenario => {
+                    let xml = openscenario::to_xml(s, &today());
+                    fsutil::write_bytes_atomic(path, xml.as_bytes())?;
+                }
+                Format::Round => unreachable!(),
+            }
+            Ok(path.to_path_buf())
+        }
+    }
+}
+
+/// Writes the ego's trajectory as CSV: `t` (s from the scenario start), `frame`, x, y (m),
+/// θ (rad), v (m/s), κ (1/m), a (m/s²).
+pub fn write_ego_csv(path: &Path, s: &Scenario) -> Result<(), ScenarioError> {
+    fsutil::write_atomic(path, |w| {
+        writeln!(w, "t,frame,x,y,theta,v,kappa,a")?;
+        for e in &s.ego.states {
+            writeln!(
+                w,
+                "{:.2},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6}",
+                s.window.time_of(e.frame),
+                e.frame,
+                e.x,
+                e.y,
+                e.theta,
+                e.v,
+                e.kappa,
+                e.a
+            )?;
+        }
+        Ok(())
+    })?;
+    Ok(())
+}
+
+/// Box size for export: rounD gives VRUs zero width and length, the formats need a shape.
+pub fn export_size(class: Class, length: f64, width: f64) -> (f64, f64) {
+    let (dl, dw) = match class {
+        Class::Pedestrian => (0.5, 0.5),
+        Class::Bicycle => (1.8, 0.6),
+        Class::Motorcycle => (2.2, 0.8),
+        _ => (4.5, 1.8),
+    };
+    (
+        if length > 0.05 { length } else { dl },
+        if width > 0.05 { width } else { dw },
+    )
+}
+
+/// Today's date (UTC) as `YYYY-MM-DD`, for the formats' date fields.
+pub fn today() -> String {
+    let secs = web_time::SystemTime::now()
+        .duration_since(web_time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    civil_date(secs / 86_400)
+}
+
+/// Days since 1970-01-01 as `YYYY-MM-DD` (proleptic Gregorian, Howard Hinnant's algorithm).
+fn civil_date(days: u64) -> String {
+    let z = days as i64 + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!("{y:04}-{m:02}-{d:02}")
+}
+
+/// Escapes text for an XML attribute or element.
+pub(crate) fn xml_escape(s: &str) -> String {
+    quick_xml::escape::escape(s).into_owned()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dates_and_formats() {
+        assert_eq!(civil_date(0), "1970-01-01");
+        assert_eq!(civil_date(20_436), "2025-12-14");
+        assert_eq!(civil_date(11_016), "2000-02-29");
+        assert_eq!("XOSC".parse::<Format>(), Ok(Format::OpenScenario));
+        assert!("pdf".parse::<Format>().unwrap_err().contains("commonroad"));
+    }
+}

@@ -1,0 +1,815 @@
+//! Edge-case mining: for each vehicle track of the recordings, a CMA-ES search over the
+//! latent sliders (σ units along the PCA components) and a time shift that keeps only
+//! trajectories within the hard (infeasible-tier) limits and drives them towards the
+//! target — a collision, a near miss, or a time to collision below a bound.
+//!
+//! The work is split into tasks (one per track, centred window) in a fixed order; each
+//! task's budget and random stream depend only on the whole job and the task, so shards
+//! (`--shard I/N`, task i belongs to shard i mod N) merged give exactly the unsharded run.
+//! Searches run in lockstep groups so that their candidates share one batched decode.
+
+pub mod cmaes;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::check::kinematics::Tier;
+use crate::check::{self, Actor, CheckOptions, EgoTrajectory, Safety, Verdict};
+use crate::dataset::windows::Window;
+use crate::dataset::Recording;
+use crate::fsutil;
+use crate::latent::{LatentSpace, Sliders};
+use crate::model::infer::{InferError, Model};
+use crate::render::DrivableMask;
+use crate::scenario::ScenarioError;
+use cmaes::Cmaes;
+
+/// How far (m) outside the drivable lanelets a vehicle's centre may be: lane polygons of
+/// the maps are drawn tight, and recorded vehicles cut corners.
+pub const DRIVABLE_TOLERANCE: f64 = 0.5;
+
+/// Format tag of mining manifests.
+pub const MANIFEST_FORMAT: &str = "pita-mine/1";
+
+/// What the search looks for.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Target {
+    /// The ego's box overlaps another vehicle's.
+    Collision,
+    /// No contact, but closer than the near-miss distance, or TTC / PET below theirs.
+    NearMiss,
+    /// No contact, and a time to collision below this (s).
+    Ttc(f64),
+}
+
+impl FromStr for Target {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Target, String> {
+        let q = s.trim().to_ascii_lowercase();
+        match q.as_str() {
+            "collision" => Ok(Target::Collision),
+            "near-miss" | "nearmiss" | "near_miss" => Ok(Target::NearMiss),
+            _ => match q.strip_prefix("ttc:") {
+                Some(v) => match v.parse::<f64>() {
+                    Ok(t) if t > 0.0 && t.is_finite() => Ok(Target::Ttc(t)),
+                    _ => Err(format!(
+                        "ttc:{v}: the TTC bound must be a positive number of seconds"
+                    )),
+                },
+                None => Err(format!(
+                    "unknown target {s:?}; one of collision, near-miss, ttc:SECONDS"
+                )),
+            },
+        }
+    }
+}
+
+impl std::fmt::Display for Target {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Target::Collision => f.write_str("collision"),
+            Target::NearMiss => f.write_str("near-miss"),
+            Target::Ttc(t) => write!(f, "ttc:{t}"),
+        }
+    }
+}
+
+/// This process's share of a job split over `count` machines.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    /// 0-based.
+    pub index: usize,
+    pub count: usize,
+}
+
+impl Default for Shard {
+    fn default() -> Self {
+        Shard { index: 0, count: 1 }
+    }
+}
+
+impl FromStr for Shard {
+    type Err = String;
+    /// `I/N` with 0 ≤ I < N.
+    fn from_str(s: &str) -> Result<Shard, String> {
+        let (i, n) = s
+            .split_once('/')
+            .ok_or_else(|| format!("shard {s:?}: expected I/N, e.g. 0/4"))?;
+        let index: usize = i
+            .trim()
+            .parse()
+            .map_err(|_| format!("shard {s:?}: I is not a number"))?;
+        let count: usize = n
+            .trim()
+            .parse()
+            .map_err(|_| format!("shard {s:?}: N is not a number"))?;
+        if count == 0 || index >= count {
+            return Err(format!("shard {s:?}: need 0 <= I < N"));
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+/// Settings of a mining run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MineOptions {
+    pub target: Target,
+    /// Candidates decoded and checked by the whole job (all shards).
+    pub budget: usize,
+    /// Sliders searched (leading PCA components).
+    pub sliders: usize,
+    /// Sliders stay within ±this many σ of the encoded trajectory's coordinates.
+    pub slider_range: f64,
+    /// The time shift stays within ±this (s).
+    pub max_shift: f64,
+    /// CMA-ES population per generation.
+    pub population: usize,
+    /// CMA-ES initial step size (σ units; the time shift in seconds).
+    pub step: f64,
+    /// Searches run in lockstep (their candidates decode as one batch).
+    pub group: usize,
+    pub seed: u64,
+    pub shard: Shard,
+    /// Two finds of one track closer than this (Euclidean, σ units and seconds) are the
+    /// same edge case; the more critical is kept.
+    pub dedup_radius: f64,
+    /// Most edge cases kept per track.
+    pub max_per_track: usize,
+    /// Consistency guard: a candidate whose largest KBM residual (positions against states
+    /// and controls) exceeds `residual_factor` × the unedited reconstruction's (at least
+    /// `residual_floor`) is rejected like one beyond the hard limits. Without it the search
+    /// finds codes where the decoded positions jitter by metres while the states look calm.
+    pub residual_factor: f64,
+    pub residual_floor: f64,
+    /// Near misses and TTC targets need at least this gap (m): boxes closer than that are
+    /// touching within annotation noise, not missing.
+    pub min_gap: f64,
+    /// Reject candidates whose centre leaves the drivable area on more frames than the
+    /// unedited reconstruction's (see [`DRIVABLE_TOLERANCE`]).
+    pub stay_on_road: bool,
+    /// Weight of ‖offset‖² (σ units and seconds) in the search loss: among equally critical
+    /// variants, the search prefers those closer to the recorded trajectory.
+    pub prior_weight: f64,
+    /// Only these tracks (all vehicle tracks when empty).
+    pub tracks: Vec<u32>,
+    pub check: CheckOptions,
+}
+
+impl Default for MineOptions {
+    fn default() -> Self {
+        MineOptions {
+            target: Target::Collision,
+            budget: 10_000,
+            sliders: crate::latent::DEFAULT_SLIDERS,
+            slider_range: 3.0,
+            max_shift: 2.0,
+            population: 12,
+            step: 0.5,
+            group: 16,
+            seed: 1,
+            shard: Shard::default(),
+            dedup_radius: 0.5,
+            max_per_track: 3,
+            prior_weight: 0.01,
+            stay_on_road: true,
+            residual_factor: 1.5,
+            residual_floor: 1.0,
+            min_gap: 0.1,
+            tracks: Vec::new(),
+            check: CheckOptions::default(),
+        }
+    }
+}
+
+/// Why mining could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum MineError {
+    #[error("model {0} has no latent PCA (latent.json): run `pita latent` on it first")]
+    NoLatentSpace(String),
+    #[error("no vehicle track of at least {0} frames to search")]
+    NoTasks(usize),
+    #[error(transparent)]
+    Infer(#[from] InferError),
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    #[error("{path}: line {line}, column {column}: {message}")]
+    Manifest {
+        path: PathBuf,
+        line: usize,
+        column: usize,
+        message: String,
+    },
+    #[error("{path}: {message}")]
+    Io { path: PathBuf, message: String },
+}
+
+/// One search: a track's centred window.
+#[derive(Debug, Clone)]
+pub struct Task {
+    /// Position in the job's task list.
+    pub index: usize,
+    /// Index into the recordings given to [`mine`].
+    pub recording: usize,
+    pub window: Window,
+}
+
+/// The job's tasks in their fixed order (recordings as given, tracks by id): every
+/// vehicle track with a full window (centred), optionally only `tracks`.
+pub fn tasks(recordings: &[Recording], length: usize, tracks: &[u32]) -> Vec<Task> {
+    let mut out = Vec::new();
+    for (ri, rec) in recordings.iter().enumerate() {
+        for t in &rec.tracks {
+            if !t.meta.class.is_vehicle() || t.frames.len() < length {
+                continue;
+            }
+            if !tracks.is_empty() && !tracks.contains(&t.meta.track_id) {
+                continue;
+            }
+            if let Ok(w) = crate::edit::window(rec, t.meta.track_id, None, length) {
+                out.push(Task {
+                    index: out.len(),
+                    recording: ri,
+                    window: w,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// Candidates a task gets out of the job's `budget` over `n_tasks` tasks.
+pub fn task_budget(budget: usize, n_tasks: usize, index: usize) -> usize {
+    budget / n_tasks + usize::from(index < budget % n_tasks)
+}
+
+/// An edge case found.
+#[derive(Debug, Clone)]
+pub struct Found {
+    pub task: usize,
+    pub recording_id: u32,
+    pub track_id: u32,
+    /// The sliders (base code, start and values in σ) and their offsets from the start.
+    pub sliders: Sliders,
+    pub offsets: Vec<f64>,
+    pub time_shift: i64,
+    pub latent: Vec<f32>,
+    pub ego: EgoTrajectory,
+    pub verdict: Verdict,
+    /// Lower is more critical.
+    pub loss: f64,
+    /// The target's measure: relative speed at first contact (m/s) for collisions,
+    /// minimum distance (m) for near misses, TTC (s) for `ttc:`.
+    pub criticality: f64,
+}
+
+/// What a mining run did.
+#[derive(Debug, Clone, Default)]
+pub struct MineReport {
+    pub tasks: usize,
+    pub candidates: usize,
+    /// Candidates beyond the hard limits, the residual guard or the drivable area
+    /// (rejected), and of those, for each reason.
+    pub infeasible: usize,
+    pub rejected_limits: usize,
+    pub rejected_residual: usize,
+    pub rejected_off_road: usize,
+    /// Candidates that met the target (before de-duplication).
+    pub hits: usize,
+    pub found: Vec<Found>,
+    pub seconds: f64,
+    /// Of which: decoding (encode included) and placing + checking.
+    pub decode_seconds: f64,
+    pub check_seconds: f64,
+}
+
+/// The loss the search minimises (lower = more critical for the target; candidates beyond
+/// the hard limits or the residual guard `residual_limit` are ranked behind every other)
+/// and whether the target is met. Near-miss and TTC targets are not met closer than
+/// `min_gap`.
+pub fn loss(target: Target, v: &Verdict, residual_limit: f64, min_gap: f64) -> (f64, bool) {
+    let residual = v.max_residual.unwrap_or(0.0);
+    if residual > residual_limit {
+        return (1000.0 + residual, false);
+    }
+    if v.feasibility == Tier::Infeasible {
+        let steps: usize = v
+            .violations
+            .iter()
+            .filter(|s| s.tier == Tier::Infeasible)
+            .map(|s| s.steps)
+            .sum();
+        return (1000.0 + steps as f64, false);
+    }
+    let depth = v.contacts.iter().map(|c| c.max_depth).fold(0.0, f64::max);
+    let impact = v
+        .contacts
+        .iter()
+        .map(|c| c.impact_speed)
+        .fold(0.0, f64::max);
+    let dist = v.min_distance.map_or(50.0, |(_, a)| a.value);
+    let ttc = v.min_ttc.map_or(5.0, |(_, a)| a.value.min(5.0));
+    let pet = v.min_pet.map_or(5.0, |(_, a)| a.value.min(5.0));
+    let collides = v.safety == Safety::Collides;
+    match target {
+        Target::Collision if collides => (-1.0 - impact, true),
+        Target::Collision => (dist + 0.1 * ttc, false),
+        Target::NearMiss if collides || dist < min_gap => (2.0 + depth + (min_gap - dist), false),
+        Target::NearMiss => (dist + 0.1 * ttc + 0.1 * pet, v.safety == Safety::NearMiss),
+        Target::Ttc(_) if collides || dist < min_gap => (6.0 + depth + (min_gap - dist), false),
+        Target::Ttc(bound) => (
+            ttc + 0.1 * dist.min(5.0),
+            v.min_ttc.is_some_and(|(_, a)| a.value < bound),
+        ),
+    }
+}
+
+/// The target's measure for the manifest (see [`Found::criticality`]).
+pub fn criticality(target: Target, v: &Verdict) -> f64 {
+    match target {
+        Target::Collision => v
+            .contacts
+            .iter()
+            .map(|c| c.impact_speed)
+            .fold(0.0, f64::max),
+        Target::NearMiss => v.min_distance.map_or(f64::INFINITY, |(_, a)| a.value),
+        Target::Ttc(_) => v.min_ttc.map_or(f64::INFINITY, |(_, a)| a.value),
+    }
+}
+
+struct Search {
+    base: Vec<f32>,
+    /// The residual guard of this track (see [`MineOptions::residual_factor`]).
+    residual_limit: f64,
+    /// Frames the unedited reconstruction spends off the drivable area.
+    off_road: usize,
+    start: Vec<f64>,
+    es: Cmaes,
+    left: usize,
+    found: Vec<Found>,
+}
+
+/// A 64-bit mix of the job seed and a task's identity (SplitMix64).
+fn task_seed(seed: u64, recording_id: u32, track_id: u32) -> u64 {
+    let mut z = seed ^ ((recording_id as u64) << 32 | track_id as u64);
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Runs this shard's searches; `drivable` holds each recording's drivable area (a
+/// candidate may not leave it more often than the unedited reconstruction does).
+/// `progress` is called with the number of candidates each batch adds.
+pub fn mine(
+    model: &Model,
+    space: &LatentSpace,
+    recordings: &[Recording],
+    drivable: &[DrivableMask],
+    opts: &MineOptions,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<MineReport, MineError> {
+    let t0 = web_time::Instant::now();
+    let t = model.config().t;
+    let all = tasks(recordings, t, &opts.tracks);
+    if all.is_empty() {
+        return Err(MineError::NoTasks(t));
+    }
+    let n_all = all.len();
+    let mine: Vec<&Task> = all
+        .iter()
+        .filter(|k| k.index % opts.shard.count == opts.shard.index)
+        .collect();
+    let k = opts.sliders.min(space.k());
+    let actors: Vec<Vec<Actor>> = recordings.iter().map(|r| check::others(r, None)).collect();
+    let mut report = MineReport {
+        tasks: mine.len(),
+        ..Default::default()
+    };
+    let lo: Vec<f64> = (0..k)
+        .map(|_| -opts.slider_range)
+        .chain([-opts.max_shift])
+        .collect();
+    let hi: Vec<f64> = lo.iter().map(|v| -v).collect();
+
+    for group in mine.chunks(opts.group.max(1)) {
+        let windows: Vec<&Window> = group.iter().map(|g| &g.window).collect();
+        let bases = model.encode_batch(&windows)?;
+        let unedited = model.decode_batch(&bases)?;
+        let mut searches: Vec<Search> = group
+            .iter()
+            .zip(bases)
+            .zip(&unedited)
+            .map(|((task, base), r)| {
+                let rec = &recordings[task.recording];
+                let seed = task_seed(opts.seed, rec.meta.recording_id, task.window.track_id);
+                let residual =
+                    check::kinematics::residual_norms(&r.states, &r.controls, crate::kbm::DT)
+                        .into_iter()
+                        .fold(0.0, f64::max);
+                let off_road = drivable[task.recording].count_off(
+                    &r.xy
+                        .iter()
+                        .map(|p| task.window.pose.denormalize(*p))
+                        .collect::<Vec<_>>(),
+                );
+                Search {
+                    off_road,
+                    residual_limit: (opts.residual_factor * residual).max(opts.residual_floor),
+                    start: space.coords(&base, k),
+                    base,
+                    es: Cmaes::new(
+                        vec![0.0; k + 1],
+                        opts.step,
+                        opts.population,
+                        ChaCha8Rng::seed_from_u64(seed),
+                    ),
+                    left: task_budget(opts.budget, n_all, task.index),
+                    found: Vec::new(),
+                }
+            })
+            .collect();
+        while searches.iter().any(|s| s.left > 0) {
+            // Ask every live search for its generation (the last one may be partial).
+            let mut asked: Vec<(usize, Vec<Vec<f64>>)> = Vec::new();
+            for (si, s) in searches.iter_mut().enumerate() {
+                if s.left == 0 {
+                    continue;
+                }
+                let mut xs = s.es.ask();
+                xs.truncate(s.left);
+                s.left -= xs.len();
+                asked.push((si, xs));
+            }
+            let mut latents = Vec::new();
+            let mut meta = Vec::new();
+            for (si, xs) in &asked {
+                let s = &searches[*si];
+                for (xi, x) in xs.iter().enumerate() {
+                    let clamped: Vec<f64> = x
+                        .iter()
+                        .zip(lo.iter().zip(&hi))
+                        .map(|(v, (a, b))| v.clamp(*a, *b))
+                        .collect();
+                    latents.push(space.shift(&s.base, &clamped[..k]));
+                    meta.push((*si, xi, clamped));
+                }
+            }
+            let td = web_time::Instant::now();
+            let recs = model.decode_batch(&latents)?;
+            report.decode_seconds += td.elapsed().as_secs_f64();
+            let tc = web_time::Instant::now();
+            let evaluated: Vec<_> = recs
+                .par_iter()
+                .zip(meta.par_iter())
+                .zip(latents.par_iter())
+                .map(|((r, (si, xi, clamped)), z)| {
+                    let task = group[*si];
+                    let rec = &recordings[task.recording];
+                    let track = rec
+                        .track(task.window.track_id)
+                        .expect("task tracks come from the recording");
+                    let w = &task.window;
+                    let n = rec.num_frames() as i64;
+                    let want = (clamped[k] / crate::kbm::DT).round() as i64;
+                    let shift =
+                        want.clamp(-(w.start_frame as i64), n - w.start_frame as i64 - t as i64);
+                    let ego = crate::scenario::place(w, r, track, shift, rec.num_frames())
+                        .expect("shift clamped to the recording");
+                    // Off the road: rejected before the (costlier) physics check.
+                    let extra_off = if opts.stay_on_road {
+                        drivable[task.recording]
+                            .count_off(&ego.xy)
+                            .saturating_sub(searches[*si].off_road)
+                    } else {
+                        0
+                    };
+                    let v = (extra_off == 0)
+                        .then(|| check::check(&ego, &actors[task.recording], &opts.check));
+                    (
+                        *si,
+                        *xi,
+                        clamped.clone(),
+                        shift,
+                        ego,
+                        v,
+                        z.clone(),
+                        extra_off,
+                    )
+                })
+                .collect();
+            report.check_seconds += tc.elapsed().as_secs_f64();
+            let mut losses: BTreeMap<usize, Vec<f64>> = BTreeMap::new();
+            for (si, xs) in &asked {
+                losses.insert(*si, vec![f64::INFINITY; xs.len()]);
+            }
+            for (si, xi, clamped, shift, ego, v, z, extra_off) in evaluated {
+                report.candidates += 1;
+                let x = &asked.iter().find(|(s, _)| *s == si).expect("asked").1[xi];
+                let outside: f64 = x.iter().zip(&clamped).map(|(a, b)| (a - b).powi(2)).sum();
+                let prior: f64 = clamped.iter().map(|c| c * c).sum::<f64>() * opts.prior_weight;
+                let slot = &mut losses.get_mut(&si).expect("asked")[xi];
+                let v = match v {
+                    None => {
+                        report.infeasible += 1;
+                        report.rejected_off_road += 1;
+                        *slot = 1000.0 + extra_off as f64 + outside;
+                        continue;
+                    }
+                    Some(Err(_)) => continue,
+                    Some(Ok(v)) => v,
+                };
+                let (l, hit) = loss(opts.target, &v, searches[si].residual_limit, opts.min_gap);
+                *slot = l + outside + prior;
+                if l >= 1000.0 {
+                    report.infeasible += 1;
+                    if v.max_residual.unwrap_or(0.0) > searches[si].residual_limit {
+                        report.rejected_residual += 1;
+                    } else {
+                        report.rejected_limits += 1;
+                    }
+                }
+                if hit {
+                    report.hits += 1;
+                    let s = &mut searches[si];
+                    let task = group[si];
+                    let offsets = clamped[..k].to_vec();
+                    keep(
+                        &mut s.found,
+                        Found {
+                            task: task.index,
+                            recording_id: recordings[task.recording].meta.recording_id,
+                            track_id: task.window.track_id,
+                            sliders: Sliders {
+                                base: s.base.clone(),
+                                start: s.start.clone(),
+                                values: s.start.iter().zip(&offsets).map(|(a, b)| a + b).collect(),
+                            },
+                            offsets,
+                            time_shift: shift,
+                            latent: z,
+                            criticality: criticality(opts.target, &v),
+                            ego,
+                            verdict: v,
+                            loss: l,
+                        },
+                        opts.dedup_radius,
+                    );
+                }
+            }
+            progress(meta.len());
+            for (si, xs) in &asked {
+                if xs.len() == searches[*si].es.lambda() {
+                    searches[*si].es.tell(xs, &losses[si]);
+                }
+            }
+        }
+        for mut s in searches {
+            s.found.sort_by(|a, b| a.loss.total_cmp(&b.loss));
+            s.found.truncate(opts.max_per_track);
+            report.found.extend(s.found);
+        }
+    }
+    report
+        .found
+        .sort_by(|a, b| a.loss.total_cmp(&b.loss).then(a.task.cmp(&b.task)));
+    report.seconds = t0.elapsed().as_secs_f64();
+    Ok(report)
+}
+
+/// Adds `f` to a track's finds unless a more critical one lies within `radius`; drops the
+/// less critical ones it supersedes.
+fn keep(found: &mut Vec<Found>, f: Found, radius: f64) {
+    let key = |x: &Found| -> Vec<f64> {
+        x.offsets
+            .iter()
+            .copied()
+            .chain([x.time_shift as f64 * crate::kbm::DT])
+            .collect()
+    };
+    let kf = key(&f);
+    let near = |x: &Found| {
+        key(x)
+            .iter()
+            .zip(&kf)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt()
+            < radius
+    };
+    if found.iter().any(|x| near(x) && x.loss <= f.loss) {
+        return;
+    }
+    found.retain(|x| !near(x));
+    found.push(f);
+}
+
+/// One row of a mining manifest.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ManifestEntry {
+    pub rank: usize,
+    /// The scenario's folder, relative to the manifest.
+    pub dir: String,
+    pub recording_id: u32,
+    pub track_id: u32,
+    pub first_frame: u32,
+    pub last_frame: u32,
+    pub time_shift: i64,
+    pub sliders: Vec<f64>,
+    pub safety: Safety,
+    pub feasibility: Tier,
+    pub criticality: f64,
+    pub loss: f64,
+    pub min_distance: Option<f64>,
+    pub min_ttc: Option<f64>,
+    pub min_pet: Option<f64>,
+    /// Track ids the ego touches.
+    pub contacts: Vec<u32>,
+    /// Files written, relative to the manifest.
+    pub files: Vec<String>,
+}
+
+/// A mining manifest: the run's settings and counts, and its edge cases ranked.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    pub format: String,
+    pub model: String,
+    pub target: Target,
+    pub budget: usize,
+    pub seed: u64,
+    /// Shards this manifest covers (all of them after `pita merge`).
+    pub shards: Vec<Shard>,
+    pub tasks: usize,
+    pub candidates: usize,
+    pub infeasible: usize,
+    pub hits: usize,
+    pub seconds: f64,
+    pub entries: Vec<ManifestEntry>,
+}
+
+/// File name of the manifest in a mining output folder.
+pub const MANIFEST_FILE: &str = "manifest.json";
+
+impl Manifest {
+    /// Writes `manifest.json` and `manifest.csv` into `dir` (atomically).
+    pub fn write(&self, dir: &Path) -> Result<(), MineError> {
+        let json = serde_json::to_vec_pretty(self).expect("manifest serialises");
+        let io = |e: fsutil::WriteError| MineError::Io {
+            path: e.path.clone(),
+            message: e.source.to_string(),
+        };
+        fsutil::write_bytes_atomic(&dir.join(MANIFEST_FILE), &json).map_err(io)?;
+        let opt = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x:.4}"));
+        let mut csv = String::from(
+            "rank,dir,recording_id,track_id,first_frame,last_frame,time_shift,safety,feasibility,\
+             criticality,min_distance,min_ttc,min_pet,contacts\n",
+        );
+        for e in &self.entries {
+            csv.push_str(&format!(
+                "{},{},{},{},{},{},{},{:?},{:?},{:.4},{},{},{},{}\n",
+                e.rank,
+                e.dir,
+                e.recording_id,
+                e.track_id,
+                e.first_frame,
+                e.last_frame,
+                e.time_shift,
+                e.safety,
+                e.feasibility,
+                e.criticality,
+                opt(e.min_distance),
+                opt(e.min_ttc),
+                opt(e.min_pet),
+                e.contacts
+                    .iter()
+                    .map(|c| c.to_string())
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            ));
+        }
+        fsutil::write_bytes_atomic(&dir.join("manifest.csv"), csv.as_bytes()).map_err(io)?;
+        Ok(())
+    }
+
+    /// Reads `manifest.json` from a mining output folder (or the file itself).
+    pub fn read(path: &Path) -> Result<Manifest, MineError> {
+        let file = if path.is_dir() {
+            path.join(MANIFEST_FILE)
+        } else {
+            path.to_path_buf()
+        };
+        let text = std::fs::read_to_string(&file).map_err(|e| MineError::Io {
+            path: file.clone(),
+            message: e.to_string(),
+        })?;
+        let m: Manifest = serde_json::from_str(&text).map_err(|e| MineError::Manifest {
+            path: file.clone(),
+            line: e.line(),
+            column: e.column(),
+            message: e.to_string(),
+        })?;
+        if m.format != MANIFEST_FORMAT {
+            return Err(MineError::Manifest {
+                path: file,
+                line: 1,
+                column: 1,
+                message: format!("format {:?}, expected {MANIFEST_FORMAT:?}", m.format),
+            });
+        }
+        Ok(m)
+    }
+}
+
+/// Joins shard manifests (each with the folder it lives in, relative to where the merged
+/// manifest goes) into one: same model, target, budget and seed required; entries
+/// re-ranked by loss; counts summed. Duplicate shards are refused.
+pub fn merge(parts: &[(String, Manifest)]) -> Result<Manifest, String> {
+    let (_, first) = parts.first().ok_or("nothing to merge")?;
+    let mut out = Manifest {
+        entries: Vec::new(),
+        shards: Vec::new(),
+        tasks: 0,
+        candidates: 0,
+        infeasible: 0,
+        hits: 0,
+        seconds: 0.0,
+        ..first.clone()
+    };
+    for (prefix, m) in parts {
+        if m.model != first.model
+            || m.target != first.target
+            || m.budget != first.budget
+            || m.seed != first.seed
+        {
+            return Err(format!(
+                "{prefix}: a different job (model {}, target {}, budget {}, seed {}) than the first \
+                 (model {}, target {}, budget {}, seed {})",
+                m.model, m.target, m.budget, m.seed, first.model, first.target, first.budget, first.seed
+            ));
+        }
+        for s in &m.shards {
+            if out.shards.contains(s) {
+                return Err(format!(
+                    "{prefix}: shard {}/{} given twice",
+                    s.index, s.count
+                ));
+            }
+            out.shards.push(*s);
+        }
+        out.tasks += m.tasks;
+        out.candidates += m.candidates;
+        out.infeasible += m.infeasible;
+        out.hits += m.hits;
+        out.seconds += m.seconds;
+        for e in &m.entries {
+            let join = |p: &str| {
+                if prefix.is_empty() {
+                    p.to_string()
+                } else {
+                    format!("{}/{p}", prefix.trim_end_matches('/'))
+                }
+            };
+            out.entries.push(ManifestEntry {
+                dir: join(&e.dir),
+                files: e.files.iter().map(|f| join(f)).collect(),
+                ..e.clone()
+            });
+        }
+    }
+    out.shards.sort_by_key(|s| s.index);
+    out.entries.sort_by(|a, b| {
+        a.loss
+            .total_cmp(&b.loss)
+            .then(a.recording_id.cmp(&b.recording_id))
+            .then(a.track_id.cmp(&b.track_id))
+    });
+    for (i, e) in out.entries.iter_mut().enumerate() {
+        e.rank = i + 1;
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_targets_and_shards() {
+        assert_eq!("collision".parse::<Target>(), Ok(Target::Collision));
+        assert_eq!("near-miss".parse::<Target>(), Ok(Target::NearMiss));
+        assert_eq!("ttc:1.5".parse::<Target>(), Ok(Target::Ttc(1.5)));
+        assert!("ttc:-1".parse::<Target>().is_err());
+        assert!("crash".parse::<Target>().unwrap_err().contains("near-miss"));
+        assert_eq!("2/4".parse::<Shard>(), Ok(Shard { index: 2, count: 4 }));
+        assert!("4/4".parse::<Shard>().is_err());
+        assert!("x".parse::<Shard>().is_err());
+        let total: usize = (0..7).map(|i| task_budget(100, 7, i)).sum();
+        assert_eq!(total, 100);
+    }
+}

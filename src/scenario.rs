@@ -1,0 +1,408 @@
+//! A scenario: one generated ego trajectory placed in a recording, with the other road
+//! users of its time window, its verdict and where it came from. This is what every
+//! exporter writes and what `scenario.json` (format [`SCENARIO_FORMAT`], documented in
+//! `docs/scenario-schema.md`) holds.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::check::{EgoTrajectory, Verdict};
+use crate::dataset::windows::Window;
+use crate::dataset::{Class, Recording, Track};
+use crate::fsutil::{self, WriteError};
+use crate::kbm::{invert_positions, DT};
+use crate::latent::Sliders;
+use crate::model::infer::Reconstruction;
+
+/// Format tag (and schema version) of scenario JSON files.
+pub const SCENARIO_FORMAT: &str = "pita-scenario/1";
+
+/// Why a scenario could not be built, written or read.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    #[error(
+        "time shift {shift} puts the ego at frames {first}..={last}, outside the recording's \
+         0..={max}"
+    )]
+    ShiftOutOfRange {
+        shift: i64,
+        first: i64,
+        last: i64,
+        max: u32,
+    },
+    #[error("track {track_id} is not in recording {recording_id}")]
+    NoTrack { recording_id: u32, track_id: u32 },
+    #[error("track {track_id} is a {class}: only vehicles are edited")]
+    NotVehicle { track_id: u32, class: Class },
+    #[error("track {track_id} has {frames} frames, the model needs windows of {needed}")]
+    TooShort {
+        track_id: u32,
+        frames: usize,
+        needed: usize,
+    },
+    #[error(
+        "track {track_id}: a window of {length} frames cannot start at frame {start} (the \
+         track spans {first}..={last})"
+    )]
+    BadStart {
+        track_id: u32,
+        start: u32,
+        length: usize,
+        first: u32,
+        last: u32,
+    },
+    #[error("{}: exists (use --force to overwrite)", .0.display())]
+    Exists(PathBuf),
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: line {line}, column {column}: {message}")]
+    Parse {
+        path: PathBuf,
+        line: usize,
+        column: usize,
+        message: String,
+    },
+    #[error("{path}: {message}")]
+    Invalid { path: PathBuf, message: String },
+    #[error(transparent)]
+    Write(#[from] WriteError),
+    #[error(transparent)]
+    Round(#[from] crate::dataset::round::RoundError),
+    #[error("{0}")]
+    Map(#[from] crate::map::MapError),
+}
+
+/// Which recording a scenario is cut from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RecordingRef {
+    pub recording_id: u32,
+    pub location_id: u32,
+    /// CommonRoad benchmark id of the location's map, when known.
+    pub map: Option<String>,
+    pub frame_rate: f64,
+    /// Frames in the whole recording.
+    pub num_frames: u32,
+}
+
+/// An inclusive range of absolute frames.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FrameSpan {
+    pub first: u32,
+    pub last: u32,
+}
+
+impl FrameSpan {
+    /// Number of frames.
+    pub fn len(&self) -> usize {
+        (self.last - self.first + 1) as usize
+    }
+
+    /// Never true: a span holds at least its first frame.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// Seconds from the span's start to `frame`.
+    pub fn time_of(&self, frame: u32) -> f64 {
+        (frame as f64 - self.first as f64) * DT
+    }
+}
+
+/// One step of the ego: KBM state (x, y, θ, v) and controls (κ, a), scene frame, SI units.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EgoState {
+    pub frame: u32,
+    pub x: f64,
+    pub y: f64,
+    pub theta: f64,
+    pub v: f64,
+    pub kappa: f64,
+    pub a: f64,
+}
+
+/// The generated vehicle.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Ego {
+    /// The recorded track it replaces.
+    pub track_id: u32,
+    pub class: Class,
+    pub length: f64,
+    pub width: f64,
+    /// Frames of the source window in the recording (before the time shift).
+    pub source: FrameSpan,
+    /// Frames the generated trajectory is moved by (positive: later).
+    pub time_shift: i64,
+    pub states: Vec<EgoState>,
+}
+
+/// One step of another road user, scene frame, SI units (θ in rad).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Pose {
+    pub frame: u32,
+    pub x: f64,
+    pub y: f64,
+    pub theta: f64,
+    pub v: f64,
+}
+
+/// Another road user as recorded, within the scenario's window.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RoadUser {
+    pub track_id: u32,
+    pub class: Class,
+    pub length: f64,
+    pub width: f64,
+    pub states: Vec<Pose>,
+}
+
+/// Where the ego came from: enough to regenerate it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Provenance {
+    /// `pita` version that wrote the file.
+    pub tool: String,
+    /// Model name (its folder) and variant.
+    pub model: String,
+    pub variant: String,
+    /// The decoded latent code.
+    pub latent: Vec<f32>,
+    /// Slider state when the code came from sliders.
+    pub sliders: Option<Sliders>,
+    /// Random seed, when the code or the search was random.
+    pub seed: Option<u64>,
+    /// How it was made, e.g. `generate`, `mine collision`.
+    pub method: String,
+}
+
+/// A generated scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Scenario {
+    pub format: String,
+    pub recording: RecordingRef,
+    /// The ego's frames: the scenario's time window.
+    pub window: FrameSpan,
+    pub ego: Ego,
+    /// Every other road user present in the window (vehicles and VRUs), clipped to it.
+    pub others: Vec<RoadUser>,
+    pub verdict: Verdict,
+    pub provenance: Provenance,
+}
+
+/// Where a window of `length` frames of `track` starts: at `start` (an absolute frame) if
+/// given, else centred on the track.
+pub fn window_start(
+    track: &Track,
+    length: usize,
+    start: Option<u32>,
+) -> Result<usize, ScenarioError> {
+    let n = track.frames.len();
+    if n < length {
+        return Err(ScenarioError::TooShort {
+            track_id: track.meta.track_id,
+            frames: n,
+            needed: length,
+        });
+    }
+    match start {
+        None => Ok((n - length) / 2),
+        Some(f) => {
+            track
+                .index_of_frame(f)
+                .filter(|i| i + length <= n)
+                .ok_or(ScenarioError::BadStart {
+                    track_id: track.meta.track_id,
+                    start: f,
+                    length,
+                    first: track.meta.initial_frame,
+                    last: track.meta.final_frame,
+                })
+        }
+    }
+}
+
+/// A model's (edited) reconstruction of `window`, back in the scene and moved by
+/// `time_shift` frames, standing in for `track`. Refused when the shift leaves the
+/// recording.
+pub fn place(
+    window: &Window,
+    rec: &Reconstruction,
+    track: &Track,
+    time_shift: i64,
+    num_frames: u32,
+) -> Result<EgoTrajectory, ScenarioError> {
+    let first = window.start_frame as i64 + time_shift;
+    let last = first + rec.xy.len() as i64 - 1;
+    if first < 0 || last >= num_frames as i64 {
+        return Err(ScenarioError::ShiftOutOfRange {
+            shift: time_shift,
+            first,
+            last,
+            max: num_frames.saturating_sub(1),
+        });
+    }
+    let mut ego = EgoTrajectory::from_reconstruction(window, rec, track);
+    ego.first_frame = first as u32;
+    Ok(ego)
+}
+
+impl Scenario {
+    /// The scenario of `ego` (placed in `recording`) with its verdict and provenance.
+    pub fn build(
+        recording: &Recording,
+        ego: &EgoTrajectory,
+        time_shift: i64,
+        verdict: Verdict,
+        provenance: Provenance,
+    ) -> Scenario {
+        let n = ego.xy.len() as u32;
+        let window = FrameSpan {
+            first: ego.first_frame,
+            last: ego.first_frame + n.saturating_sub(1),
+        };
+        let (states, controls) = match &ego.states_controls {
+            Some((s, c)) => (s.clone(), c.clone()),
+            None => {
+                let sc = invert_positions(&ego.xy, DT);
+                (sc.states, sc.controls)
+            }
+        };
+        let heading = ego.heading.as_ref();
+        let states = ego
+            .xy
+            .iter()
+            .enumerate()
+            .map(|(i, p)| EgoState {
+                frame: window.first + i as u32,
+                x: p[0],
+                y: p[1],
+                theta: heading.map_or(states[i].theta, |h| h[i]),
+                v: states[i].v,
+                kappa: controls[i].kappa,
+                a: controls[i].a,
+            })
+            .collect();
+        let source_first = (ego.first_frame as i64 - time_shift) as u32;
+        let others = recording
+            .tracks
+            .iter()
+            .filter(|t| Some(t.meta.track_id) != ego.replaces && t.meta.track_id != ego.track_id)
+            .filter_map(|t| clip(t, window))
+            .collect();
+        Scenario {
+            format: SCENARIO_FORMAT.to_string(),
+            recording: RecordingRef {
+                recording_id: recording.meta.recording_id,
+                location_id: recording.meta.location_id,
+                map: crate::map::site(recording.meta.location_id).map(|s| s.map_name.to_string()),
+                frame_rate: recording.meta.frame_rate,
+                num_frames: recording.num_frames(),
+            },
+            window,
+            ego: Ego {
+                track_id: ego.track_id,
+                class: ego.class,
+                length: ego.length,
+                width: ego.width,
+                source: FrameSpan {
+                    first: source_first,
+                    last: source_first + n.saturating_sub(1),
+                },
+                time_shift,
+                states,
+            },
+            others,
+            verdict,
+            provenance,
+        }
+    }
+
+    /// Writes the scenario as pretty JSON (atomically).
+    pub fn write_json(&self, path: &Path) -> Result<(), ScenarioError> {
+        let json = serde_json::to_vec_pretty(self).expect("scenario serialises");
+        fsutil::write_bytes_atomic(path, &json)?;
+        Ok(())
+    }
+
+    /// Reads a scenario JSON file, checking its format tag and shape.
+    pub fn read_json(path: &Path) -> Result<Scenario, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let s: Scenario = serde_json::from_str(&text).map_err(|e| ScenarioError::Parse {
+            path: path.to_path_buf(),
+            line: e.line(),
+            column: e.column(),
+            message: e.to_string(),
+        })?;
+        let bad = |message: String| ScenarioError::Invalid {
+            path: path.to_path_buf(),
+            message,
+        };
+        if s.format != SCENARIO_FORMAT {
+            return Err(bad(format!(
+                "format {:?}, this version reads {SCENARIO_FORMAT:?}",
+                s.format
+            )));
+        }
+        if s.window.last < s.window.first || s.ego.states.len() != s.window.len() {
+            return Err(bad(format!(
+                "ego has {} states for the window {}..={}",
+                s.ego.states.len(),
+                s.window.first,
+                s.window.last
+            )));
+        }
+        let ego_frames_ok = s
+            .ego
+            .states
+            .iter()
+            .enumerate()
+            .all(|(i, st)| st.frame == s.window.first + i as u32);
+        if !ego_frames_ok {
+            return Err(bad(
+                "ego frames are not consecutive from the window's first".into(),
+            ));
+        }
+        Ok(s)
+    }
+
+    /// The scenario's duration (s).
+    pub fn duration(&self) -> f64 {
+        self.window.len() as f64 * DT
+    }
+}
+
+/// `t`'s poses within `window`, if it is present there.
+fn clip(t: &Track, window: FrameSpan) -> Option<RoadUser> {
+    let f = &t.frames;
+    let states: Vec<Pose> = (0..f.len())
+        .filter(|&i| f.frame[i] >= window.first && f.frame[i] <= window.last)
+        .map(|i| Pose {
+            frame: f.frame[i],
+            x: f.x[i],
+            y: f.y[i],
+            theta: f.heading[i].to_radians(),
+            v: f.x_velocity[i].hypot(f.y_velocity[i]),
+        })
+        .collect();
+    (!states.is_empty()).then_some(RoadUser {
+        track_id: t.meta.track_id,
+        class: t.meta.class,
+        length: t.meta.length,
+        width: t.meta.width,
+        states,
+    })
+}
+
+/// Refuses to replace an existing `path` unless `force`.
+pub fn guard_overwrite(path: &Path, force: bool) -> Result<(), ScenarioError> {
+    if path.exists() && !force {
+        return Err(ScenarioError::Exists(path.to_path_buf()));
+    }
+    Ok(())
+}

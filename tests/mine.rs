@@ -1,0 +1,129 @@
+//! Edge-case mining on the bundled sample and model: what it keeps is within the limits, on
+//! the road and meets the target; shards merge to the unsharded run; finds of one track are
+//! never near-duplicates; the seed decides the run.
+
+use std::path::Path;
+use std::sync::OnceLock;
+
+use pita::check::kinematics::Tier;
+use pita::check::Safety;
+use pita::dataset::{round, Recording};
+use pita::map::MapCatalog;
+use pita::mine::{self, MineOptions, MineReport, Shard, Target};
+use pita::model::infer::Model;
+use pita::render::DrivableMask;
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+fn model() -> &'static Model {
+    static M: OnceLock<Model> = OnceLock::new();
+    M.get_or_init(|| Model::load(&Path::new(ROOT).join("models/pita-phy")).unwrap())
+}
+
+fn data() -> &'static (Vec<Recording>, Vec<DrivableMask>) {
+    static D: OnceLock<(Vec<Recording>, Vec<DrivableMask>)> = OnceLock::new();
+    D.get_or_init(|| {
+        let rec = round::read_recording(&Path::new(ROOT).join("assets/sample"), 0).unwrap();
+        let map = MapCatalog::default().load(rec.meta.location_id).unwrap();
+        let mask = DrivableMask::new(&map, 0.25, mine::DRIVABLE_TOLERANCE);
+        (vec![rec], vec![mask])
+    })
+}
+
+fn run(target: Target, shard: Shard, seed: u64) -> MineReport {
+    let (recs, masks) = data();
+    let m = model();
+    let opts = MineOptions {
+        target,
+        budget: 144,
+        tracks: vec![12, 13, 27, 29],
+        shard,
+        seed,
+        ..Default::default()
+    };
+    mine::mine(m, m.latent.as_ref().unwrap(), recs, masks, &opts, &|_| {}).unwrap()
+}
+
+fn key(r: &MineReport) -> Vec<(u32, i64, u64)> {
+    let mut k: Vec<_> = r
+        .found
+        .iter()
+        .map(|f| (f.track_id, f.time_shift, f.loss.to_bits()))
+        .collect();
+    k.sort();
+    k
+}
+
+#[test]
+fn collisions_found_are_feasible_on_road_and_distinct() {
+    let r = run(Target::Collision, Shard::default(), 1);
+    assert_eq!(r.tasks, 4);
+    assert_eq!(r.candidates, 144);
+    assert!(
+        !r.found.is_empty(),
+        "no collision in 144 candidates on four dense tracks"
+    );
+    let (recs, _) = data();
+    for f in &r.found {
+        assert_eq!(f.verdict.safety, Safety::Collides);
+        assert_ne!(f.verdict.feasibility, Tier::Infeasible);
+        assert!(
+            f.criticality > 0.0
+                && f.criticality
+                    == f.verdict
+                        .contacts
+                        .iter()
+                        .map(|c| c.impact_speed)
+                        .fold(0.0, f64::max)
+        );
+        assert!(f.offsets.iter().all(|o| o.abs() <= 3.0 + 1e-9));
+        assert!(f.time_shift.abs() <= 50);
+        // The kept variant re-checks to the same verdict.
+        let others = pita::check::others(&recs[0], None);
+        let again = pita::check::check(&f.ego, &others, &Default::default()).unwrap();
+        assert_eq!(again, f.verdict);
+    }
+    // Finds of one track are at least the de-duplication radius apart.
+    for (i, a) in r.found.iter().enumerate() {
+        for b in &r.found[i + 1..] {
+            if a.track_id != b.track_id {
+                continue;
+            }
+            let d: f64 = a
+                .offsets
+                .iter()
+                .zip(&b.offsets)
+                .map(|(x, y)| (x - y).powi(2))
+                .sum::<f64>()
+                + ((a.time_shift - b.time_shift) as f64 * 0.04).powi(2);
+            assert!(
+                d.sqrt() >= 0.5,
+                "near-duplicate finds of track {}",
+                a.track_id
+            );
+        }
+    }
+    // Ranked most critical first.
+    assert!(r.found.windows(2).all(|w| w[0].loss <= w[1].loss));
+}
+
+#[test]
+fn shards_merge_to_the_unsharded_run_and_the_seed_decides() {
+    let whole = run(Target::NearMiss, Shard::default(), 7);
+    let a = run(Target::NearMiss, Shard { index: 0, count: 2 }, 7);
+    let b = run(Target::NearMiss, Shard { index: 1, count: 2 }, 7);
+    assert_eq!(a.tasks + b.tasks, whole.tasks);
+    assert_eq!(a.candidates + b.candidates, whole.candidates);
+    let mut merged = key(&a);
+    merged.extend(key(&b));
+    merged.sort();
+    assert_eq!(merged, key(&whole));
+    for f in &whole.found {
+        assert_eq!(f.verdict.safety, Safety::NearMiss);
+        assert!(f.verdict.min_distance.unwrap().1.value >= 0.1);
+    }
+    let again = run(Target::NearMiss, Shard::default(), 7);
+    assert_eq!(key(&again), key(&whole));
+    let other = run(Target::NearMiss, Shard::default(), 8);
+    assert_ne!(key(&other), key(&whole));
+}
