@@ -4,6 +4,8 @@
 //! The library is headless; the `pita` binary and the app are thin shells over it.
 //! See ARCHITECTURE.md for the data flow and a table of modules.
 
+#[cfg(feature = "gui")]
+pub mod app;
 pub mod check;
 pub mod dataset;
 pub mod edit;
@@ -18,4 +20,5 @@ pub mod mine;
 pub mod model;
 pub mod render;
 pub mod scenario;
+pub mod studio;
 pub mod synth;

@@ -142,8 +142,11 @@ fn unknown_location_is_refused() {
 
 #[test]
 fn default_run_summarises_the_bundled_sample() {
+    // Without a display the app cannot open and the default run prints the summary.
     let o = pita()
         .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

@@ -120,6 +120,24 @@ enum Command {
         #[arg(long)]
         tiny: bool,
     },
+    /// Open PITA Studio (the desktop app) on a rounD folder [default: the bundled sample].
+    #[cfg(feature = "gui")]
+    Gui {
+        #[arg(long)]
+        data: Option<PathBuf>,
+        /// Folder of model folders [default: models/ here or beside the crate].
+        #[arg(long)]
+        models: Option<PathBuf>,
+        /// Model selected at start (when no saved session).
+        #[arg(long, default_value = "pita-phy")]
+        model: String,
+        /// Open this recording at start (instead of the saved session).
+        #[arg(long)]
+        recording: Option<u32>,
+        /// And select this vehicle.
+        #[arg(long, requires = "recording")]
+        track: Option<u32>,
+    },
     /// Fit and store each model's latent PCA (latent.json: the sliders' axes and σ).
     Latent(scenario::LatentArgs),
     /// Generate one scenario: a track's encoding moved by latent sliders and a time
@@ -244,6 +262,34 @@ fn catalog(cli: &Cli) -> Result<MapCatalog> {
     }
 }
 
+/// The bundled models: `models/` under the working directory, else under the crate.
+fn models_dir() -> PathBuf {
+    let local = PathBuf::from("models");
+    if local.is_dir() {
+        local
+    } else {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("models")
+    }
+}
+
+/// Runs the app until its window closes.
+#[cfg(feature = "gui")]
+fn gui(
+    data: &Path,
+    models: Option<&Path>,
+    model: &str,
+    select: Option<(u32, Option<u32>)>,
+) -> Result<()> {
+    let args = pita::app::AppArgs {
+        data_dir: data.to_path_buf(),
+        models_dir: models.map_or_else(models_dir, Path::to_path_buf),
+        default_model: model.to_string(),
+        restore: true,
+        select,
+    };
+    pita::app::run_native(args).map_err(|e| anyhow::anyhow!("{e}"))
+}
+
 /// The bundled sample: `assets/sample` under the working directory, else under the crate.
 fn sample_dir() -> PathBuf {
     let local = PathBuf::from("assets/sample");
@@ -259,6 +305,19 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         None => {
             let dir = sample_dir();
+            #[cfg(feature = "gui")]
+            {
+                eprintln!(
+                    "opening PITA Studio on the bundled sample {} (`pita --help` lists the commands)",
+                    dir.display()
+                );
+                match gui(&dir, None, "pita-phy", None) {
+                    Ok(()) => return Ok(()),
+                    Err(e) => {
+                        eprintln!("the app could not open ({e:#}); summarising the sample instead")
+                    }
+                }
+            }
             eprintln!(
                 "no subcommand: summarising the bundled sample {} (see `pita --help`)",
                 dir.display()
@@ -266,6 +325,19 @@ fn run(cli: Cli) -> Result<()> {
             info(&dir, 350, 25, false, false, &cat)?;
             bundled_models(&dir)
         }
+        #[cfg(feature = "gui")]
+        Some(Command::Gui {
+            data,
+            models,
+            model,
+            recording,
+            track,
+        }) => gui(
+            &data.unwrap_or_else(sample_dir),
+            models.as_deref(),
+            &model,
+            recording.map(|r| (r, track)),
+        ),
         Some(Command::Eval(args)) => eval(&args),
         Some(Command::Latent(args)) => scenario::latent(&args),
         Some(Command::Generate(args)) => scenario::generate(&args, &cat),

@@ -1,0 +1,348 @@
+//! PITA Studio's desktop and web app (feature `gui`): an egui view over [`Studio`]. The UI
+//! holds only view state (pan, zoom, playback speed, panel inputs); everything it shows it
+//! queries from the studio, and every change goes through the studio's methods.
+
+mod panels;
+mod plots;
+mod scene_view;
+
+use std::path::PathBuf;
+
+use egui::{Key, KeyboardShortcut, Modifiers};
+
+use crate::export::Format;
+use crate::studio::{Scene, Session, Studio, StudioError};
+
+/// Where the app starts.
+#[derive(Debug, Clone)]
+pub struct AppArgs {
+    pub data_dir: PathBuf,
+    pub models_dir: PathBuf,
+    /// Model selected at start when there is no saved session.
+    pub default_model: String,
+    /// Restore the saved session (off in tests).
+    pub restore: bool,
+    /// Open this recording and select this vehicle at start (instead of the session's).
+    pub select: Option<(u32, Option<u32>)>,
+}
+
+/// Results of work done off the UI thread.
+enum Job {
+    Scene(Result<Scene, StudioError>),
+}
+
+/// Playback, view and panel-input state (what the UI owns; the studio owns the rest).
+pub struct View {
+    pub playing: bool,
+    pub speed: f32,
+    pub play_clock: f64,
+    pub(crate) scene: scene_view::SceneView,
+    pub class_filter: Option<crate::dataset::Class>,
+    pub min_frames: u32,
+    pub moving_only: bool,
+    pub search: String,
+    pub interpolate_track: u32,
+    pub interpolate_t: f64,
+    pub seed: u64,
+    pub export_formats: Vec<(Format, bool)>,
+    pub export_dir: String,
+    pub export_name: String,
+    pub export_force: bool,
+    pub overlay_all_models: bool,
+    /// The control changed last (slider index; `usize::MAX` the time shift) and when.
+    pub last_change: Option<(usize, f64)>,
+}
+
+/// The app.
+pub struct StudioApp {
+    pub studio: Option<Studio>,
+    pub view: View,
+    /// Last error or confirmation, shown in the status bar.
+    pub status: String,
+    pub status_is_error: bool,
+    jobs: Vec<std::sync::mpsc::Receiver<Job>>,
+    pub(crate) loading: Option<String>,
+    /// Decode + check time of the last edit (ms).
+    pub last_edit_ms: Option<(f64, f64)>,
+    /// Reconstructions of the other models for the overlay (name, scene positions).
+    pub(crate) overlays: Vec<(String, Vec<[f64; 2]>)>,
+}
+
+const SESSION_KEY: &str = "pita-studio-session";
+const REDO: KeyboardShortcut =
+    KeyboardShortcut::new(Modifiers::COMMAND.plus(Modifiers::SHIFT), Key::Z);
+const UNDO: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::Z);
+
+impl StudioApp {
+    /// Opens the app on `args` (restoring the saved session when asked and present).
+    pub fn new(cc: &eframe::CreationContext<'_>, args: AppArgs) -> StudioApp {
+        let session: Option<Session> = if args.restore && args.select.is_none() {
+            cc.storage.and_then(|s| eframe::get_value(s, SESSION_KEY))
+        } else {
+            None
+        };
+        let app = StudioApp::headless(args, session);
+        app.apply_theme(&cc.egui_ctx);
+        app
+    }
+
+    /// The app without a window (kittest builds it through [`StudioApp::new`]).
+    pub fn headless(args: AppArgs, session: Option<Session>) -> StudioApp {
+        let mut app = StudioApp {
+            studio: None,
+            view: View {
+                playing: false,
+                speed: 1.0,
+                play_clock: 0.0,
+                scene: scene_view::SceneView::default(),
+                class_filter: None,
+                min_frames: 0,
+                moving_only: false,
+                search: String::new(),
+                interpolate_track: 0,
+                interpolate_t: 0.5,
+                seed: 1,
+                export_formats: Format::ALL
+                    .iter()
+                    .map(|f| {
+                        (
+                            *f,
+                            matches!(f, Format::Json | Format::CommonRoad | Format::OpenScenario),
+                        )
+                    })
+                    .collect(),
+                export_dir: "scenarios".into(),
+                export_name: "scenario".into(),
+                export_force: false,
+                overlay_all_models: false,
+                last_change: None,
+            },
+            status: String::new(),
+            status_is_error: false,
+            jobs: Vec::new(),
+            loading: None,
+            last_edit_ms: None,
+            overlays: Vec::new(),
+        };
+        let data = session
+            .as_ref()
+            .and_then(|s| s.data_dir.clone())
+            .filter(|d| d.is_dir() && session.is_some() && args.restore)
+            .unwrap_or(args.data_dir.clone());
+        match Studio::new(&data, &args.models_dir) {
+            Ok(mut st) => {
+                let restored = session.as_ref().map(|s| st.restore(s));
+                match restored {
+                    Some(Ok(())) => app.status = "session restored".into(),
+                    Some(Err(e)) => app.set_error(format!("restoring the session: {e}")),
+                    None => {
+                        if st.model_names.contains(&args.default_model) {
+                            if let Err(e) = st.select_model(&args.default_model) {
+                                app.set_error(format!("loading model {}: {e}", args.default_model));
+                            }
+                        }
+                        let (rec, track) = args
+                            .select
+                            .unwrap_or((st.recordings.first().map_or(0, |r| r.recording_id), None));
+                        if let Err(e) = st.open_recording(rec) {
+                            app.set_error(format!("opening recording {rec:02}: {e}"));
+                        } else if let Some(t) = track {
+                            if let Err(e) = st.select_track(t) {
+                                app.set_error(format!("selecting track {t}: {e}"));
+                            }
+                        }
+                    }
+                }
+                app.studio = Some(st);
+            }
+            Err(e) => app.set_error(format!("{}: {e}", data.display())),
+        }
+        app.note_edit();
+        app
+    }
+
+    fn apply_theme(&self, ctx: &egui::Context) {
+        ctx.set_visuals(egui::Visuals::dark());
+    }
+
+    pub(crate) fn set_error(&mut self, msg: String) {
+        self.status = msg;
+        self.status_is_error = true;
+    }
+
+    pub(crate) fn set_status(&mut self, msg: String) {
+        self.status = msg;
+        self.status_is_error = false;
+    }
+
+    /// Records the result of a studio action: errors go to the status bar.
+    pub(crate) fn result(&mut self, r: Result<(), StudioError>) {
+        match r {
+            Ok(()) => {
+                if self.status_is_error {
+                    self.status.clear();
+                    self.status_is_error = false;
+                }
+            }
+            Err(e) => self.set_error(e.to_string()),
+        }
+        self.note_edit();
+    }
+
+    fn note_edit(&mut self) {
+        self.last_edit_ms = self
+            .studio
+            .as_ref()
+            .and_then(|s| s.generated.as_ref())
+            .map(|g| (g.decode_ms, g.check_ms));
+        self.overlays.clear();
+    }
+
+    /// Opens recording `id` (off the UI thread where there are threads).
+    pub(crate) fn open_recording(&mut self, id: u32) {
+        let Some(st) = self.studio.as_mut() else {
+            return;
+        };
+        self.view.playing = false;
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            let (tx, rx) = std::sync::mpsc::channel();
+            let (dir, cat) = (st.data_dir.clone(), st.catalog.clone());
+            std::thread::spawn(move || {
+                let _ = tx.send(Job::Scene(Scene::load(&dir, id, &cat)));
+            });
+            self.jobs.push(rx);
+            self.loading = Some(format!("loading recording {id:02}…"));
+        }
+        #[cfg(target_arch = "wasm32")]
+        {
+            let r = st.open_recording(id);
+            self.result(r);
+        }
+    }
+
+    fn poll_jobs(&mut self) {
+        let mut done = Vec::new();
+        for (i, rx) in self.jobs.iter().enumerate() {
+            if let Ok(job) = rx.try_recv() {
+                done.push((i, job));
+            }
+        }
+        for (i, job) in done.into_iter().rev() {
+            self.jobs.remove(i);
+            self.loading = None;
+            match job {
+                Job::Scene(Ok(scene)) => {
+                    if let Some(st) = self.studio.as_mut() {
+                        st.set_scene(scene);
+                        self.view.scene.fit_next = true;
+                    }
+                    self.note_edit();
+                }
+                Job::Scene(Err(e)) => self.set_error(e.to_string()),
+            }
+        }
+    }
+
+    /// Waits for background work (tests, and the first frame of a headless run).
+    pub fn finish_jobs(&mut self) {
+        while !self.jobs.is_empty() {
+            std::thread::sleep(std::time::Duration::from_millis(5));
+            self.poll_jobs();
+        }
+    }
+
+    fn shortcuts(&mut self, ui: &mut egui::Ui) {
+        let typing = ui.ctx().egui_wants_keyboard_input();
+        let (redo, undo, space, left, right) = ui.input_mut(|i| {
+            let redo = i.consume_shortcut(&REDO);
+            let undo = !redo && i.consume_shortcut(&UNDO);
+            (
+                redo,
+                undo,
+                !typing && i.key_pressed(Key::Space),
+                !typing && i.key_pressed(Key::ArrowLeft),
+                !typing && i.key_pressed(Key::ArrowRight),
+            )
+        });
+        if redo {
+            let r = self.studio.as_mut().map_or(Ok(()), Studio::redo);
+            self.result(r);
+        } else if undo {
+            let r = self.studio.as_mut().map_or(Ok(()), Studio::undo);
+            self.result(r);
+        }
+        if space {
+            self.view.playing = !self.view.playing;
+        }
+        if let Some(st) = self.studio.as_mut() {
+            let (f0, f1) = st.frame_range();
+            if left {
+                st.frame = st.frame.saturating_sub(1).max(f0);
+            }
+            if right {
+                st.frame = (st.frame + 1).min(f1);
+            }
+        }
+    }
+
+    fn playback(&mut self, ui: &egui::Ui) {
+        if !self.view.playing {
+            return;
+        }
+        let Some(st) = self.studio.as_mut() else {
+            return;
+        };
+        let dt = ui.input(|i| i.stable_dt).min(0.1) as f64;
+        self.view.play_clock += dt * self.view.speed as f64 * 25.0;
+        let steps = self.view.play_clock.floor();
+        self.view.play_clock -= steps;
+        let (_, f1) = st.frame_range();
+        st.frame = (st.frame + steps as u32).min(f1);
+        if st.frame >= f1 {
+            self.view.playing = false;
+        }
+        ui.ctx().request_repaint();
+    }
+}
+
+impl eframe::App for StudioApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.poll_jobs();
+        if !self.jobs.is_empty() {
+            ui.ctx()
+                .request_repaint_after(std::time::Duration::from_millis(50));
+        }
+        self.shortcuts(ui);
+        self.playback(ui);
+        panels::top_bar(self, ui);
+        panels::status_bar(self, ui);
+        panels::left_panel(self, ui);
+        panels::right_panel(self, ui);
+        panels::bottom_panel(self, ui);
+        egui::CentralPanel::default().show(ui, |ui| scene_view::show(self, ui));
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        if let Some(st) = &self.studio {
+            eframe::set_value(storage, SESSION_KEY, &st.session());
+        }
+    }
+}
+
+/// Runs the desktop app (blocks until the window closes).
+#[cfg(not(target_arch = "wasm32"))]
+pub fn run_native(args: AppArgs) -> eframe::Result {
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title("PITA Studio")
+            .with_inner_size([1500.0, 920.0])
+            .with_min_inner_size([1000.0, 640.0]),
+        ..Default::default()
+    };
+    eframe::run_native(
+        "pita-studio",
+        options,
+        Box::new(move |cc| Ok(Box::new(StudioApp::new(cc, args)))),
+    )
+}

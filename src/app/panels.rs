@@ -1,0 +1,542 @@
+//! The side, top and bottom panels: recordings and tracks, model and latent sliders, the
+//! check, export, timeline, status bar.
+
+use egui::Color32;
+
+use super::StudioApp;
+use crate::check::kinematics::Tier;
+use crate::check::Safety;
+use crate::dataset::Class;
+
+pub fn top_bar(app: &mut StudioApp, ui: &mut egui::Ui) {
+    egui::Panel::top("top").show(ui, |ui| {
+        ui.horizontal(|ui| {
+            ui.heading("PITA Studio");
+            ui.separator();
+            let Some(st) = app.studio.as_ref() else {
+                return;
+            };
+            ui.label(format!("data: {}", st.data_dir.display()));
+            ui.separator();
+            let current = st
+                .model()
+                .map(|(n, _)| n.to_string())
+                .unwrap_or_else(|| "none".into());
+            let names = st.model_names.clone();
+            let mut pick = None;
+            egui::ComboBox::from_label("model")
+                .selected_text(current.clone())
+                .show_ui(ui, |ui| {
+                    for n in &names {
+                        if ui.selectable_label(*n == current, n).clicked() {
+                            pick = Some(n.clone());
+                        }
+                    }
+                });
+            if let Some(n) = pick {
+                let r = app.studio.as_mut().map_or(Ok(()), |s| s.select_model(&n));
+                app.result(r);
+            }
+            let (can_undo, can_redo) = app
+                .studio
+                .as_ref()
+                .map_or((false, false), |s| (s.can_undo(), s.can_redo()));
+            if ui
+                .add_enabled(can_undo, egui::Button::new("Undo"))
+                .on_hover_text("Ctrl+Z")
+                .clicked()
+            {
+                let r = app.studio.as_mut().map_or(Ok(()), |s| s.undo());
+                app.result(r);
+            }
+            if ui
+                .add_enabled(can_redo, egui::Button::new("Redo"))
+                .on_hover_text("Ctrl+Shift+Z")
+                .clicked()
+            {
+                let r = app.studio.as_mut().map_or(Ok(()), |s| s.redo());
+                app.result(r);
+            }
+        });
+    });
+}
+
+pub fn status_bar(app: &mut StudioApp, ui: &mut egui::Ui) {
+    egui::Panel::bottom("status").show(ui, |ui| {
+        ui.horizontal(|ui| {
+            if let Some(l) = &app.loading {
+                ui.spinner();
+                ui.label(l);
+            }
+            if let Some((d, c)) = app.last_edit_ms {
+                ui.label(format!("last edit: decode {d:.1} ms + check {c:.1} ms"));
+                ui.separator();
+            }
+            let col = if app.status_is_error {
+                Color32::from_rgb(255, 110, 110)
+            } else {
+                Color32::LIGHT_GRAY
+            };
+            ui.colored_label(col, &app.status);
+        });
+    });
+}
+
+pub fn left_panel(app: &mut StudioApp, ui: &mut egui::Ui) {
+    egui::Panel::left("recordings")
+        .default_size(300.0)
+        .show(ui, |ui| {
+            ui.heading("Recordings");
+            let Some(st) = app.studio.as_ref() else {
+                return;
+            };
+            let open = st.scene.as_ref().map(|s| s.recording.meta.recording_id);
+            let infos = st.recordings.clone();
+            let mut pick = None;
+            egui::ScrollArea::vertical()
+                .id_salt("recs")
+                .max_height(180.0)
+                .show(ui, |ui| {
+                    for r in &infos {
+                        let classes: Vec<String> = r
+                            .per_class
+                            .iter()
+                            .map(|(c, n)| format!("{c} {n}"))
+                            .collect();
+                        let text = format!(
+                            "{:02} · {} · {:.0} s · {} tracks\n     {}",
+                            r.recording_id,
+                            r.map.trim_start_matches("DEU_"),
+                            r.duration,
+                            r.tracks,
+                            classes.join(", ")
+                        );
+                        if ui
+                            .selectable_label(open == Some(r.recording_id), text)
+                            .clicked()
+                        {
+                            pick = Some(r.recording_id);
+                        }
+                    }
+                });
+            if let Some(id) = pick {
+                app.open_recording(id);
+            }
+            ui.separator();
+            ui.heading("Tracks");
+            let v = &mut app.view;
+            ui.horizontal(|ui| {
+                egui::ComboBox::from_label("class")
+                    .selected_text(v.class_filter.map_or("all".to_string(), |c| c.to_string()))
+                    .show_ui(ui, |ui| {
+                        ui.selectable_value(&mut v.class_filter, None, "all");
+                        for c in Class::ALL {
+                            ui.selectable_value(&mut v.class_filter, Some(c), c.as_str());
+                        }
+                    });
+            });
+            ui.add(egui::Slider::new(&mut v.min_frames, 0..=1000).text("min frames"));
+            ui.checkbox(&mut v.moving_only, "moving (> 5 m)");
+            ui.horizontal(|ui| {
+                let l = ui.label("id");
+                ui.text_edit_singleline(&mut v.search).labelled_by(l.id);
+            });
+            let Some(st) = app.studio.as_ref() else {
+                return;
+            };
+            let Some(scene) = st.scene.as_ref() else {
+                return;
+            };
+            let selected = st.track;
+            let needed = st.model().map_or(350, |(_, m)| m.config().t);
+            let mut pick = None;
+            egui::ScrollArea::vertical()
+                .id_salt("tracks")
+                .show(ui, |ui| {
+                    for t in &scene.recording.tracks {
+                        let f = &t.frames;
+                        let moved = f.len() > 1
+                            && (f.x[f.len() - 1] - f.x[0]).hypot(f.y[f.len() - 1] - f.y[0]) > 5.0;
+                        let v = &app.view;
+                        if v.class_filter.is_some_and(|c| c != t.meta.class)
+                            || (t.meta.num_frames < v.min_frames)
+                            || (v.moving_only && !moved)
+                            || (!v.search.trim().is_empty()
+                                && !t.meta.track_id.to_string().contains(v.search.trim()))
+                        {
+                            continue;
+                        }
+                        let editable = t.meta.class.is_vehicle() && f.len() >= needed;
+                        let text = format!(
+                            "track {} · {} · {:.1} s{}",
+                            t.meta.track_id,
+                            t.meta.class,
+                            t.meta.num_frames as f64 / 25.0,
+                            if editable { "" } else { " (too short to edit)" }
+                        );
+                        if ui
+                            .selectable_label(selected == Some(t.meta.track_id), text)
+                            .clicked()
+                        {
+                            pick = Some(t.meta.track_id);
+                        }
+                    }
+                });
+            if let Some(id) = pick {
+                let r = app.studio.as_mut().map_or(Ok(()), |s| s.select_track(id));
+                app.result(r);
+            }
+        });
+}
+
+/// A traffic-light dot.
+fn light(ui: &mut egui::Ui, c: Color32) {
+    let (rect, _) = ui.allocate_exact_size(egui::vec2(18.0, 18.0), egui::Sense::hover());
+    ui.painter().circle_filled(rect.center(), 8.0, c);
+}
+
+fn tier_color(t: Tier) -> Color32 {
+    match t {
+        Tier::Feasible => Color32::from_rgb(80, 200, 90),
+        Tier::Aggressive => Color32::from_rgb(240, 190, 40),
+        Tier::Infeasible => Color32::from_rgb(240, 70, 60),
+    }
+}
+
+fn safety_color(s: Safety) -> Color32 {
+    match s {
+        Safety::Safe => Color32::from_rgb(80, 200, 90),
+        Safety::NearMiss => Color32::from_rgb(240, 190, 40),
+        Safety::Collides => Color32::from_rgb(240, 70, 60),
+    }
+}
+
+pub fn right_panel(app: &mut StudioApp, ui: &mut egui::Ui) {
+    egui::Panel::right("edit")
+        .default_size(360.0)
+        .show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| {
+                latent_section(app, ui);
+                ui.separator();
+                check_section(app, ui);
+                ui.separator();
+                export_section(app, ui);
+            });
+        });
+}
+
+fn latent_section(app: &mut StudioApp, ui: &mut egui::Ui) {
+    ui.heading("Latent");
+    let Some(st) = app.studio.as_ref() else {
+        return;
+    };
+    let Some(e) = st.edit.as_ref() else {
+        ui.label(if st.model().is_none() {
+            "Pick a model above."
+        } else {
+            "Select a vehicle (a track of 14 s or more) in the list or the scene."
+        });
+        return;
+    };
+    let space = st.model().and_then(|(_, m)| m.latent.clone());
+    let Some(space) = space else {
+        ui.colored_label(
+            Color32::YELLOW,
+            "This model has no latent.json: run `pita latent`.",
+        );
+        return;
+    };
+    ui.label(format!(
+        "track {} · window {}–{} · {}",
+        e.track_id,
+        e.window.start_frame,
+        e.window.start_frame + e.window.xy.len() as u32 - 1,
+        e.method
+    ));
+    let mut values = e.sliders.values.clone();
+    let start = e.sliders.start.clone();
+    let mut shift = e.time_shift;
+    let mut change: Option<(usize, f64, bool)> = None;
+    for (i, v) in values.iter_mut().enumerate() {
+        let explained = space.explained.get(i).copied().unwrap_or(0.0) * 100.0;
+        let r = ui
+            .add(
+                egui::Slider::new(v, -4.0..=4.0)
+                    .text(format!("PC {}", i + 1))
+                    .max_decimals(3)
+                    // Never: the encoded value may lie outside the rail and must not be
+                    // rounded or clamped just by being shown.
+                    .clamping(egui::SliderClamping::Never),
+            )
+            .on_hover_text(format!(
+                "component {} ({explained:.1} % of the variance), σ units; starts at {:+.2}",
+                i + 1,
+                start[i]
+            ));
+        if r.changed() {
+            change = Some((i, *v, false));
+        }
+    }
+    let r = ui.add(egui::Slider::new(&mut shift, -100..=100).text("time shift (frames)"));
+    let shift_changed = r.changed().then_some(false);
+    // Changes to one control in quick succession (a drag, or a typed value settling) are
+    // one undo step.
+    let now = ui.input(|i| i.time);
+    let control = change.map(|c| c.0).or(shift_changed.map(|_| usize::MAX));
+    let coalesce = control.is_some_and(|c| {
+        app.view
+            .last_change
+            .is_some_and(|(k, t)| k == c && now - t < 0.6)
+    });
+    if let Some(c) = control {
+        app.view.last_change = Some((c, now));
+    }
+    let change = change.map(|(i, v, _)| (i, v, coalesce));
+    let shift_changed = shift_changed.map(|_| coalesce);
+    let mut reset = false;
+    let mut randomize = false;
+    let mut interp = false;
+    ui.horizontal(|ui| {
+        reset = ui.button("Reset").clicked();
+        randomize = ui.button("Randomize").clicked();
+        let l = ui.label("seed");
+        ui.add(egui::DragValue::new(&mut app.view.seed))
+            .labelled_by(l.id);
+    });
+    ui.horizontal(|ui| {
+        let b = ui.button("Interpolate to track");
+        interp = b.clicked();
+        ui.add(egui::DragValue::new(&mut app.view.interpolate_track))
+            .labelled_by(b.id);
+        ui.add(egui::Slider::new(&mut app.view.interpolate_t, 0.0..=1.0).text("t"));
+    });
+    ui.checkbox(
+        &mut app.view.overlay_all_models,
+        "overlay every model's reconstruction",
+    );
+    let Some(st) = app.studio.as_mut() else {
+        return;
+    };
+    let r = if let Some((i, v, c)) = change {
+        st.set_slider(i, v, c)
+    } else if let Some(c) = shift_changed {
+        st.set_time_shift(shift, c)
+    } else if reset {
+        st.reset()
+    } else if randomize {
+        let seed = app.view.seed;
+        app.view.seed += 1;
+        st.randomize(seed)
+    } else if interp {
+        st.interpolate_to(app.view.interpolate_track, app.view.interpolate_t)
+    } else {
+        Ok(())
+    };
+    let changed = change.is_some() || shift_changed.is_some() || reset || randomize || interp;
+    if changed {
+        app.result(r);
+    }
+    if app.view.overlay_all_models && app.overlays.is_empty() {
+        overlays(app);
+    }
+}
+
+/// Reconstructions of the selected window by every model (the paper's Fig. 1).
+fn overlays(app: &mut StudioApp) {
+    let Some(st) = app.studio.as_ref() else {
+        return;
+    };
+    let Some(e) = st.edit.as_ref() else { return };
+    let mut out = Vec::new();
+    for name in &st.model_names {
+        let Ok(m) = crate::model::infer::Model::load(&st.models_dir.join(name)) else {
+            continue;
+        };
+        let Ok(r) = m.reconstruct(&[&e.window], 1) else {
+            continue;
+        };
+        out.push((
+            name.clone(),
+            r[0].xy
+                .iter()
+                .map(|p| e.window.pose.denormalize(*p))
+                .collect(),
+        ));
+    }
+    app.overlays = out;
+}
+
+fn check_section(app: &mut StudioApp, ui: &mut egui::Ui) {
+    ui.heading("Check");
+    let Some(st) = app.studio.as_ref() else {
+        return;
+    };
+    let Some(g) = st.generated.as_ref() else {
+        ui.label("No variant yet.");
+        return;
+    };
+    let v = &g.verdict;
+    ui.horizontal(|ui| {
+        light(ui, tier_color(v.feasibility));
+        ui.label(format!("{:?}", v.feasibility).to_lowercase());
+        light(ui, safety_color(v.safety));
+        ui.label(match v.safety {
+            Safety::Safe => "safe",
+            Safety::NearMiss => "near miss",
+            Safety::Collides => "collides",
+        });
+    });
+    if let Some(o) = &st.original {
+        ui.small(format!("recorded: {:?}, {:?}", o.feasibility, o.safety));
+    }
+    let mut jump = None;
+    egui::Grid::new("limits").striped(true).show(ui, |ui| {
+        for s in &v.violations {
+            ui.colored_label(tier_color(s.tier), s.quantity.label());
+            ui.label(format!("{:.3} (limit {})", s.worst, s.limit));
+            if ui
+                .link(format!("frame {}", v.first_frame + s.worst_step as u32))
+                .clicked()
+            {
+                jump = Some(v.first_frame + s.worst_step as u32);
+            }
+            ui.end_row();
+        }
+    });
+    if v.violations.is_empty() {
+        ui.label("every limit held");
+    }
+    let show = |ui: &mut egui::Ui,
+                name: &str,
+                unit: &str,
+                x: Option<(u32, crate::check::criticality::AtFrame)>,
+                jump: &mut Option<u32>| {
+        ui.horizontal(|ui| match x {
+            Some((id, a)) => {
+                ui.label(format!("{name}: {:.2} {unit} to track {id}", a.value));
+                if ui.link(format!("frame {}", a.frame)).clicked() {
+                    *jump = Some(a.frame);
+                }
+            }
+            None => {
+                ui.label(format!("{name}: none"));
+            }
+        });
+    };
+    show(ui, "min distance", "m", v.min_distance, &mut jump);
+    show(ui, "TTC", "s", v.min_ttc, &mut jump);
+    show(ui, "PET", "s", v.min_pet, &mut jump);
+    for c in &v.contacts {
+        ui.horizontal(|ui| {
+            ui.colored_label(
+                Color32::from_rgb(240, 70, 60),
+                format!(
+                    "contact with {} at {:.1} m/s",
+                    c.other_track_id, c.impact_speed
+                ),
+            );
+            if ui
+                .link(format!("frames {}–{}", c.first_frame, c.last_frame))
+                .clicked()
+            {
+                jump = Some(c.first_frame);
+            }
+        });
+    }
+    if let Some(r) = v.max_residual {
+        ui.small(format!("largest KBM residual {r:.2}"));
+    }
+    if let Some(f) = jump {
+        if let Some(st) = app.studio.as_mut() {
+            st.frame = f;
+        }
+    }
+}
+
+fn export_section(app: &mut StudioApp, ui: &mut egui::Ui) {
+    ui.heading("Export");
+    for (f, on) in app.view.export_formats.iter_mut() {
+        ui.checkbox(on, f.name());
+    }
+    ui.horizontal(|ui| {
+        let l = ui.label("folder");
+        ui.text_edit_singleline(&mut app.view.export_dir)
+            .labelled_by(l.id);
+    });
+    ui.horizontal(|ui| {
+        let l = ui.label("name");
+        ui.text_edit_singleline(&mut app.view.export_name)
+            .labelled_by(l.id);
+    });
+    ui.checkbox(&mut app.view.export_force, "overwrite");
+    if ui.button("Export").clicked() {
+        let formats: Vec<_> = app
+            .view
+            .export_formats
+            .iter()
+            .filter(|(_, on)| *on)
+            .map(|(f, _)| *f)
+            .collect();
+        let dir = std::path::PathBuf::from(app.view.export_dir.trim());
+        let name = app.view.export_name.trim().to_string();
+        let r = app
+            .studio
+            .as_ref()
+            .map(|s| s.export(&formats, &dir, &name, app.view.export_force));
+        match r {
+            Some(Ok(paths)) => {
+                let list: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
+                app.set_status(format!("wrote {}", list.join(", ")));
+            }
+            Some(Err(e)) => app.set_error(format!("export failed: {e}")),
+            None => {}
+        }
+    }
+}
+
+pub fn bottom_panel(app: &mut StudioApp, ui: &mut egui::Ui) {
+    egui::Panel::bottom("timeline")
+        .default_size(260.0)
+        .resizable(true)
+        .show(ui, |ui| {
+            let Some(st) = app.studio.as_mut() else {
+                return;
+            };
+            let (f0, f1) = st.frame_range();
+            let first_collision = st.first_collision();
+            ui.horizontal(|ui| {
+                if ui
+                    .button(if app.view.playing { "Pause" } else { "Play" })
+                    .on_hover_text("Space")
+                    .clicked()
+                {
+                    app.view.playing = !app.view.playing;
+                }
+                if ui.button("<").on_hover_text("Left arrow").clicked() {
+                    st.frame = st.frame.saturating_sub(1).max(f0);
+                }
+                if ui.button(">").on_hover_text("Right arrow").clicked() {
+                    st.frame = (st.frame + 1).min(f1);
+                }
+                ui.add(
+                    egui::Slider::new(&mut app.view.speed, 0.1..=8.0)
+                        .logarithmic(true)
+                        .text("speed"),
+                );
+                if ui
+                    .add_enabled(
+                        first_collision.is_some(),
+                        egui::Button::new("First collision"),
+                    )
+                    .clicked()
+                {
+                    if let Some(f) = first_collision {
+                        st.frame = f;
+                    }
+                }
+            });
+            ui.spacing_mut().slider_width = (ui.available_width() - 120.0).max(100.0);
+            ui.add(egui::Slider::new(&mut st.frame, f0..=f1.max(f0 + 1)).text("frame"));
+            super::plots::show(app, ui);
+        });
+}

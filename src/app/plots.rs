@@ -1,0 +1,152 @@
+//! Speed, longitudinal acceleration, curvature and lateral acceleration over time, recorded
+//! vs generated, with the class's limit tiers shaded (yellow: aggressive, red: infeasible).
+
+use egui::Color32;
+use egui_plot::{Legend, Line, Plot, PlotPoints, Polygon, VLine};
+
+use super::StudioApp;
+use crate::check::kinematics::{motion_from_positions, motion_from_states, StepMotion};
+use crate::check::limits::Bounds;
+use crate::kbm::DT;
+
+struct Series {
+    name: &'static str,
+    get: fn(&StepMotion) -> f64,
+    /// Upper and (negated) lower bounds.
+    bounds: (Option<Bounds>, Option<Bounds>),
+    unit: &'static str,
+}
+
+fn band(name: &str, x0: f64, x1: f64, lo: f64, hi: f64, c: Color32) -> Polygon<'static> {
+    Polygon::new(
+        name.to_string(),
+        vec![[x0, lo], [x1, lo], [x1, hi], [x0, hi]],
+    )
+    .fill_color(c)
+    .stroke(egui::Stroke::NONE)
+}
+
+pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
+    let Some(st) = app.studio.as_ref() else {
+        return;
+    };
+    let (Some(scene), Some(id)) = (st.scene.as_ref(), st.track) else {
+        ui.label("Select a vehicle to see its speed, acceleration and curvature.");
+        return;
+    };
+    let Some(track) = scene.recording.track(id) else {
+        return;
+    };
+    let f = &track.frames;
+    let xy: Vec<[f64; 2]> = (0..f.len()).map(|i| [f.x[i], f.y[i]]).collect();
+    let recorded = motion_from_positions(&xy, DT);
+    let t0 = track.meta.initial_frame as f64;
+    let generated = st.generated.as_ref().map(|g| {
+        let m = match &g.ego.states_controls {
+            Some((s, c)) => motion_from_states(s, c, DT),
+            None => motion_from_positions(&g.ego.xy, DT),
+        };
+        (g.ego.first_frame as f64, m)
+    });
+    let profile = st.check_options.limits.profile(track.meta.class).copied();
+    let series = [
+        Series {
+            name: "speed",
+            get: |m| m.speed,
+            bounds: (profile.map(|p| p.speed), None),
+            unit: "m/s",
+        },
+        Series {
+            name: "acceleration",
+            get: |m| m.a_lon,
+            bounds: (profile.map(|p| p.acceleration), profile.map(|p| p.braking)),
+            unit: "m/s²",
+        },
+        Series {
+            name: "curvature",
+            get: |m| m.curvature,
+            bounds: (profile.map(|p| p.curvature), profile.map(|p| p.curvature)),
+            unit: "1/m",
+        },
+        Series {
+            name: "lateral acceleration",
+            get: |m| m.a_lat,
+            bounds: (
+                profile.map(|p| p.lateral_acceleration),
+                profile.map(|p| p.lateral_acceleration),
+            ),
+            unit: "m/s²",
+        },
+    ];
+    let now = (st.frame as f64) * DT;
+    let (x0, x1) = (t0 * DT, (t0 + f.len() as f64) * DT);
+    let width = (ui.available_width() / 4.0 - 8.0).max(120.0);
+    let height = (ui.available_height() - 8.0).max(90.0);
+    ui.horizontal(|ui| {
+        for s in &series {
+            ui.vertical(|ui| {
+                ui.label(format!("{} ({})", s.name, s.unit));
+                Plot::new(s.name)
+                    .width(width)
+                    .height(height)
+                    .legend(Legend::default())
+                    .allow_scroll(false)
+                    .show(ui, |p| {
+                        if let Some(b) = s.bounds.0 {
+                            p.polygon(band(
+                                "aggressive",
+                                x0,
+                                x1,
+                                b.aggressive,
+                                b.infeasible,
+                                Color32::from_rgba_unmultiplied(240, 190, 40, 40),
+                            ));
+                            p.polygon(band(
+                                "infeasible",
+                                x0,
+                                x1,
+                                b.infeasible,
+                                b.infeasible * 1.5,
+                                Color32::from_rgba_unmultiplied(240, 70, 60, 50),
+                            ));
+                        }
+                        if let Some(b) = s.bounds.1 {
+                            p.polygon(band(
+                                "aggressive",
+                                x0,
+                                x1,
+                                -b.infeasible,
+                                -b.aggressive,
+                                Color32::from_rgba_unmultiplied(240, 190, 40, 40),
+                            ));
+                            p.polygon(band(
+                                "infeasible",
+                                x0,
+                                x1,
+                                -1.5 * b.infeasible,
+                                -b.infeasible,
+                                Color32::from_rgba_unmultiplied(240, 70, 60, 50),
+                            ));
+                        }
+                        let pts: PlotPoints = recorded
+                            .iter()
+                            .enumerate()
+                            .map(|(i, m)| [(t0 + i as f64) * DT, (s.get)(m)])
+                            .collect();
+                        p.line(Line::new("recorded", pts).color(Color32::from_gray(220)));
+                        if let Some((g0, m)) = &generated {
+                            let pts: PlotPoints = m
+                                .iter()
+                                .enumerate()
+                                .map(|(i, m)| [(g0 + i as f64) * DT, (s.get)(m)])
+                                .collect();
+                            p.line(
+                                Line::new("generated", pts).color(Color32::from_rgb(0, 230, 255)),
+                            );
+                        }
+                        p.vline(VLine::new("now", now).color(Color32::WHITE));
+                    });
+            });
+        }
+    });
+}

@@ -1,0 +1,342 @@
+//! The scene: the map (the recording's background image, or the lanelets rendered), every
+//! road user at the playback frame as an oriented box coloured by class with its id and
+//! trail, the selected vehicle's recorded and generated paths, collision and near-miss
+//! marks. Drag to pan, scroll to zoom, click a vehicle to select it.
+
+use egui::{Color32, Pos2, Rect, Sense, Stroke, Vec2};
+
+use super::StudioApp;
+use crate::dataset::Class;
+use crate::geometry::Obb;
+
+/// Pan and zoom, and the map texture of the open recording.
+#[derive(Default)]
+pub struct SceneView {
+    /// World point at the view's centre, and pixels per metre.
+    pub center: [f64; 2],
+    pub scale: f64,
+    pub fit_next: bool,
+    texture: Option<(u32, egui::TextureHandle, [f64; 4])>,
+    pub trail: u32,
+}
+
+fn class_color(c: Class) -> Color32 {
+    let (r, g, b) = crate::render::class_color(c);
+    Color32::from_rgb(r, g, b)
+}
+
+impl SceneView {
+    fn to_screen(&self, rect: Rect, p: [f64; 2]) -> Pos2 {
+        let c = rect.center();
+        Pos2::new(
+            c.x + ((p[0] - self.center[0]) * self.scale) as f32,
+            c.y - ((p[1] - self.center[1]) * self.scale) as f32,
+        )
+    }
+
+    fn to_world(&self, rect: Rect, p: Pos2) -> [f64; 2] {
+        let c = rect.center();
+        [
+            self.center[0] + (p.x - c.x) as f64 / self.scale,
+            self.center[1] - (p.y - c.y) as f64 / self.scale,
+        ]
+    }
+
+    fn fit(&mut self, rect: Rect, lo: [f64; 2], hi: [f64; 2]) {
+        self.center = [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0];
+        let sx = rect.width() as f64 / (hi[0] - lo[0]).max(1.0);
+        let sy = rect.height() as f64 / (hi[1] - lo[1]).max(1.0);
+        self.scale = sx.min(sy) * 0.95;
+    }
+}
+
+/// The map as a texture: the recording's background in rounD's pixel convention, or the
+/// lanelets rendered at 4 px/m. Returns the texture and its world rectangle (x0, y0, x1, y1).
+fn map_texture(ui: &egui::Ui, app: &StudioApp) -> Option<(egui::TextureHandle, [f64; 4])> {
+    let scene = app.studio.as_ref()?.scene.as_ref()?;
+    let rec = &scene.recording;
+    let (pixmap, world) = match rec
+        .background_png
+        .as_ref()
+        .and_then(|b| tiny_skia::Pixmap::decode_png(b).ok())
+    {
+        Some(pm) => {
+            let s = rec.meta.ortho_px_to_meter * crate::dataset::ROUND_BACKGROUND_SCALE_DOWN;
+            let (w, h) = (pm.width() as f64 * s, pm.height() as f64 * s);
+            (pm, [0.0, -h, w, 0.0])
+        }
+        None => {
+            let (lo, hi) = scene.map.bounds();
+            let ppm = 4.0;
+            let (w, h) = (
+                ((hi[0] - lo[0]) * ppm) as u32 + 1,
+                ((hi[1] - lo[1]) * ppm) as u32 + 1,
+            );
+            let mut pm = tiny_skia::Pixmap::new(w.max(1), h.max(1))?;
+            pm.fill(tiny_skia::Color::from_rgba8(60, 82, 50, 255));
+            let px = |p: [f64; 2]| (((p[0] - lo[0]) * ppm) as f32, ((hi[1] - p[1]) * ppm) as f32);
+            crate::render::draw_map(&mut pm, &scene.map, &px);
+            (
+                pm,
+                [lo[0], lo[1], lo[0] + w as f64 / ppm, lo[1] + h as f64 / ppm],
+            )
+        }
+    };
+    let img = egui::ColorImage::from_rgba_premultiplied(
+        [pixmap.width() as usize, pixmap.height() as usize],
+        pixmap.data(),
+    );
+    let tex = ui
+        .ctx()
+        .load_texture("map", img, egui::TextureOptions::LINEAR);
+    Some((tex, world))
+}
+
+/// Draws the scene and handles its input.
+pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
+    let Some(rid) = app
+        .studio
+        .as_ref()
+        .and_then(|s| s.scene.as_ref())
+        .map(|s| s.recording.meta.recording_id)
+    else {
+        ui.centered_and_justified(|ui| {
+            ui.label(
+                app.loading
+                    .clone()
+                    .unwrap_or_else(|| "Open a recording on the left.".into()),
+            )
+        });
+        return;
+    };
+    if app.view.scene.texture.as_ref().map(|t| t.0) != Some(rid) {
+        app.view.scene.texture = map_texture(ui, app).map(|(t, w)| (rid, t, w));
+        app.view.scene.fit_next = true;
+    }
+    if app.view.scene.trail == 0 {
+        app.view.scene.trail = 50;
+    }
+    let (response, painter) = ui.allocate_painter(ui.available_size(), Sense::click_and_drag());
+    let rect = response.rect;
+    let view = &mut app.view.scene;
+    if view.fit_next || view.scale <= 0.0 {
+        if let Some((_, _, w)) = &view.texture {
+            view.fit(rect, [w[0], w[1]], [w[2], w[3]]);
+        }
+        view.fit_next = false;
+    }
+    if response.dragged() {
+        let d = response.drag_delta();
+        view.center[0] -= d.x as f64 / view.scale;
+        view.center[1] += d.y as f64 / view.scale;
+    }
+    if let Some(hover) = response.hover_pos() {
+        let (scroll, zoom) = ui.input(|i| (i.smooth_scroll_delta.y, i.zoom_delta()));
+        let factor = zoom as f64 * (1.0 + scroll as f64 * 0.0015);
+        if (factor - 1.0).abs() > 1e-6 {
+            let before = view.to_world(rect, hover);
+            view.scale = (view.scale * factor).clamp(0.5, 200.0);
+            let after = view.to_world(rect, hover);
+            view.center[0] += before[0] - after[0];
+            view.center[1] += before[1] - after[1];
+        }
+    }
+    painter.rect_filled(rect, 0.0, Color32::from_rgb(60, 82, 50));
+    if let Some((_, tex, w)) = &view.texture {
+        let r = Rect::from_two_pos(
+            view.to_screen(rect, [w[0], w[3]]),
+            view.to_screen(rect, [w[2], w[1]]),
+        );
+        painter.image(
+            tex.id(),
+            r,
+            Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)),
+            Color32::WHITE,
+        );
+    }
+    let view = &app.view.scene;
+    let st = app.studio.as_ref().expect("scene implies studio");
+    let scene = st.scene.as_ref().expect("checked above");
+    let frame = st.frame;
+    let selected = st.track;
+    let generated = st.generated.as_ref();
+    let replaced = generated.map(|g| g.ego.track_id);
+    let font = egui::FontId::proportional(11.0);
+    let mut clicked: Option<u32> = None;
+    let click_pos = response
+        .clicked()
+        .then(|| response.interact_pointer_pos())
+        .flatten();
+
+    // Road users at this frame.
+    for t in &scene.recording.tracks {
+        let Some(i) = t.index_of_frame(frame) else {
+            continue;
+        };
+        let f = &t.frames;
+        let col = class_color(t.meta.class);
+        let is_sel = Some(t.meta.track_id) == selected;
+        let dim = is_sel && replaced.is_some();
+        let i0 = i.saturating_sub(view.trail as usize);
+        let trail: Vec<Pos2> = (i0..=i)
+            .map(|k| view.to_screen(rect, [f.x[k], f.y[k]]))
+            .collect();
+        if trail.len() > 1 {
+            painter.add(egui::Shape::line(
+                trail,
+                Stroke::new(1.5, col.gamma_multiply(0.6)),
+            ));
+        }
+        let obb = Obb {
+            center: [f.x[i], f.y[i]],
+            heading: f.heading[i].to_radians(),
+            length: t.meta.length.max(0.6),
+            width: t.meta.width.max(0.6),
+        };
+        let pts: Vec<Pos2> = obb
+            .corners()
+            .iter()
+            .map(|c| view.to_screen(rect, *c))
+            .collect();
+        let fill = if dim { col.gamma_multiply(0.25) } else { col };
+        let stroke = if is_sel {
+            Stroke::new(2.5, Color32::WHITE)
+        } else {
+            Stroke::new(1.0, Color32::from_gray(20))
+        };
+        painter.add(egui::Shape::convex_polygon(pts.clone(), fill, stroke));
+        painter.text(
+            view.to_screen(rect, obb.center) + Vec2::new(0.0, -12.0),
+            egui::Align2::CENTER_BOTTOM,
+            t.meta.track_id.to_string(),
+            font.clone(),
+            Color32::WHITE,
+        );
+        if let Some(p) = click_pos {
+            if point_in(&pts, p) {
+                clicked = Some(t.meta.track_id);
+            }
+        }
+    }
+
+    // The selected vehicle: recorded path (white dashes) and generated variant (cyan).
+    if let Some(t) = selected.and_then(|id| scene.recording.track(id)) {
+        let f = &t.frames;
+        let pts: Vec<Pos2> = (0..f.len())
+            .map(|k| view.to_screen(rect, [f.x[k], f.y[k]]))
+            .collect();
+        painter.add(egui::Shape::dashed_line(
+            &pts,
+            Stroke::new(1.5, Color32::from_gray(230)),
+            6.0,
+            4.0,
+        ));
+    }
+    for (name, xy) in &app.overlays {
+        let pts: Vec<Pos2> = xy.iter().map(|p| view.to_screen(rect, *p)).collect();
+        let c = overlay_color(name);
+        painter.add(egui::Shape::line(pts, Stroke::new(1.5, c)));
+    }
+    if let Some(g) = generated {
+        let ego = &g.ego;
+        let pts: Vec<Pos2> = ego.xy.iter().map(|p| view.to_screen(rect, *p)).collect();
+        painter.add(egui::Shape::line(
+            pts,
+            Stroke::new(2.5, Color32::from_rgb(0, 230, 255)),
+        ));
+        // Contacts: red marks on the path, the other vehicle's box outlined at first contact.
+        for c in &g.verdict.contacts {
+            for fr in c.first_frame..=c.last_frame {
+                if let Some(p) = ego.xy.get((fr - ego.first_frame) as usize) {
+                    painter.circle_filled(view.to_screen(rect, *p), 3.0, Color32::RED);
+                }
+            }
+            if let Some(o) = scene.recording.track(c.other_track_id) {
+                if let Some(i) = o.index_of_frame(c.first_frame) {
+                    let ob = Obb {
+                        center: [o.frames.x[i], o.frames.y[i]],
+                        heading: o.frames.heading[i].to_radians(),
+                        length: o.meta.length,
+                        width: o.meta.width,
+                    };
+                    let pts: Vec<Pos2> = ob
+                        .corners()
+                        .iter()
+                        .map(|q| view.to_screen(rect, *q))
+                        .collect();
+                    painter.add(egui::Shape::closed_line(
+                        pts,
+                        Stroke::new(2.0, Color32::RED),
+                    ));
+                }
+            }
+        }
+        if let Some((_, a)) = g.verdict.min_distance.filter(|(_, a)| {
+            a.value < g.verdict.thresholds.near_miss_distance && g.verdict.contacts.is_empty()
+        }) {
+            if let Some(p) = ego.xy.get((a.frame - ego.first_frame) as usize) {
+                painter.circle_stroke(
+                    view.to_screen(rect, *p),
+                    7.0,
+                    Stroke::new(2.0, Color32::YELLOW),
+                );
+            }
+        }
+        // The variant's box at this frame.
+        if let Some(k) = frame
+            .checked_sub(ego.first_frame)
+            .map(|k| k as usize)
+            .filter(|k| *k < ego.xy.len())
+        {
+            let heading = ego.heading.as_ref().map_or(0.0, |h| h[k]);
+            let ob = Obb {
+                center: ego.xy[k],
+                heading,
+                length: ego.length,
+                width: ego.width,
+            };
+            let pts: Vec<Pos2> = ob
+                .corners()
+                .iter()
+                .map(|q| view.to_screen(rect, *q))
+                .collect();
+            painter.add(egui::Shape::convex_polygon(
+                pts,
+                Color32::from_rgb(0, 200, 230),
+                Stroke::new(2.0, Color32::WHITE),
+            ));
+        }
+    }
+    painter.text(
+        rect.left_top() + Vec2::new(8.0, 8.0),
+        egui::Align2::LEFT_TOP,
+        format!("frame {frame}  ·  {:.2} s", frame as f64 / 25.0),
+        egui::FontId::monospace(13.0),
+        Color32::WHITE,
+    );
+    if let Some(id) = clicked {
+        let r = app.studio.as_mut().map_or(Ok(()), |s| s.select_track(id));
+        app.result(r);
+    }
+}
+
+fn overlay_color(name: &str) -> Color32 {
+    match name {
+        "ae" => Color32::from_rgb(255, 120, 120),
+        "action" => Color32::from_rgb(120, 255, 120),
+        "pita-rec" => Color32::from_rgb(255, 200, 80),
+        _ => Color32::from_rgb(200, 120, 255),
+    }
+}
+
+fn point_in(poly: &[Pos2], p: Pos2) -> bool {
+    let mut inside = false;
+    let n = poly.len();
+    for i in 0..n {
+        let (a, b) = (poly[i], poly[(i + 1) % n]);
+        if (a.y > p.y) != (b.y > p.y) && p.x < (b.x - a.x) * (p.y - a.y) / (b.y - a.y) + a.x {
+            inside = !inside;
+        }
+    }
+    inside
+}

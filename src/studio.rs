@@ -1,0 +1,573 @@
+//! The editor's state, without a screen: which data folder, recording, vehicle and model;
+//! the edit of the selected vehicle with undo and redo; the generated variant and its
+//! verdict; playback position; export. The desktop and web app (`app`, feature `gui`)
+//! draws this state and calls these methods; the tests drive it directly.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::check::{self, Actor, CheckOptions, EgoTrajectory, Verdict};
+use crate::dataset::{round, Class, Recording};
+use crate::edit::{self, Edit, Generated};
+use crate::export::{self, Format};
+use crate::latent::Sliders;
+use crate::map::{LaneletMap, MapCatalog};
+use crate::model::infer::Model;
+use crate::render::DrivableMask;
+use crate::scenario::{guard_overwrite, Scenario};
+
+/// Why a studio action failed (shown in the app's status line).
+#[derive(Debug, thiserror::Error)]
+pub enum StudioError {
+    #[error(transparent)]
+    Round(#[from] round::RoundError),
+    #[error(transparent)]
+    Map(#[from] crate::map::MapError),
+    #[error(transparent)]
+    Model(#[from] crate::model::io::ModelIoError),
+    #[error(transparent)]
+    Edit(#[from] edit::EditError),
+    #[error(transparent)]
+    Scenario(#[from] crate::scenario::ScenarioError),
+    #[error("{0}")]
+    Other(String),
+}
+
+/// A recording as the browser lists it (from its meta files only).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RecordingInfo {
+    pub recording_id: u32,
+    pub location_id: u32,
+    pub map: String,
+    pub duration: f64,
+    pub tracks: usize,
+    /// Tracks per class, in rounD's class order, classes present only.
+    pub per_class: Vec<(Class, usize)>,
+}
+
+impl RecordingInfo {
+    /// Every recording of a rounD folder, from its recordingMeta and tracksMeta files.
+    pub fn scan(dir: &Path) -> Result<Vec<RecordingInfo>, StudioError> {
+        let mut out = Vec::new();
+        for id in round::list_recordings(dir)? {
+            let rp = dir.join(round::recording_meta_file_name(id));
+            let tp = dir.join(round::tracks_meta_file_name(id));
+            let read = |p: &Path| {
+                std::fs::read(p).map_err(|e| StudioError::Other(format!("{}: {e}", p.display())))
+            };
+            let meta =
+                round::parse_recording_meta_csv(&read(&rp)?, &rp.display().to_string(), Some(id))?;
+            let rows =
+                round::parse_tracks_meta_csv(&read(&tp)?, &tp.display().to_string(), Some(id))?;
+            let per_class = Class::ALL
+                .iter()
+                .map(|c| (*c, rows.iter().filter(|r| r.meta.class == *c).count()))
+                .filter(|(_, n)| *n > 0)
+                .collect();
+            out.push(RecordingInfo {
+                recording_id: id,
+                location_id: meta.location_id,
+                map: crate::map::site(meta.location_id).map_or_else(
+                    || format!("location {}", meta.location_id),
+                    |s| s.map_name.to_string(),
+                ),
+                duration: meta.duration,
+                tracks: rows.len(),
+                per_class,
+            });
+        }
+        Ok(out)
+    }
+}
+
+/// A loaded recording with what drawing and checking it need.
+#[derive(Debug)]
+pub struct Scene {
+    pub recording: Recording,
+    pub map: LaneletMap,
+    /// Every vehicle as a check actor (the edited one is excluded at check time).
+    pub actors: Vec<Actor>,
+    pub drivable: DrivableMask,
+}
+
+impl Scene {
+    /// Reads recording `id` of `dir` and its location's map.
+    pub fn load(dir: &Path, id: u32, catalog: &MapCatalog) -> Result<Scene, StudioError> {
+        let recording = round::read_recording(dir, id)?;
+        let map = catalog.load(recording.meta.location_id)?;
+        let drivable = DrivableMask::new(&map, 0.25, crate::mine::DRIVABLE_TOLERANCE);
+        Ok(Scene {
+            actors: check::others(&recording, None),
+            recording,
+            map,
+            drivable,
+        })
+    }
+}
+
+/// What undo and redo restore: the slider state and time shift of an edit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EditState {
+    pub sliders: Sliders,
+    pub time_shift: i64,
+    pub method: String,
+    pub seed: Option<u64>,
+}
+
+impl EditState {
+    fn of(e: &Edit) -> EditState {
+        EditState {
+            sliders: e.sliders.clone(),
+            time_shift: e.time_shift,
+            method: e.method.clone(),
+            seed: e.seed,
+        }
+    }
+
+    fn apply(self, e: &mut Edit) {
+        e.sliders = self.sliders;
+        e.time_shift = self.time_shift;
+        e.method = self.method;
+        e.seed = self.seed;
+    }
+}
+
+/// What persists across restarts (the app stores it with eframe's storage).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Session {
+    pub data_dir: Option<PathBuf>,
+    pub recording: Option<u32>,
+    pub track: Option<u32>,
+    pub model: Option<String>,
+    pub edit: Option<EditState>,
+    pub frame: u32,
+    pub export_dir: Option<PathBuf>,
+}
+
+/// The editor.
+pub struct Studio {
+    pub data_dir: PathBuf,
+    pub models_dir: PathBuf,
+    pub catalog: MapCatalog,
+    pub recordings: Vec<RecordingInfo>,
+    /// Model folders found in `models_dir` (with card.json), by name.
+    pub model_names: Vec<String>,
+    model: Option<(String, Model)>,
+    pub scene: Option<Scene>,
+    pub track: Option<u32>,
+    pub edit: Option<Edit>,
+    pub generated: Option<Generated>,
+    /// The check of the selected vehicle as recorded, for comparison.
+    pub original: Option<Verdict>,
+    pub check_options: CheckOptions,
+    undo: Vec<EditState>,
+    redo: Vec<EditState>,
+    /// Playback position (absolute frame).
+    pub frame: u32,
+}
+
+impl Studio {
+    /// A studio on `data_dir` with the models of `models_dir` (nothing loaded yet).
+    pub fn new(data_dir: &Path, models_dir: &Path) -> Result<Studio, StudioError> {
+        let mut model_names: Vec<String> = std::fs::read_dir(models_dir)
+            .map(|rd| {
+                rd.filter_map(Result::ok)
+                    .filter(|e| e.path().join("card.json").is_file())
+                    .map(|e| e.file_name().to_string_lossy().into_owned())
+                    .collect()
+            })
+            .unwrap_or_default();
+        model_names.sort();
+        Ok(Studio {
+            recordings: RecordingInfo::scan(data_dir)?,
+            data_dir: data_dir.to_path_buf(),
+            models_dir: models_dir.to_path_buf(),
+            catalog: MapCatalog::default(),
+            model_names,
+            model: None,
+            scene: None,
+            track: None,
+            edit: None,
+            generated: None,
+            original: None,
+            check_options: CheckOptions::default(),
+            undo: Vec::new(),
+            redo: Vec::new(),
+            frame: 0,
+        })
+    }
+
+    /// The loaded model's name and the model.
+    pub fn model(&self) -> Option<(&str, &Model)> {
+        self.model.as_ref().map(|(n, m)| (n.as_str(), m))
+    }
+
+    /// Loads model `name` from the models folder; the selected vehicle is re-encoded.
+    pub fn select_model(&mut self, name: &str) -> Result<(), StudioError> {
+        let m = Model::load(&self.models_dir.join(name))?;
+        self.set_model(name, m)
+    }
+
+    /// Uses an already loaded model (e.g. loaded off the UI thread).
+    pub fn set_model(&mut self, name: &str, m: Model) -> Result<(), StudioError> {
+        self.model = Some((name.to_string(), m));
+        if let Some(t) = self.track {
+            self.select_track(t)?;
+        }
+        Ok(())
+    }
+
+    /// Shows a loaded recording (loaded with [`Scene::load`], possibly on another thread).
+    pub fn set_scene(&mut self, scene: Scene) {
+        self.frame = scene
+            .recording
+            .tracks
+            .iter()
+            .map(|t| t.meta.initial_frame)
+            .min()
+            .unwrap_or(0);
+        self.scene = Some(scene);
+        self.track = None;
+        self.edit = None;
+        self.generated = None;
+        self.original = None;
+        self.undo.clear();
+        self.redo.clear();
+    }
+
+    /// Loads and shows recording `id` on this thread.
+    pub fn open_recording(&mut self, id: u32) -> Result<(), StudioError> {
+        let scene = Scene::load(&self.data_dir, id, &self.catalog)?;
+        self.set_scene(scene);
+        Ok(())
+    }
+
+    /// Selects a vehicle: its recorded check, and (with a model) its encoded window, the
+    /// sliders at its coordinates and the decoded variant. Undo history starts afresh.
+    pub fn select_track(&mut self, id: u32) -> Result<(), StudioError> {
+        let scene = self
+            .scene
+            .as_ref()
+            .ok_or(StudioError::Other("no recording open".into()))?;
+        let track = scene
+            .recording
+            .track(id)
+            .ok_or_else(|| StudioError::Other(format!("no track {id} in this recording")))?;
+        self.track = Some(id);
+        self.original = check::check(
+            &EgoTrajectory::from_track(track),
+            &scene.actors,
+            &self.check_options,
+        )
+        .ok();
+        self.edit = None;
+        self.generated = None;
+        self.undo.clear();
+        self.redo.clear();
+        if let Some((name, m)) = &self.model {
+            let e = Edit::new(
+                m,
+                name,
+                &scene.recording,
+                id,
+                None,
+                crate::latent::DEFAULT_SLIDERS,
+            )?;
+            self.frame = e.window.start_frame;
+            self.edit = Some(e);
+            self.regenerate()?;
+        }
+        Ok(())
+    }
+
+    /// Decodes and checks the current edit.
+    pub fn regenerate(&mut self) -> Result<(), StudioError> {
+        let (Some(e), Some((name, m)), Some(scene)) = (&self.edit, &self.model, &self.scene) else {
+            return Ok(());
+        };
+        let space = edit::space(m, name)?;
+        match e.generate(
+            m,
+            space,
+            &scene.recording,
+            &scene.actors,
+            &self.check_options,
+        ) {
+            Ok(g) => {
+                self.generated = Some(g);
+                Ok(())
+            }
+            Err(err) => {
+                self.generated = None;
+                Err(err.into())
+            }
+        }
+    }
+
+    /// Changes the edit through `f` and regenerates. `coalesce` merges the change into the
+    /// previous undo step (the frames of one slider drag are one step).
+    pub fn change(&mut self, coalesce: bool, f: impl FnOnce(&mut Edit)) -> Result<(), StudioError> {
+        let Some(e) = self.edit.as_mut() else {
+            return Ok(());
+        };
+        let before = EditState::of(e);
+        f(e);
+        if EditState::of(e) == before {
+            return Ok(());
+        }
+        if !coalesce || self.undo.is_empty() {
+            self.undo.push(before);
+        }
+        self.redo.clear();
+        self.regenerate()
+    }
+
+    /// Sets slider `i` (0-based) to `value` σ.
+    pub fn set_slider(&mut self, i: usize, value: f64, coalesce: bool) -> Result<(), StudioError> {
+        self.change(coalesce, |e| {
+            let _ = e.sliders.set(i, value);
+        })
+    }
+
+    /// Sets the time shift (frames).
+    pub fn set_time_shift(&mut self, frames: i64, coalesce: bool) -> Result<(), StudioError> {
+        self.change(coalesce, |e| e.time_shift = frames)
+    }
+
+    /// Sliders back to the encoded vehicle, no time shift.
+    pub fn reset(&mut self) -> Result<(), StudioError> {
+        let Some(space) = self.space() else {
+            return Ok(());
+        };
+        self.change(false, |e| {
+            e.sliders = Sliders::new(&space, e.encoded.clone(), e.sliders.values.len());
+            e.time_shift = 0;
+            e.method = "encoded".into();
+            e.seed = None;
+        })
+    }
+
+    /// Sliders from a draw of the model's fitted Gaussian.
+    pub fn randomize(&mut self, seed: u64) -> Result<(), StudioError> {
+        let Some(space) = self.space() else {
+            return Ok(());
+        };
+        self.change(false, |e| e.sample(&space, seed))
+    }
+
+    /// Sliders from the code a fraction `t` of the way to track `other`'s.
+    pub fn interpolate_to(&mut self, other: u32, t: f64) -> Result<(), StudioError> {
+        let (Some((_, m)), Some(scene)) = (&self.model, &self.scene) else {
+            return Ok(());
+        };
+        let w = edit::window(&scene.recording, other, None, m.config().t)?;
+        let z = m.encode(&w).map_err(edit::EditError::from)?;
+        let Some(space) = self.space() else {
+            return Ok(());
+        };
+        self.change(false, |e| e.interpolate(&space, &z, t))
+    }
+
+    fn space(&self) -> Option<crate::latent::LatentSpace> {
+        self.model.as_ref().and_then(|(_, m)| m.latent.clone())
+    }
+
+    /// Whether undo / redo have something to do.
+    pub fn can_undo(&self) -> bool {
+        !self.undo.is_empty()
+    }
+    pub fn can_redo(&self) -> bool {
+        !self.redo.is_empty()
+    }
+
+    /// Restores the edit before the last change.
+    pub fn undo(&mut self) -> Result<(), StudioError> {
+        self.step_history(true)
+    }
+
+    /// Re-applies the last undone change.
+    pub fn redo(&mut self) -> Result<(), StudioError> {
+        self.step_history(false)
+    }
+
+    fn step_history(&mut self, back: bool) -> Result<(), StudioError> {
+        let Some(e) = self.edit.as_mut() else {
+            return Ok(());
+        };
+        let (from, to) = if back {
+            (&mut self.undo, &mut self.redo)
+        } else {
+            (&mut self.redo, &mut self.undo)
+        };
+        let Some(s) = from.pop() else { return Ok(()) };
+        to.push(EditState::of(e));
+        s.apply(e);
+        self.regenerate()
+    }
+
+    /// The scenario of the current variant.
+    pub fn scenario(&self) -> Option<Scenario> {
+        let (e, g, (name, m), scene) = (
+            self.edit.as_ref()?,
+            self.generated.as_ref()?,
+            self.model.as_ref()?,
+            self.scene.as_ref()?,
+        );
+        let space = m.latent.as_ref()?;
+        Some(e.scenario(m, name, space, &scene.recording, g))
+    }
+
+    /// Writes the current variant in `formats` into `dir` as `<name>.<ext>` (rounD: the
+    /// folder `<name>_round`); refuses existing files unless `force`. Returns the paths.
+    pub fn export(
+        &self,
+        formats: &[Format],
+        dir: &Path,
+        name: &str,
+        force: bool,
+    ) -> Result<Vec<PathBuf>, StudioError> {
+        let s = self.scenario().ok_or(StudioError::Other(
+            "nothing to export: select a vehicle".into(),
+        ))?;
+        let scene = self.scene.as_ref().expect("a scenario has a scene");
+        let path = |f: Format| match f {
+            Format::Json => dir.join(format!("{name}.json")),
+            Format::Csv => dir.join(format!("{name}.csv")),
+            Format::Round => dir.join(format!("{name}_round")),
+            Format::CommonRoad => dir.join(format!("{name}.cr.xml")),
+            Format::OpenScenario => dir.join(format!("{name}.xosc")),
+        };
+        for f in formats.iter().filter(|f| **f != Format::Round) {
+            guard_overwrite(&path(*f), force)?;
+        }
+        std::fs::create_dir_all(dir)
+            .map_err(|e| StudioError::Other(format!("{}: {e}", dir.display())))?;
+        let xml = self.catalog.xml(s.recording.location_id)?;
+        let ctx = export::Context {
+            recording: &scene.recording,
+            map_xml: &xml,
+            force,
+        };
+        let mut out = Vec::new();
+        for f in formats {
+            out.push(export::write(*f, &path(*f), &s, &ctx)?);
+        }
+        Ok(out)
+    }
+
+    /// Frames the open recording spans.
+    pub fn frame_range(&self) -> (u32, u32) {
+        self.scene
+            .as_ref()
+            .map_or((0, 0), |s| (0, s.recording.num_frames().saturating_sub(1)))
+    }
+
+    /// The first contact frame of the variant, if it collides.
+    pub fn first_collision(&self) -> Option<u32> {
+        self.generated
+            .as_ref()?
+            .verdict
+            .contacts
+            .iter()
+            .map(|c| c.first_frame)
+            .min()
+    }
+
+    /// What to persist.
+    pub fn session(&self) -> Session {
+        Session {
+            data_dir: Some(self.data_dir.clone()),
+            recording: self.scene.as_ref().map(|s| s.recording.meta.recording_id),
+            track: self.track,
+            model: self.model.as_ref().map(|(n, _)| n.clone()),
+            edit: self.edit.as_ref().map(EditState::of),
+            frame: self.frame,
+            export_dir: None,
+        }
+    }
+
+    /// Restores a persisted session's selection and edit (recording, model, vehicle,
+    /// sliders); parts that no longer exist are skipped.
+    pub fn restore(&mut self, s: &Session) -> Result<(), StudioError> {
+        if let Some(m) = &s.model {
+            if self.model_names.contains(m) {
+                self.select_model(m)?;
+            }
+        }
+        if let Some(r) = s.recording {
+            if self.recordings.iter().any(|i| i.recording_id == r) {
+                self.open_recording(r)?;
+                if let Some(t) = s.track {
+                    if self
+                        .scene
+                        .as_ref()
+                        .is_some_and(|sc| sc.recording.track(t).is_some())
+                    {
+                        self.select_track(t)?;
+                        if let (Some(st), Some(e)) = (s.edit.clone(), self.edit.as_mut()) {
+                            if st.sliders.base.len() == e.sliders.base.len() {
+                                st.apply(e);
+                                self.regenerate()?;
+                            }
+                        }
+                    }
+                }
+                self.frame = s.frame;
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn studio() -> Studio {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let mut s = Studio::new(&root.join("assets/sample"), &root.join("models")).unwrap();
+        s.select_model("pita-phy").unwrap();
+        s.open_recording(0).unwrap();
+        s
+    }
+
+    #[test]
+    fn edit_undo_redo_and_session() {
+        let mut s = studio();
+        assert_eq!(s.recordings.len(), 3);
+        assert_eq!(s.model_names, ["action", "ae", "pita-phy", "pita-rec"]);
+        s.select_track(14).unwrap();
+        let v0 = s.generated.as_ref().unwrap().ego.xy.clone();
+        let start = s.edit.as_ref().unwrap().sliders.values[0];
+        // A drag: three frames, one undo step.
+        s.set_slider(0, start + 0.5, false).unwrap();
+        s.set_slider(0, start + 1.0, true).unwrap();
+        s.set_slider(0, start + 1.5, true).unwrap();
+        s.set_time_shift(10, false).unwrap();
+        let v2 = s.generated.as_ref().unwrap().ego.clone();
+        assert_ne!(v2.xy, v0);
+        assert_eq!(
+            v2.first_frame,
+            s.edit.as_ref().unwrap().window.start_frame + 10
+        );
+        s.undo().unwrap();
+        s.undo().unwrap();
+        assert_eq!(s.generated.as_ref().unwrap().ego.xy, v0);
+        assert!(!s.can_undo());
+        s.redo().unwrap();
+        assert_eq!(s.edit.as_ref().unwrap().sliders.values[0], start + 1.5);
+        let sess = s.session();
+        let mut t = studio();
+        t.restore(&sess).unwrap();
+        assert_eq!(t.track, Some(14));
+        assert_eq!(
+            t.edit.as_ref().unwrap().sliders.values,
+            s.edit.as_ref().unwrap().sliders.values
+        );
+        assert_eq!(
+            t.generated.as_ref().unwrap().ego.xy,
+            s.generated.as_ref().unwrap().ego.xy
+        );
+    }
+}

@@ -1,0 +1,128 @@
+//! The real app driven headlessly with egui_kittest: select a vehicle, move a slider (the
+//! variant and its verdict change), undo with Ctrl+Z, redo with Ctrl+Shift+Z, export (the
+//! files validate), and a snapshot of the window.
+
+#![cfg(feature = "gui")]
+
+use std::path::Path;
+
+use egui::accesskit::Role;
+use egui::{Key, Modifiers};
+use egui_kittest::kittest::Queryable as _;
+use egui_kittest::Harness;
+use pita::app::{AppArgs, StudioApp};
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+fn harness() -> Harness<'static, StudioApp> {
+    let args = AppArgs {
+        data_dir: Path::new(ROOT).join("assets/sample"),
+        models_dir: Path::new(ROOT).join("models"),
+        default_model: "pita-phy".into(),
+        restore: false,
+        select: None,
+    };
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1500.0, 920.0))
+        .build_eframe(move |cc| StudioApp::new(cc, args));
+    h.state_mut().finish_jobs();
+    h.run_steps(3);
+    h
+}
+
+fn ego_xy(h: &Harness<'_, StudioApp>) -> Vec<[f64; 2]> {
+    h.state()
+        .studio
+        .as_ref()
+        .unwrap()
+        .generated
+        .as_ref()
+        .unwrap()
+        .ego
+        .xy
+        .clone()
+}
+
+fn set_slider(h: &mut Harness<'_, StudioApp>, label: &str, value: f64) {
+    h.get_by_role_and_label(Role::Slider, label)
+        .set_value_accesskit(value);
+    h.run_steps(3);
+}
+
+#[test]
+fn select_edit_undo_redo_export() {
+    let mut h = harness();
+    assert!(
+        h.state().studio.as_ref().unwrap().scene.is_some(),
+        "{}",
+        h.state().status
+    );
+    h.get_by_label_contains("track 14 ·").click();
+    h.run_steps(3);
+    let st = h.state().studio.as_ref().unwrap();
+    assert_eq!(st.track, Some(14), "{}", h.state().status);
+    let before = ego_xy(&h);
+    let verdict_before = st.generated.as_ref().unwrap().verdict.clone();
+
+    set_slider(&mut h, "PC 1", 3.5);
+    let after = ego_xy(&h);
+    assert_ne!(after, before, "moving PC 1 did not change the variant");
+    let verdict_after = h
+        .state()
+        .studio
+        .as_ref()
+        .unwrap()
+        .generated
+        .as_ref()
+        .unwrap()
+        .verdict
+        .clone();
+    assert_ne!(verdict_after, verdict_before);
+    assert!(h.state().last_edit_ms.is_some());
+
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.run_steps(2);
+    assert!(ego_xy(&h) == before, "undo did not restore the variant");
+    h.key_press_modifiers(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
+    h.run_steps(2);
+    assert!(ego_xy(&h) == after, "redo did not re-apply the edit");
+
+    let dir = tempfile::tempdir().unwrap();
+    h.state_mut().view.export_dir = dir.path().display().to_string();
+    h.get_by_role_and_label(Role::Button, "Export").click();
+    h.run_steps(2);
+    assert!(
+        h.state().status.starts_with("wrote"),
+        "{}",
+        h.state().status
+    );
+    for f in ["scenario.json", "scenario.cr.xml", "scenario.xosc"] {
+        assert!(
+            dir.path().join(f).is_file(),
+            "{f} not written: {}",
+            h.state().status
+        );
+    }
+    let s = pita::scenario::Scenario::read_json(&dir.path().join("scenario.json")).unwrap();
+    assert_eq!(s.ego.track_id, 14);
+    // A second export refuses to overwrite and says so in the status bar.
+    h.get_by_role_and_label(Role::Button, "Export").click();
+    h.run_steps(2);
+    assert!(h.state().status.contains("exists"), "{}", h.state().status);
+}
+
+#[test]
+fn window_snapshot() {
+    let mut h = harness();
+    h.get_by_label_contains("track 14 ·").click();
+    h.run_steps(3);
+    set_slider(&mut h, "PC 2", -2.0);
+    // Rendering needs a wgpu adapter (llvmpipe/lavapipe on CI); the image is checked in.
+    if std::env::var("PITA_SKIP_SNAPSHOT").is_ok() {
+        eprintln!("SKIPPED: PITA_SKIP_SNAPSHOT set");
+        return;
+    }
+    // The status bar's timings (a few dozen pixels) differ from run to run.
+    let opts = egui_kittest::SnapshotOptions::new().max_failed_pixels(600);
+    h.snapshot_options("studio_window", &opts);
+}
