@@ -16,7 +16,12 @@ pub fn top_bar(app: &mut StudioApp, ui: &mut egui::Ui) {
             let Some(st) = app.studio.as_ref() else {
                 return;
             };
-            ui.label(format!("data: {}", st.data_dir.display()));
+            let name = st.data_dir.file_name().map_or_else(
+                || st.data_dir.display().to_string(),
+                |n| n.to_string_lossy().into_owned(),
+            );
+            ui.label(format!("data: {name}"))
+                .on_hover_text(st.data_dir.display().to_string());
             ui.separator();
             let current = st
                 .model()
