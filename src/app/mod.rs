@@ -66,6 +66,9 @@ pub struct StudioApp {
     pub last_edit_ms: Option<(f64, f64)>,
     /// Reconstructions of the other models for the overlay (name, scene positions).
     pub(crate) overlays: Vec<(String, Vec<[f64; 2]>)>,
+    /// The window the overlays belong to (recording, track, start frame): they depend on
+    /// the selected window only, not on the sliders, so edits keep them.
+    pub(crate) overlay_key: Option<(u32, u32, u32)>,
 }
 
 const SESSION_KEY: &str = "pita-studio-session";
@@ -123,6 +126,7 @@ impl StudioApp {
             loading: None,
             last_edit_ms: None,
             overlays: Vec::new(),
+            overlay_key: None,
         };
         let data = session
             .as_ref()
@@ -195,7 +199,6 @@ impl StudioApp {
             .as_ref()
             .and_then(|s| s.generated.as_ref())
             .map(|g| (g.decode_ms, g.check_ms));
-        self.overlays.clear();
     }
 
     /// Opens recording `id` (off the UI thread where there are threads).

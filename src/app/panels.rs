@@ -341,12 +341,19 @@ fn latent_section(app: &mut StudioApp, ui: &mut egui::Ui) {
     if changed {
         app.result(r);
     }
-    if app.view.overlay_all_models && app.overlays.is_empty() {
+    if app.view.overlay_all_models && app.overlay_key != window_key(app) {
         overlays(app);
     }
 }
 
-/// Reconstructions of the selected window by every model (the paper's Fig. 1).
+/// The selected window (recording, track, start frame).
+pub(crate) fn window_key(app: &StudioApp) -> Option<(u32, u32, u32)> {
+    let e = app.studio.as_ref()?.edit.as_ref()?;
+    Some((e.window.recording_id, e.track_id, e.window.start_frame))
+}
+
+/// Reconstructions of the selected window by every model (the paper's Fig. 1), loaded
+/// once per window.
 fn overlays(app: &mut StudioApp) {
     let Some(st) = app.studio.as_ref() else {
         return;
@@ -369,6 +376,7 @@ fn overlays(app: &mut StudioApp) {
         ));
     }
     app.overlays = out;
+    app.overlay_key = window_key(app);
 }
 
 fn check_section(app: &mut StudioApp, ui: &mut egui::Ui) {

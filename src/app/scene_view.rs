@@ -232,7 +232,10 @@ pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
             4.0,
         ));
     }
-    for (name, xy) in &app.overlays {
+    let show_overlays = app.view.overlay_all_models
+        && app.overlay_key.is_some()
+        && app.overlay_key == super::panels::window_key(app);
+    for (name, xy) in app.overlays.iter().filter(|_| show_overlays) {
         let pts: Vec<Pos2> = xy.iter().map(|p| view.to_screen(rect, *p)).collect();
         let c = overlay_color(name);
         painter.add(egui::Shape::line(pts, Stroke::new(1.5, c)));
