@@ -231,13 +231,18 @@ impl LatentSpace {
 
     /// Reads `latent.json` from `model_dir`; `Ok(None)` when the model has none.
     pub fn load(model_dir: &Path) -> Result<Option<LatentSpace>, LatentError> {
-        let path = Self::path(model_dir);
-        let text = match std::fs::read_to_string(&path) {
+        LatentSpace::load_from(&crate::files::Files::dir(model_dir))
+    }
+
+    /// [`LatentSpace::load`] from a model folder on disk or in memory.
+    pub fn load_from(files: &crate::files::Files) -> Result<Option<LatentSpace>, LatentError> {
+        let path = files.path_of(LATENT_FILE);
+        let text = match files.read(LATENT_FILE) {
             Ok(t) => t,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
             Err(source) => return Err(LatentError::Io { path, source }),
         };
-        let space: LatentSpace = serde_json::from_str(&text).map_err(|e| LatentError::Parse {
+        let space: LatentSpace = serde_json::from_slice(&text).map_err(|e| LatentError::Parse {
             path: path.clone(),
             line: e.line(),
             column: e.column(),

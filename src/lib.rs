@@ -11,6 +11,7 @@ pub mod dataset;
 pub mod edit;
 pub mod eval;
 pub mod export;
+pub mod files;
 pub mod fsutil;
 pub mod geometry;
 pub mod kbm;

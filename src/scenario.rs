@@ -322,9 +322,13 @@ impl Scenario {
 
     /// Writes the scenario as pretty JSON (atomically).
     pub fn write_json(&self, path: &Path) -> Result<(), ScenarioError> {
-        let json = serde_json::to_vec_pretty(self).expect("scenario serialises");
-        fsutil::write_bytes_atomic(path, &json)?;
+        fsutil::write_bytes_atomic(path, &self.to_json())?;
         Ok(())
+    }
+
+    /// The scenario as pretty-printed JSON.
+    pub fn to_json(&self) -> Vec<u8> {
+        serde_json::to_vec_pretty(self).expect("scenario serialises")
     }
 
     /// Reads a scenario JSON file, checking its format tag and shape.

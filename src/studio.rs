@@ -11,6 +11,7 @@ use crate::check::{self, Actor, CheckOptions, EgoTrajectory, Verdict};
 use crate::dataset::{round, Class, Recording};
 use crate::edit::{self, Edit, Generated};
 use crate::export::{self, Format};
+use crate::files::Files;
 use crate::latent::Sliders;
 use crate::map::{LaneletMap, MapCatalog};
 use crate::model::infer::Model;
@@ -48,18 +49,19 @@ pub struct RecordingInfo {
 
 impl RecordingInfo {
     /// Every recording of a rounD folder, from its recordingMeta and tracksMeta files.
-    pub fn scan(dir: &Path) -> Result<Vec<RecordingInfo>, StudioError> {
+    pub fn scan(files: &Files) -> Result<Vec<RecordingInfo>, StudioError> {
         let mut out = Vec::new();
-        for id in round::list_recordings(dir)? {
-            let rp = dir.join(round::recording_meta_file_name(id));
-            let tp = dir.join(round::tracks_meta_file_name(id));
-            let read = |p: &Path| {
-                std::fs::read(p).map_err(|e| StudioError::Other(format!("{}: {e}", p.display())))
+        for id in round::list_recordings_in(files)? {
+            let rn = round::recording_meta_file_name(id);
+            let tn = round::tracks_meta_file_name(id);
+            let read = |name: &str| {
+                files.read(name).map_err(|e| {
+                    StudioError::Other(format!("{}: {e}", files.path_of(name).display()))
+                })
             };
-            let meta =
-                round::parse_recording_meta_csv(&read(&rp)?, &rp.display().to_string(), Some(id))?;
-            let rows =
-                round::parse_tracks_meta_csv(&read(&tp)?, &tp.display().to_string(), Some(id))?;
+            let label = |name: &str| files.path_of(name).display().to_string();
+            let meta = round::parse_recording_meta_csv(&read(&rn)?, &label(&rn), Some(id))?;
+            let rows = round::parse_tracks_meta_csv(&read(&tn)?, &label(&tn), Some(id))?;
             let per_class = Class::ALL
                 .iter()
                 .map(|c| (*c, rows.iter().filter(|r| r.meta.class == *c).count()))
@@ -92,9 +94,9 @@ pub struct Scene {
 }
 
 impl Scene {
-    /// Reads recording `id` of `dir` and its location's map.
-    pub fn load(dir: &Path, id: u32, catalog: &MapCatalog) -> Result<Scene, StudioError> {
-        let recording = round::read_recording(dir, id)?;
+    /// Reads recording `id` of a rounD folder and its location's map.
+    pub fn load(files: &Files, id: u32, catalog: &MapCatalog) -> Result<Scene, StudioError> {
+        let recording = round::read_recording_from(files, id)?;
         let map = catalog.load(recording.meta.location_id)?;
         let drivable = DrivableMask::new(&map, 0.25, crate::mine::DRIVABLE_TOLERANCE);
         Ok(Scene {
@@ -136,6 +138,7 @@ impl EditState {
 /// What persists across restarts (the app stores it with eframe's storage).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Session {
+    /// The data folder, when it is one on disk (files opened in a browser do not persist).
     pub data_dir: Option<PathBuf>,
     pub recording: Option<u32>,
     pub track: Option<u32>,
@@ -147,8 +150,10 @@ pub struct Session {
 
 /// The editor.
 pub struct Studio {
-    pub data_dir: PathBuf,
-    pub models_dir: PathBuf,
+    /// The rounD folder (on disk, or in memory in the browser).
+    pub data: Files,
+    /// The folder of model folders.
+    pub models: Files,
     pub catalog: MapCatalog,
     pub recordings: Vec<RecordingInfo>,
     /// Model folders found in `models_dir` (with card.json), by name.
@@ -168,21 +173,19 @@ pub struct Studio {
 }
 
 impl Studio {
-    /// A studio on `data_dir` with the models of `models_dir` (nothing loaded yet).
-    pub fn new(data_dir: &Path, models_dir: &Path) -> Result<Studio, StudioError> {
-        let mut model_names: Vec<String> = std::fs::read_dir(models_dir)
-            .map(|rd| {
-                rd.filter_map(Result::ok)
-                    .filter(|e| e.path().join("card.json").is_file())
-                    .map(|e| e.file_name().to_string_lossy().into_owned())
-                    .collect()
-            })
-            .unwrap_or_default();
-        model_names.sort();
+    /// A studio on the rounD folder `data` with the model folders of `models` (nothing
+    /// loaded yet).
+    pub fn new(data: Files, models: Files) -> Result<Studio, StudioError> {
+        let model_names: Vec<String> = models
+            .names()
+            .unwrap_or_default()
+            .into_iter()
+            .filter(|n| models.sub(n).is_file(crate::model::io::CARD_FILE))
+            .collect();
         Ok(Studio {
-            recordings: RecordingInfo::scan(data_dir)?,
-            data_dir: data_dir.to_path_buf(),
-            models_dir: models_dir.to_path_buf(),
+            recordings: RecordingInfo::scan(&data)?,
+            data,
+            models,
             catalog: MapCatalog::default(),
             model_names,
             model: None,
@@ -205,7 +208,7 @@ impl Studio {
 
     /// Loads model `name` from the models folder; the selected vehicle is re-encoded.
     pub fn select_model(&mut self, name: &str) -> Result<(), StudioError> {
-        let m = Model::load(&self.models_dir.join(name))?;
+        let m = Model::load_from(&self.models.sub(name))?;
         self.set_model(name, m)
     }
 
@@ -215,6 +218,22 @@ impl Studio {
         if let Some(t) = self.track {
             self.select_track(t)?;
         }
+        Ok(())
+    }
+
+    /// Switches to another rounD folder: its recordings are listed, nothing is open; the
+    /// model stays loaded.
+    pub fn set_data(&mut self, data: Files) -> Result<(), StudioError> {
+        self.recordings = RecordingInfo::scan(&data)?;
+        self.data = data;
+        self.scene = None;
+        self.track = None;
+        self.edit = None;
+        self.generated = None;
+        self.original = None;
+        self.undo.clear();
+        self.redo.clear();
+        self.frame = 0;
         Ok(())
     }
 
@@ -238,7 +257,7 @@ impl Studio {
 
     /// Loads and shows recording `id` on this thread.
     pub fn open_recording(&mut self, id: u32) -> Result<(), StudioError> {
-        let scene = Scene::load(&self.data_dir, id, &self.catalog)?;
+        let scene = Scene::load(&self.data, id, &self.catalog)?;
         self.set_scene(scene);
         Ok(())
     }
@@ -427,17 +446,8 @@ impl Studio {
         name: &str,
         force: bool,
     ) -> Result<Vec<PathBuf>, StudioError> {
-        let s = self.scenario().ok_or(StudioError::Other(
-            "nothing to export: select a vehicle".into(),
-        ))?;
-        let scene = self.scene.as_ref().expect("a scenario has a scene");
-        let path = |f: Format| match f {
-            Format::Json => dir.join(format!("{name}.json")),
-            Format::Csv => dir.join(format!("{name}.csv")),
-            Format::Round => dir.join(format!("{name}_round")),
-            Format::CommonRoad => dir.join(format!("{name}.cr.xml")),
-            Format::OpenScenario => dir.join(format!("{name}.xosc")),
-        };
+        let (s, scene) = self.exportable()?;
+        let path = |f: Format| dir.join(f.file_name(name));
         for f in formats.iter().filter(|f| **f != Format::Round) {
             guard_overwrite(&path(*f), force)?;
         }
@@ -454,6 +464,35 @@ impl Studio {
             out.push(export::write(*f, &path(*f), &s, &ctx)?);
         }
         Ok(out)
+    }
+
+    /// The current variant in `formats` as named files in memory (the browser downloads
+    /// them): the same names and bytes [`Studio::export`] writes.
+    pub fn export_files(
+        &self,
+        formats: &[Format],
+        name: &str,
+    ) -> Result<Vec<(String, Vec<u8>)>, StudioError> {
+        let (s, scene) = self.exportable()?;
+        let xml = self.catalog.xml(s.recording.location_id)?;
+        let ctx = export::Context {
+            recording: &scene.recording,
+            map_xml: &xml,
+            force: true,
+        };
+        let mut out = Vec::new();
+        for f in formats {
+            out.extend(export::to_files(*f, &s, &ctx, name)?);
+        }
+        Ok(out)
+    }
+
+    fn exportable(&self) -> Result<(Scenario, &Scene), StudioError> {
+        let s = self.scenario().ok_or(StudioError::Other(
+            "nothing to export: select a vehicle".into(),
+        ))?;
+        let scene = self.scene.as_ref().expect("a scenario has a scene");
+        Ok((s, scene))
     }
 
     /// Frames the open recording spans.
@@ -477,7 +516,7 @@ impl Studio {
     /// What to persist.
     pub fn session(&self) -> Session {
         Session {
-            data_dir: Some(self.data_dir.clone()),
+            data_dir: self.data.as_dir().map(Path::to_path_buf),
             recording: self.scene.as_ref().map(|s| s.recording.meta.recording_id),
             track: self.track,
             model: self.model.as_ref().map(|(n, _)| n.clone()),
@@ -526,7 +565,11 @@ mod tests {
 
     fn studio() -> Studio {
         let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-        let mut s = Studio::new(&root.join("assets/sample"), &root.join("models")).unwrap();
+        let mut s = Studio::new(
+            Files::dir(root.join("assets/sample")),
+            Files::dir(root.join("models")),
+        )
+        .unwrap();
         s.select_model("pita-phy").unwrap();
         s.open_recording(0).unwrap();
         s
@@ -568,6 +611,98 @@ mod tests {
         assert_eq!(
             t.generated.as_ref().unwrap().ego.xy,
             s.generated.as_ref().unwrap().ego.xy
+        );
+    }
+
+    /// Every file of `dir` (and one level of sub-folders) in memory, as the browser has them.
+    fn in_memory(dir: &Path, label: &str) -> Files {
+        let mut files = Vec::new();
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            let name = p.file_name().unwrap().to_string_lossy().into_owned();
+            if p.is_dir() {
+                for f in std::fs::read_dir(&p).unwrap() {
+                    let f = f.unwrap().path();
+                    if f.is_file() {
+                        let n = f.file_name().unwrap().to_string_lossy().into_owned();
+                        files.push((format!("{name}/{n}"), std::fs::read(&f).unwrap().into()));
+                    }
+                }
+            } else {
+                files.push((name, std::fs::read(&p).unwrap().into()));
+            }
+        }
+        Files::memory(label, files)
+    }
+
+    #[test]
+    fn in_memory_files_give_the_same_studio_and_exports() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let mut disk = studio();
+        let mut mem = Studio::new(
+            in_memory(&root.join("assets/sample"), "bundled sample"),
+            in_memory(&root.join("models"), "bundled models"),
+        )
+        .unwrap();
+        assert_eq!(mem.recordings, disk.recordings);
+        assert_eq!(mem.model_names, disk.model_names);
+        mem.select_model("pita-phy").unwrap();
+        mem.open_recording(0).unwrap();
+        disk.select_track(14).unwrap();
+        mem.select_track(14).unwrap();
+        disk.set_slider(1, 1.0, false).unwrap();
+        mem.set_slider(1, 1.0, false).unwrap();
+        let (g, h) = (
+            disk.generated.as_ref().unwrap(),
+            mem.generated.as_ref().unwrap(),
+        );
+        assert_eq!(g.ego.xy, h.ego.xy);
+        assert_eq!(g.verdict.contacts.len(), h.verdict.contacts.len());
+
+        // The browser's downloads hold exactly what the desktop export writes.
+        let formats = [Format::Json, Format::Csv, Format::Round, Format::CommonRoad];
+        let dir = tempfile::tempdir().unwrap();
+        disk.export(&formats, dir.path(), "v", false).unwrap();
+        let files = mem.export_files(&formats, "v").unwrap();
+        let names: Vec<&str> = files.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "v.json",
+                "v.csv",
+                "v_round/00_tracks.csv",
+                "v_round/00_tracksMeta.csv",
+                "v_round/00_recordingMeta.csv",
+                "v_round/00_background.png",
+                "v.cr.xml"
+            ]
+        );
+        for (name, bytes) in &files {
+            let on_disk = std::fs::read(dir.path().join(name)).unwrap();
+            if name.ends_with(".cr.xml") {
+                // The same up to the export date.
+                assert_eq!(on_disk.len(), bytes.len(), "{name}");
+            } else {
+                assert_eq!(&on_disk, bytes, "{name}");
+            }
+        }
+
+        // A missing file is named with the label it would have had.
+        let broken = Files::memory(
+            "picked files",
+            [(
+                "00_recordingMeta.csv".to_string(),
+                std::fs::read(root.join("assets/sample/00_recordingMeta.csv"))
+                    .unwrap()
+                    .into(),
+            )],
+        );
+        let Err(err) = Studio::new(broken, Files::memory("none", [])) else {
+            panic!("a folder without tracksMeta opened");
+        };
+        assert!(
+            err.to_string().contains("picked files/00_tracksMeta.csv"),
+            "{err}"
         );
     }
 }

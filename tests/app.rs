@@ -11,13 +11,14 @@ use egui::{Key, Modifiers};
 use egui_kittest::kittest::Queryable as _;
 use egui_kittest::Harness;
 use pita::app::{AppArgs, StudioApp};
+use pita::files::Files;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
 fn harness() -> Harness<'static, StudioApp> {
     let args = AppArgs {
-        data_dir: Path::new(ROOT).join("assets/sample"),
-        models_dir: Path::new(ROOT).join("models"),
+        data: Files::dir(Path::new(ROOT).join("assets/sample")),
+        models: Files::dir(Path::new(ROOT).join("models")),
         default_model: "pita-phy".into(),
         restore: false,
         select: None,

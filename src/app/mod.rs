@@ -5,19 +5,22 @@
 mod panels;
 mod plots;
 mod scene_view;
-
-use std::path::PathBuf;
+#[cfg(target_arch = "wasm32")]
+pub mod web;
 
 use egui::{Key, KeyboardShortcut, Modifiers};
 
 use crate::export::Format;
+use crate::files::Files;
 use crate::studio::{Scene, Session, Studio, StudioError};
 
 /// Where the app starts.
 #[derive(Debug, Clone)]
 pub struct AppArgs {
-    pub data_dir: PathBuf,
-    pub models_dir: PathBuf,
+    /// The rounD folder (the browser build: the bundled sample in memory).
+    pub data: Files,
+    /// The folder of model folders.
+    pub models: Files,
     /// Model selected at start when there is no saved session.
     pub default_model: String,
     /// Restore the saved session (off in tests).
@@ -26,9 +29,16 @@ pub struct AppArgs {
     pub select: Option<(u32, Option<u32>)>,
 }
 
-/// Results of work done off the UI thread.
-enum Job {
-    Scene(Result<Scene, StudioError>),
+/// Results of work done off the UI thread (native) or in the browser's event loop.
+pub(crate) enum Job {
+    /// A recording loaded by [`StudioApp::open_recording`] (boxed: it is large).
+    Scene(Box<Result<Scene, StudioError>>),
+    /// Files the user opened could not be used.
+    #[cfg_attr(not(target_arch = "wasm32"), allow(dead_code))]
+    Failed(String),
+    /// rounD files the user opened in the browser.
+    #[cfg(target_arch = "wasm32")]
+    WebData(web::WebData),
 }
 
 /// Playback, view and panel-input state (what the UI owns; the studio owns the rest).
@@ -60,7 +70,10 @@ pub struct StudioApp {
     /// Last error or confirmation, shown in the status bar.
     pub status: String,
     pub status_is_error: bool,
-    jobs: Vec<std::sync::mpsc::Receiver<Job>>,
+    jobs_tx: std::sync::mpsc::Sender<Job>,
+    jobs_rx: std::sync::mpsc::Receiver<Job>,
+    /// Recordings being loaded.
+    pending: usize,
     pub(crate) loading: Option<String>,
     /// Decode + check time of the last edit (ms).
     pub last_edit_ms: Option<(f64, f64)>,
@@ -69,6 +82,15 @@ pub struct StudioApp {
     /// The window the overlays belong to (recording, track, start frame): they depend on
     /// the selected window only, not on the sliders, so edits keep them.
     pub(crate) overlay_key: Option<(u32, u32, u32)>,
+    /// Whether the browser build has logged that it shows a recording.
+    #[cfg_attr(not(target_arch = "wasm32"), allow(dead_code))]
+    pub(crate) ready_logged: bool,
+    /// rounD files opened in the browser (their large files are read when opened).
+    #[cfg(target_arch = "wasm32")]
+    pub(crate) web_data: Option<web::WebData>,
+    /// For waking the UI from the browser's callbacks.
+    #[cfg(target_arch = "wasm32")]
+    pub(crate) egui_ctx: egui::Context,
 }
 
 const SESSION_KEY: &str = "pita-studio-session";
@@ -84,13 +106,19 @@ impl StudioApp {
         } else {
             None
         };
-        let app = StudioApp::headless(args, session);
+        #[allow(unused_mut)]
+        let mut app = StudioApp::headless(args, session);
         app.apply_theme(&cc.egui_ctx);
+        #[cfg(target_arch = "wasm32")]
+        {
+            app.egui_ctx = cc.egui_ctx.clone();
+        }
         app
     }
 
     /// The app without a window (kittest builds it through [`StudioApp::new`]).
     pub fn headless(args: AppArgs, session: Option<Session>) -> StudioApp {
+        let (jobs_tx, jobs_rx) = std::sync::mpsc::channel();
         let mut app = StudioApp {
             studio: None,
             view: View {
@@ -122,18 +150,25 @@ impl StudioApp {
             },
             status: String::new(),
             status_is_error: false,
-            jobs: Vec::new(),
+            jobs_tx,
+            jobs_rx,
+            pending: 0,
             loading: None,
             last_edit_ms: None,
             overlays: Vec::new(),
             overlay_key: None,
+            ready_logged: false,
+            #[cfg(target_arch = "wasm32")]
+            web_data: None,
+            #[cfg(target_arch = "wasm32")]
+            egui_ctx: egui::Context::default(),
         };
         let data = session
             .as_ref()
             .and_then(|s| s.data_dir.clone())
-            .filter(|d| d.is_dir() && session.is_some() && args.restore)
-            .unwrap_or(args.data_dir.clone());
-        match Studio::new(&data, &args.models_dir) {
+            .filter(|d| args.restore && d.is_dir())
+            .map_or(args.data.clone(), Files::dir);
+        match Studio::new(data.clone(), args.models.clone()) {
             Ok(mut st) => {
                 let restored = session.as_ref().map(|s| st.restore(s));
                 match restored {
@@ -159,14 +194,16 @@ impl StudioApp {
                 }
                 app.studio = Some(st);
             }
-            Err(e) => app.set_error(format!("{}: {e}", data.display())),
+            Err(e) => app.set_error(format!("{}: {e}", data.label())),
         }
         app.note_edit();
         app
     }
 
     fn apply_theme(&self, ctx: &egui::Context) {
-        ctx.set_visuals(egui::Visuals::dark());
+        // A preference, not just visuals: eframe's web runner would otherwise follow the
+        // browser's light/dark setting.
+        ctx.set_theme(egui::Theme::Dark);
     }
 
     pub(crate) fn set_error(&mut self, msg: String) {
@@ -201,7 +238,8 @@ impl StudioApp {
             .map(|g| (g.decode_ms, g.check_ms));
     }
 
-    /// Opens recording `id` (off the UI thread where there are threads).
+    /// Opens recording `id` (off the UI thread where there are threads; in the browser,
+    /// after reading its files when the user opened them).
     pub(crate) fn open_recording(&mut self, id: u32) {
         let Some(st) = self.studio.as_mut() else {
             return;
@@ -209,50 +247,102 @@ impl StudioApp {
         self.view.playing = false;
         #[cfg(not(target_arch = "wasm32"))]
         {
-            let (tx, rx) = std::sync::mpsc::channel();
-            let (dir, cat) = (st.data_dir.clone(), st.catalog.clone());
+            let tx = self.jobs_tx.clone();
+            let (files, cat) = (st.data.clone(), st.catalog.clone());
             std::thread::spawn(move || {
-                let _ = tx.send(Job::Scene(Scene::load(&dir, id, &cat)));
+                let _ = tx.send(Job::Scene(Box::new(Scene::load(&files, id, &cat))));
             });
-            self.jobs.push(rx);
-            self.loading = Some(format!("loading recording {id:02}…"));
         }
         #[cfg(target_arch = "wasm32")]
         {
-            let r = st.open_recording(id);
-            self.result(r);
+            let _ = st;
+            let (tx, ctx) = (self.jobs_tx.clone(), self.egui_ctx.clone());
+            if !web::load_recording(self, id, tx, ctx) {
+                let r = self
+                    .studio
+                    .as_mut()
+                    .map_or(Ok(()), |s| s.open_recording(id));
+                self.view.scene.fit_next = true;
+                self.result(r);
+                return;
+            }
+        }
+        self.pending += 1;
+        self.loading = Some(format!("loading recording {id:02}…"));
+    }
+
+    /// Switches to another rounD folder (the model stays) and opens its first recording.
+    pub(crate) fn set_data(&mut self, data: Files) {
+        let Some(st) = self.studio.as_mut() else {
+            return;
+        };
+        match st.set_data(data) {
+            Ok(()) => {
+                let first = st.recordings.first().map(|r| r.recording_id);
+                let msg = format!("{}: {} recordings", st.data.label(), st.recordings.len());
+                self.set_status(msg);
+                if let Some(id) = first {
+                    self.open_recording(id);
+                }
+            }
+            Err(e) => self.set_error(e.to_string()),
         }
     }
 
     fn poll_jobs(&mut self) {
-        let mut done = Vec::new();
-        for (i, rx) in self.jobs.iter().enumerate() {
-            if let Ok(job) = rx.try_recv() {
-                done.push((i, job));
-            }
-        }
-        for (i, job) in done.into_iter().rev() {
-            self.jobs.remove(i);
-            self.loading = None;
+        while let Ok(job) = self.jobs_rx.try_recv() {
             match job {
-                Job::Scene(Ok(scene)) => {
-                    if let Some(st) = self.studio.as_mut() {
-                        st.set_scene(scene);
-                        self.view.scene.fit_next = true;
+                Job::Scene(r) => {
+                    self.pending = self.pending.saturating_sub(1);
+                    if self.pending == 0 {
+                        self.loading = None;
                     }
-                    self.note_edit();
+                    match *r {
+                        Ok(scene) => {
+                            if let Some(st) = self.studio.as_mut() {
+                                st.set_scene(scene);
+                                self.view.scene.fit_next = true;
+                            }
+                            self.note_edit();
+                        }
+                        Err(e) => self.set_error(e.to_string()),
+                    }
                 }
-                Job::Scene(Err(e)) => self.set_error(e.to_string()),
+                Job::Failed(e) => self.set_error(e),
+                #[cfg(target_arch = "wasm32")]
+                Job::WebData(d) => {
+                    let files = d.files();
+                    self.web_data = Some(d);
+                    self.set_data(files);
+                }
             }
         }
     }
 
     /// Waits for background work (tests, and the first frame of a headless run).
     pub fn finish_jobs(&mut self) {
-        while !self.jobs.is_empty() {
+        while self.pending > 0 {
             std::thread::sleep(std::time::Duration::from_millis(5));
             self.poll_jobs();
         }
+    }
+
+    /// Files or a folder dropped on the window: a rounD folder to open.
+    fn dropped_files(&mut self, ui: &egui::Ui) {
+        let dropped = ui.input(|i| i.raw.dropped_files.clone());
+        if dropped.is_empty() {
+            return;
+        }
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            let p = dropped[0].path();
+            let dir = if p.is_dir() { Some(p) } else { p.parent() };
+            if let Some(d) = dir {
+                self.set_data(Files::dir(d));
+            }
+        }
+        #[cfg(target_arch = "wasm32")]
+        web::receive_dropped(dropped, self.jobs_tx.clone(), self.egui_ctx.clone());
     }
 
     fn shortcuts(&mut self, ui: &mut egui::Ui) {
@@ -312,10 +402,13 @@ impl StudioApp {
 impl eframe::App for StudioApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         self.poll_jobs();
-        if !self.jobs.is_empty() {
+        self.dropped_files(ui);
+        if self.pending > 0 {
             ui.ctx()
                 .request_repaint_after(std::time::Duration::from_millis(50));
         }
+        #[cfg(target_arch = "wasm32")]
+        web::log_ready(self);
         self.shortcuts(ui);
         self.playback(ui);
         panels::top_bar(self, ui);
@@ -348,4 +441,23 @@ pub fn run_native(args: AppArgs) -> eframe::Result {
         options,
         Box::new(move |cc| Ok(Box::new(StudioApp::new(cc, args)))),
     )
+}
+
+/// Buttons that open another rounD folder: the browser's file and folder pickers (the
+/// desktop app opens a folder dropped on its window, or `--data`).
+pub(crate) fn open_data_buttons(app: &mut StudioApp, ui: &mut egui::Ui) {
+    #[cfg(target_arch = "wasm32")]
+    for (label, folder) in [("Open files…", false), ("Open folder…", true)] {
+        if ui
+            .button(label)
+            .on_hover_text("rounD files: NN_recordingMeta.csv, NN_tracksMeta.csv, NN_tracks.csv (and NN_background.png); or drop them on the page")
+            .clicked()
+        {
+            if let Err(e) = web::pick(folder, app.jobs_tx.clone(), ui.ctx().clone()) {
+                app.set_error(format!("opening the file picker: {e}"));
+            }
+        }
+    }
+    #[cfg(not(target_arch = "wasm32"))]
+    let _ = (app, ui);
 }

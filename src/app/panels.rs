@@ -16,12 +16,15 @@ pub fn top_bar(app: &mut StudioApp, ui: &mut egui::Ui) {
             let Some(st) = app.studio.as_ref() else {
                 return;
             };
-            let name = st.data_dir.file_name().map_or_else(
-                || st.data_dir.display().to_string(),
-                |n| n.to_string_lossy().into_owned(),
-            );
-            ui.label(format!("data: {name}"))
-                .on_hover_text(st.data_dir.display().to_string());
+            ui.label(format!("data: {}", st.data.short_label()))
+                .on_hover_text(format!(
+                    "{}\n(drop a rounD folder or its files on the window to open another)",
+                    st.data.label()
+                ));
+            super::open_data_buttons(app, ui);
+            let Some(st) = app.studio.as_ref() else {
+                return;
+            };
             ui.separator();
             let current = st
                 .model()
@@ -361,7 +364,7 @@ fn overlays(app: &mut StudioApp) {
     let Some(e) = st.edit.as_ref() else { return };
     let mut out = Vec::new();
     for name in &st.model_names {
-        let Ok(m) = crate::model::infer::Model::load(&st.models_dir.join(name)) else {
+        let Ok(m) = crate::model::infer::Model::load_from(&st.models.sub(name)) else {
             continue;
         };
         let Ok(r) = m.reconstruct(&[&e.window], 1) else {
@@ -471,6 +474,8 @@ fn export_section(app: &mut StudioApp, ui: &mut egui::Ui) {
     for (f, on) in app.view.export_formats.iter_mut() {
         ui.checkbox(on, f.name());
     }
+    // The browser has no folders: exports are downloads.
+    #[cfg(not(target_arch = "wasm32"))]
     ui.horizontal(|ui| {
         let l = ui.label("folder");
         ui.text_edit_singleline(&mut app.view.export_dir)
@@ -481,7 +486,29 @@ fn export_section(app: &mut StudioApp, ui: &mut egui::Ui) {
         ui.text_edit_singleline(&mut app.view.export_name)
             .labelled_by(l.id);
     });
+    #[cfg(not(target_arch = "wasm32"))]
     ui.checkbox(&mut app.view.export_force, "overwrite");
+    #[cfg(target_arch = "wasm32")]
+    if ui.button("Download").clicked() {
+        let formats: Vec<_> = app
+            .view
+            .export_formats
+            .iter()
+            .filter(|(_, on)| *on)
+            .map(|(f, _)| *f)
+            .collect();
+        let name = app.view.export_name.trim().to_string();
+        let r = app.studio.as_ref().map(|s| s.export_files(&formats, &name));
+        match r {
+            Some(Ok(files)) => match super::web::download_all(&files) {
+                Ok(names) => app.set_status(format!("downloaded {}", names.join(", "))),
+                Err(e) => app.set_error(format!("download failed: {e}")),
+            },
+            Some(Err(e)) => app.set_error(format!("export failed: {e}")),
+            None => {}
+        }
+    }
+    #[cfg(not(target_arch = "wasm32"))]
     if ui.button("Export").clicked() {
         let formats: Vec<_> = app
             .view

@@ -281,8 +281,8 @@ fn gui(
     select: Option<(u32, Option<u32>)>,
 ) -> Result<()> {
     let args = pita::app::AppArgs {
-        data_dir: data.to_path_buf(),
-        models_dir: models.map_or_else(models_dir, Path::to_path_buf),
+        data: pita::files::Files::dir(data),
+        models: pita::files::Files::dir(models.map_or_else(models_dir, Path::to_path_buf)),
         default_model: model.to_string(),
         restore: true,
         select,

@@ -15,6 +15,7 @@ use std::path::{Path, PathBuf};
 use rayon::prelude::*;
 
 use super::types::{Class, Recording, RecordingMeta, Track, TrackFrames, TrackMeta};
+use crate::files::Files;
 
 /// Column order of `NN_tracks.csv` as written.
 pub const TRACKS_COLUMNS: [&str; 17] = [
@@ -1538,26 +1539,63 @@ pub fn read_recording(dir: &Path, recording_id: u32) -> Result<Recording, RoundE
 /// Recording ids in `dir` that have an `NN_recordingMeta.csv`, sorted; other files are ignored.
 pub fn list_recordings(dir: &Path) -> Result<Vec<u32>, RoundError> {
     let entries = fs::read_dir(dir).map_err(|e| io_error(dir, e))?;
-    let mut ids = Vec::new();
+    let mut names = Vec::new();
     for entry in entries {
         let entry = entry.map_err(|e| io_error(dir, e))?;
-        let name = entry.file_name();
-        let Some(name) = name.to_str() else { continue };
-        let Some(prefix) = name.strip_suffix("_recordingMeta.csv") else {
-            continue;
-        };
-        if prefix.is_empty() || !prefix.bytes().all(|b| b.is_ascii_digit()) {
-            continue;
-        }
-        if let Ok(id) = prefix.parse::<u32>() {
-            if recording_meta_file_name(id) == name {
-                ids.push(id);
-            }
+        if let Some(name) = entry.file_name().to_str() {
+            names.push(name.to_string());
         }
     }
+    Ok(recording_ids(names.iter().map(String::as_str)))
+}
+
+/// [`list_recordings`] of a folder on disk or in memory.
+pub fn list_recordings_in(files: &Files) -> Result<Vec<u32>, RoundError> {
+    match files {
+        Files::Dir(d) => list_recordings(d),
+        Files::Memory(m) => Ok(recording_ids(m.files.keys().map(String::as_str))),
+    }
+}
+
+/// The ids of the `NN_recordingMeta.csv` names among `names`, sorted and unique.
+fn recording_ids<'a>(names: impl Iterator<Item = &'a str>) -> Vec<u32> {
+    let mut ids: Vec<u32> = names
+        .filter_map(|name| {
+            let prefix = name.strip_suffix("_recordingMeta.csv")?;
+            if prefix.is_empty() || !prefix.bytes().all(|b| b.is_ascii_digit()) {
+                return None;
+            }
+            let id = prefix.parse::<u32>().ok()?;
+            (recording_meta_file_name(id) == name).then_some(id)
+        })
+        .collect();
     ids.sort_unstable();
     ids.dedup();
-    Ok(ids)
+    ids
+}
+
+/// [`read_recording`] of a folder on disk or in memory.
+pub fn read_recording_from(files: &Files, recording_id: u32) -> Result<Recording, RoundError> {
+    let mem = match files {
+        Files::Dir(d) => return read_recording(d, recording_id),
+        Files::Memory(_) => files,
+    };
+    let read = |name: String| {
+        mem.read(&name)
+            .map_err(|e| io_error(&mem.path_of(&name), e))
+    };
+    let rec_bytes = read(recording_meta_file_name(recording_id))?;
+    let meta_bytes = read(tracks_meta_file_name(recording_id))?;
+    let tracks_bytes = read(tracks_file_name(recording_id))?;
+    let bg = background_file_name(recording_id);
+    let background = mem.is_file(&bg).then(|| read(bg)).transpose()?;
+    parse_recording(
+        recording_id,
+        &tracks_bytes,
+        &meta_bytes,
+        &rec_bytes,
+        background.map(|b| b.to_vec()),
+    )
 }
 
 /// Reads every recording of `dir` (see [`list_recordings`]), in id order, in parallel.
@@ -1758,93 +1796,120 @@ pub fn write_recording(dir: &Path, rec: &Recording) -> Result<(), RoundError> {
     validate_recording(rec)?;
     fs::create_dir_all(dir).map_err(|e| io_error(dir, e))?;
     let rid = rec.meta.recording_id;
-
-    write_atomic(&dir.join(tracks_file_name(rid)), |w| {
-        let mut buf = Vec::new();
-        push_header(&mut buf, &TRACKS_COLUMNS);
-        w.write_all(&buf)?;
-        for batch in rec.tracks.chunks(64) {
-            let bufs: Vec<Vec<u8>> = batch
-                .par_iter()
-                .map(|t| {
-                    let mut b = Vec::with_capacity(t.frames.len() * 110);
-                    format_track(&mut b, rid, t);
-                    b
-                })
-                .collect();
-            for b in &bufs {
-                w.write_all(b)?;
-            }
-        }
-        Ok(())
-    })?;
-
+    write_atomic(&dir.join(tracks_file_name(rid)), |w| write_tracks(w, rec))?;
     write_atomic(&dir.join(tracks_meta_file_name(rid)), |w| {
-        let mut buf = Vec::with_capacity(64 * (rec.tracks.len() + 1));
-        let mut ryu = ryu::Buffer::new();
-        push_header(&mut buf, &TRACKS_META_COLUMNS);
-        for t in &rec.tracks {
-            let m = &t.meta;
-            for v in [
-                rid,
-                m.track_id,
-                m.initial_frame,
-                m.final_frame,
-                m.num_frames,
-            ] {
-                push_u32(&mut buf, v);
-                buf.push(b',');
-            }
-            push_f64(&mut buf, &mut ryu, m.width);
-            buf.push(b',');
-            push_f64(&mut buf, &mut ryu, m.length);
-            buf.push(b',');
-            buf.extend_from_slice(m.class.as_str().as_bytes());
-            buf.push(b'\n');
-        }
-        w.write_all(&buf)
+        w.write_all(&tracks_meta_bytes(rec))
     })?;
-
     write_atomic(&dir.join(recording_meta_file_name(rid)), |w| {
-        let m = &rec.meta;
-        let mut buf = Vec::new();
-        let mut ryu = ryu::Buffer::new();
-        push_header(&mut buf, &RECORDING_META_COLUMNS);
-        push_u32(&mut buf, m.recording_id);
-        buf.push(b',');
-        push_u32(&mut buf, m.location_id);
-        buf.push(b',');
-        push_f64(&mut buf, &mut ryu, m.frame_rate);
-        buf.push(b',');
-        push_f64(&mut buf, &mut ryu, m.speed_limit);
-        buf.push(b',');
-        push_str(&mut buf, &m.weekday);
-        buf.push(b',');
-        push_str(&mut buf, &m.start_time);
-        buf.push(b',');
-        push_f64(&mut buf, &mut ryu, m.duration);
-        for v in [m.num_tracks, m.num_vehicles, m.num_vrus] {
-            buf.push(b',');
-            push_u32(&mut buf, v);
-        }
-        for v in [
-            m.lat_location,
-            m.lon_location,
-            m.x_utm_origin,
-            m.y_utm_origin,
-            m.ortho_px_to_meter,
-        ] {
-            buf.push(b',');
-            push_f64(&mut buf, &mut ryu, v);
-        }
-        buf.push(b'\n');
-        w.write_all(&buf)
+        w.write_all(&recording_meta_bytes(rec))
     })?;
-
     if let Some(png) = &rec.background_png {
         write_atomic(&dir.join(background_file_name(rid)), |w| w.write_all(png))?;
     }
     Ok(())
+}
+
+/// The files [`write_recording`] writes, as (file name, bytes), in memory (the browser's
+/// downloads).
+pub fn recording_files(rec: &Recording) -> Result<Vec<(String, Vec<u8>)>, RoundError> {
+    validate_recording(rec)?;
+    let rid = rec.meta.recording_id;
+    let mut tracks = Vec::new();
+    write_tracks(&mut tracks, rec).expect("writing to memory");
+    let mut out = vec![
+        (tracks_file_name(rid), tracks),
+        (tracks_meta_file_name(rid), tracks_meta_bytes(rec)),
+        (recording_meta_file_name(rid), recording_meta_bytes(rec)),
+    ];
+    if let Some(png) = &rec.background_png {
+        out.push((background_file_name(rid), png.clone()));
+    }
+    Ok(out)
+}
+
+/// `NN_tracks.csv`, formatted in parallel batches of tracks.
+fn write_tracks(w: &mut impl Write, rec: &Recording) -> io::Result<()> {
+    let rid = rec.meta.recording_id;
+    let mut buf = Vec::new();
+    push_header(&mut buf, &TRACKS_COLUMNS);
+    w.write_all(&buf)?;
+    for batch in rec.tracks.chunks(64) {
+        let bufs: Vec<Vec<u8>> = batch
+            .par_iter()
+            .map(|t| {
+                let mut b = Vec::with_capacity(t.frames.len() * 110);
+                format_track(&mut b, rid, t);
+                b
+            })
+            .collect();
+        for b in &bufs {
+            w.write_all(b)?;
+        }
+    }
+    Ok(())
+}
+
+fn tracks_meta_bytes(rec: &Recording) -> Vec<u8> {
+    let rid = rec.meta.recording_id;
+    let mut buf = Vec::with_capacity(64 * (rec.tracks.len() + 1));
+    let mut ryu = ryu::Buffer::new();
+    push_header(&mut buf, &TRACKS_META_COLUMNS);
+    for t in &rec.tracks {
+        let m = &t.meta;
+        for v in [
+            rid,
+            m.track_id,
+            m.initial_frame,
+            m.final_frame,
+            m.num_frames,
+        ] {
+            push_u32(&mut buf, v);
+            buf.push(b',');
+        }
+        push_f64(&mut buf, &mut ryu, m.width);
+        buf.push(b',');
+        push_f64(&mut buf, &mut ryu, m.length);
+        buf.push(b',');
+        buf.extend_from_slice(m.class.as_str().as_bytes());
+        buf.push(b'\n');
+    }
+    buf
+}
+
+fn recording_meta_bytes(rec: &Recording) -> Vec<u8> {
+    let m = &rec.meta;
+    let mut buf = Vec::new();
+    let mut ryu = ryu::Buffer::new();
+    push_header(&mut buf, &RECORDING_META_COLUMNS);
+    push_u32(&mut buf, m.recording_id);
+    buf.push(b',');
+    push_u32(&mut buf, m.location_id);
+    buf.push(b',');
+    push_f64(&mut buf, &mut ryu, m.frame_rate);
+    buf.push(b',');
+    push_f64(&mut buf, &mut ryu, m.speed_limit);
+    buf.push(b',');
+    push_str(&mut buf, &m.weekday);
+    buf.push(b',');
+    push_str(&mut buf, &m.start_time);
+    buf.push(b',');
+    push_f64(&mut buf, &mut ryu, m.duration);
+    for v in [m.num_tracks, m.num_vehicles, m.num_vrus] {
+        buf.push(b',');
+        push_u32(&mut buf, v);
+    }
+    for v in [
+        m.lat_location,
+        m.lon_location,
+        m.x_utm_origin,
+        m.y_utm_origin,
+        m.ortho_px_to_meter,
+    ] {
+        buf.push(b',');
+        push_f64(&mut buf, &mut ryu, v);
+    }
+    buf.push(b'\n');
+    buf
 }
 
 #[cfg(test)]

@@ -51,6 +51,17 @@ impl Format {
         }
     }
 
+    /// The file (or, for rounD, folder) name of an export named `base`.
+    pub fn file_name(self, base: &str) -> String {
+        match self {
+            Format::Json => format!("{base}.json"),
+            Format::Csv => format!("{base}.csv"),
+            Format::Round => format!("{base}_round"),
+            Format::CommonRoad => format!("{base}.cr.xml"),
+            Format::OpenScenario => format!("{base}.xosc"),
+        }
+    }
+
     /// The file (or, for rounD, folder) name inside a scenario folder.
     pub fn default_name(self) -> &'static str {
         match self {
@@ -111,46 +122,71 @@ pub fn write(
         ),
         _ => {
             guard_overwrite(path, ctx.force)?;
-            match format {
-                Format::Json => s.write_json(path)?,
-                Format::Csv => write_ego_csv(path, s)?,
-                Format::CommonRoad => {
-                    let xml = commonroad::to_xml(s, ctx.map_xml, &today())?;
-                    fsutil::write_bytes_atomic(path, xml.as_bytes())?;
-                }
-                Format::OpenScenario => {
-                    let xml = openscenario::to_xml(s, &today());
-                    fsutil::write_bytes_atomic(path, xml.as_bytes())?;
-                }
-                Format::Round => unreachable!(),
-            }
+            fsutil::write_bytes_atomic(path, &file_bytes(format, s, ctx)?)?;
             Ok(path.to_path_buf())
         }
     }
 }
 
-/// Writes the ego's trajectory as CSV: `t` (s from the scenario start), `frame`, x, y (m),
-/// θ (rad), v (m/s), κ (1/m), a (m/s²).
-pub fn write_ego_csv(path: &Path, s: &Scenario) -> Result<(), ScenarioError> {
-    fsutil::write_atomic(path, |w| {
-        writeln!(w, "t,frame,x,y,theta,v,kappa,a")?;
-        for e in &s.ego.states {
-            writeln!(
-                w,
-                "{:.2},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6}",
-                s.window.time_of(e.frame),
-                e.frame,
-                e.x,
-                e.y,
-                e.theta,
-                e.v,
-                e.kappa,
-                e.a
-            )?;
+/// `s` in `format` as named files in memory (the browser's downloads): `<base>.<ext>`, or
+/// for rounD the recording's files under `<base>_round/`.
+pub fn to_files(
+    format: Format,
+    s: &Scenario,
+    ctx: &Context,
+    base: &str,
+) -> Result<Vec<(String, Vec<u8>)>, ScenarioError> {
+    let name = format.file_name(base);
+    match format {
+        Format::Round => {
+            let rec = round::replaced(ctx.recording, s, ctx.recording.meta.recording_id);
+            Ok(crate::dataset::round::recording_files(&rec)?
+                .into_iter()
+                .map(|(n, b)| (format!("{name}/{n}"), b))
+                .collect())
         }
-        Ok(())
-    })?;
+        _ => Ok(vec![(name, file_bytes(format, s, ctx)?)]),
+    }
+}
+
+/// A single-file format's bytes.
+fn file_bytes(format: Format, s: &Scenario, ctx: &Context) -> Result<Vec<u8>, ScenarioError> {
+    Ok(match format {
+        Format::Json => s.to_json(),
+        Format::Csv => ego_csv(s),
+        Format::CommonRoad => commonroad::to_xml(s, ctx.map_xml, &today())?.into_bytes(),
+        Format::OpenScenario => openscenario::to_xml(s, &today()).into_bytes(),
+        Format::Round => unreachable!("rounD is a folder"),
+    })
+}
+
+/// Writes the ego's trajectory as CSV (see [`ego_csv`]).
+pub fn write_ego_csv(path: &Path, s: &Scenario) -> Result<(), ScenarioError> {
+    fsutil::write_bytes_atomic(path, &ego_csv(s))?;
     Ok(())
+}
+
+/// The ego's trajectory as CSV: `t` (s from the scenario start), `frame`, x, y (m),
+/// θ (rad), v (m/s), κ (1/m), a (m/s²).
+pub fn ego_csv(s: &Scenario) -> Vec<u8> {
+    let mut w = Vec::with_capacity(80 * (s.ego.states.len() + 1));
+    writeln!(w, "t,frame,x,y,theta,v,kappa,a").expect("writing to memory");
+    for e in &s.ego.states {
+        writeln!(
+            w,
+            "{:.2},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6}",
+            s.window.time_of(e.frame),
+            e.frame,
+            e.x,
+            e.y,
+            e.theta,
+            e.v,
+            e.kappa,
+            e.a
+        )
+        .expect("writing to memory");
+    }
+    w
 }
 
 /// Box size for export: rounD gives VRUs zero width and length, the formats need a shape.

@@ -52,12 +52,17 @@ pub struct Model {
 }
 
 impl Model {
-    /// Loads `dir` (model.safetensors + card.json).
+    /// Loads `dir` (model.safetensors + card.json, and latent.json when present).
     pub fn load(dir: &Path) -> Result<Model, ModelIoError> {
+        Model::load_from(&crate::files::Files::dir(dir))
+    }
+
+    /// [`Model::load`] from a model folder on disk or in memory (the browser's bundle).
+    pub fn load_from(files: &crate::files::Files) -> Result<Model, ModelIoError> {
         let device = Device::flex();
-        let (net, card) = io::load(dir, &device)?;
+        let (net, card) = io::load_from(files, &device)?;
         let mut m = Model::on_device(net, card, device);
-        m.latent = LatentSpace::load(dir)?;
+        m.latent = LatentSpace::load_from(files)?;
         Ok(m)
     }
 

@@ -12,6 +12,7 @@ use burn::store::{
 use serde::{Deserialize, Serialize};
 
 use super::{Autoencoder, ModelConfig};
+use crate::files::Files;
 
 /// Why a model could not be saved or loaded.
 #[derive(Debug, thiserror::Error)]
@@ -111,14 +112,19 @@ impl ModelCard {
     }
 }
 
+/// The weights' file name in a model folder.
+pub const WEIGHTS_FILE: &str = "model.safetensors";
+/// The card's file name in a model folder.
+pub const CARD_FILE: &str = "card.json";
+
 /// Paths of a model folder.
 pub fn weights_path(dir: &Path) -> PathBuf {
-    dir.join("model.safetensors")
+    dir.join(WEIGHTS_FILE)
 }
 
 /// The card's path in a model folder.
 pub fn card_path(dir: &Path) -> PathBuf {
-    dir.join("card.json")
+    dir.join(CARD_FILE)
 }
 
 /// Saves weights (f16) and card into `dir`, each written to a temporary file first.
@@ -162,11 +168,15 @@ fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), ModelIoError> 
 
 /// Reads and parses a JSON file, naming file, line and column on error.
 fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, ModelIoError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ModelIoError::Io {
+    let text = std::fs::read(path).map_err(|source| ModelIoError::Io {
         path: path.to_path_buf(),
         source,
     })?;
-    serde_json::from_str(&text).map_err(|e| ModelIoError::Card {
+    parse_json(&text, path)
+}
+
+fn parse_json<T: serde::de::DeserializeOwned>(text: &[u8], path: &Path) -> Result<T, ModelIoError> {
+    serde_json::from_slice(text).map_err(|e| ModelIoError::Card {
         path: path.to_path_buf(),
         line: e.line(),
         column: e.column(),
@@ -280,8 +290,17 @@ pub fn load_checkpoint(
 
 /// Reads a model card.
 pub fn read_card(dir: &Path) -> Result<ModelCard, ModelIoError> {
-    let cp = card_path(dir);
-    let card: ModelCard = read_json(&cp)?;
+    read_card_from(&Files::dir(dir))
+}
+
+/// Reads the model card of a model folder on disk or in memory.
+pub fn read_card_from(files: &Files) -> Result<ModelCard, ModelIoError> {
+    let cp = files.path_of(CARD_FILE);
+    let text = files.read(CARD_FILE).map_err(|source| ModelIoError::Io {
+        path: cp.clone(),
+        source,
+    })?;
+    let card: ModelCard = parse_json(&text, &cp)?;
     if card.format != CARD_FORMAT {
         return Err(ModelIoError::Mismatch {
             path: cp,
@@ -304,17 +323,35 @@ pub fn read_card(dir: &Path) -> Result<ModelCard, ModelIoError> {
 
 /// Loads the model in `dir` onto `device` (f32), checking every tensor's shape.
 pub fn load(dir: &Path, device: &Device) -> Result<(Autoencoder, ModelCard), ModelIoError> {
-    let card = read_card(dir)?;
+    load_from(&Files::dir(dir), device)
+}
+
+/// [`load`] from a model folder on disk or in memory.
+pub fn load_from(files: &Files, device: &Device) -> Result<(Autoencoder, ModelCard), ModelIoError> {
+    let card = read_card_from(files)?;
     let mut net = Autoencoder::new(&card.config, device);
-    let wp = weights_path(dir);
-    if !wp.is_file() {
-        return Err(ModelIoError::Io {
-            path: wp,
-            source: std::io::Error::new(std::io::ErrorKind::NotFound, "weights file not found"),
-        });
+    let wp = files.path_of(WEIGHTS_FILE);
+    let hint = format!(
+        " (does {} belong to this card?)",
+        files.path_of(CARD_FILE).display()
+    );
+    let missing = || ModelIoError::Io {
+        path: wp.clone(),
+        source: std::io::Error::new(std::io::ErrorKind::NotFound, "weights file not found"),
+    };
+    let mut store = match files {
+        Files::Dir(d) => {
+            if !d.join(WEIGHTS_FILE).is_file() {
+                return Err(missing());
+            }
+            SafetensorsStore::from_file(weights_path(d))
+        }
+        Files::Memory(_) => {
+            let bytes = files.read(WEIGHTS_FILE).map_err(|_| missing())?;
+            SafetensorsStore::from_bytes(Some(bytes.to_vec()))
+        }
     }
-    let mut store = SafetensorsStore::from_file(&wp).with_from_adapter(HalfPrecisionAdapter::new());
-    let hint = format!(" (does {} belong to this card?)", card_path(dir).display());
+    .with_from_adapter(HalfPrecisionAdapter::new());
     apply_weights(&mut net, &mut store, &wp, &hint)?;
     Ok((net, card))
 }

@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# Times the browser app in real time (no virtual time): loads dist/ in headless Chromium with
+# ?recording=0&track=14&bench=N and prints what the app logs: seconds from start to ready,
+# and the median decode and check time of N slider edits. Build first (tests/web/build.sh).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+DIST="${DIST:-dist}"
+N="${1:-200}"
+PORT=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])')
+python3 -m http.server "$PORT" --bind 127.0.0.1 --directory "$DIST" >/dev/null 2>&1 &
+SERVER=$!
+PROFILE=$(mktemp -d)
+LOG=$(mktemp)
+trap 'kill $SERVER 2>/dev/null || true; rm -rf "$PROFILE" "$LOG"' EXIT
+sleep 1
+# Headless Chromium without --screenshot runs until stopped: stop it when the bench line
+# appears (or after 120 s).
+chromium --headless --no-sandbox --use-angle=swiftshader --enable-unsafe-swiftshader \
+    --disable-background-networking --disable-component-update --disable-sync \
+    --no-first-run --user-data-dir="$PROFILE" --enable-logging=stderr --v=0 \
+    --window-size=1500,920 "http://127.0.0.1:$PORT/index.html?recording=0&track=14&bench=$N" \
+    >"$LOG" 2>&1 &
+CHROME=$!
+for _ in $(seq 240); do
+    grep -aq 'bench: \|panicked' "$LOG" && break
+    sleep 0.5
+done
+kill "$CHROME" 2>/dev/null || true
+wait "$CHROME" 2>/dev/null || true
+grep -a 'PITA Studio ready\|bench: \|panicked' "$LOG" | sed 's/^.*CONSOLE[^"]*"//; s/", source.*$//'
