@@ -14,6 +14,12 @@ pub struct WriteError {
     pub source: io::Error,
 }
 
+/// `bytes` without a leading UTF-8 byte-order mark (Windows editors write one; the JSON and
+/// CSV readers tolerate it).
+pub fn strip_bom(bytes: &[u8]) -> &[u8] {
+    bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes)
+}
+
 /// The temporary file [`write_atomic`] writes before renaming: `<name>.tmp` beside `path`.
 pub fn temp_path(path: &Path) -> PathBuf {
     let name = path

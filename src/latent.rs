@@ -55,7 +55,8 @@ pub enum LatentError {
     Invalid { path: PathBuf, message: String },
     #[error(transparent)]
     Write(#[from] WriteError),
-    #[error("slider {index} out of range: the PCA has {available} components")]
+    /// `index` counts from 0; the message counts from 1, as the app and the CLI do.
+    #[error("slider {} out of range: the PCA has {available} components (1..={available})", .index + 1)]
     Slider { index: usize, available: usize },
 }
 
@@ -242,12 +243,15 @@ impl LatentSpace {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
             Err(source) => return Err(LatentError::Io { path, source }),
         };
-        let space: LatentSpace = serde_json::from_slice(&text).map_err(|e| LatentError::Parse {
-            path: path.clone(),
-            line: e.line(),
-            column: e.column(),
-            message: e.to_string(),
-        })?;
+        let space: LatentSpace =
+            serde_json::from_slice(crate::fsutil::strip_bom(&text)).map_err(|e| {
+                LatentError::Parse {
+                    path: path.clone(),
+                    line: e.line(),
+                    column: e.column(),
+                    message: e.to_string(),
+                }
+            })?;
         space.validate(&path)?;
         Ok(Some(space))
     }

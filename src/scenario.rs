@@ -99,7 +99,7 @@ pub struct FrameSpan {
 impl FrameSpan {
     /// Number of frames.
     pub fn len(&self) -> usize {
-        (self.last - self.first + 1) as usize
+        self.last.saturating_sub(self.first) as usize + 1
     }
 
     /// Never true: a span holds at least its first frame.
@@ -333,15 +333,23 @@ impl Scenario {
 
     /// Reads a scenario JSON file, checking its format tag and shape.
     pub fn read_json(path: &Path) -> Result<Scenario, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+        let text = std::fs::read(path).map_err(|source| ScenarioError::Io {
             path: path.to_path_buf(),
             source,
         })?;
-        let s: Scenario = serde_json::from_str(&text).map_err(|e| ScenarioError::Parse {
-            path: path.to_path_buf(),
-            line: e.line(),
-            column: e.column(),
-            message: e.to_string(),
+        Scenario::from_json(&text, path)
+    }
+
+    /// Parses scenario JSON bytes (`path` names them in errors), checking the format tag and
+    /// shape as [`Scenario::read_json`] does.
+    pub fn from_json(text: &[u8], path: &Path) -> Result<Scenario, ScenarioError> {
+        let s: Scenario = serde_json::from_slice(crate::fsutil::strip_bom(text)).map_err(|e| {
+            ScenarioError::Parse {
+                path: path.to_path_buf(),
+                line: e.line(),
+                column: e.column(),
+                message: e.to_string(),
+            }
         })?;
         let bad = |message: String| ScenarioError::Invalid {
             path: path.to_path_buf(),
@@ -361,12 +369,12 @@ impl Scenario {
                 s.window.last
             )));
         }
-        let ego_frames_ok = s
-            .ego
-            .states
-            .iter()
-            .enumerate()
-            .all(|(i, st)| st.frame == s.window.first + i as u32);
+        let ego_frames_ok = s.ego.states.iter().enumerate().all(|(i, st)| {
+            u32::try_from(i)
+                .ok()
+                .and_then(|i| s.window.first.checked_add(i))
+                == Some(st.frame)
+        });
         if !ego_frames_ok {
             return Err(bad(
                 "ego frames are not consecutive from the window's first".into(),

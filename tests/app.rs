@@ -16,8 +16,12 @@ use pita::files::Files;
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
 fn harness() -> Harness<'static, StudioApp> {
+    harness_on(Path::new(ROOT).join("assets/sample"))
+}
+
+fn harness_on(data: std::path::PathBuf) -> Harness<'static, StudioApp> {
     let args = AppArgs {
-        data: Files::dir(Path::new(ROOT).join("assets/sample")),
+        data: Files::dir(data),
         models: Files::dir(Path::new(ROOT).join("models")),
         default_model: "pita-phy".into(),
         restore: false,
@@ -126,4 +130,17 @@ fn window_snapshot() {
     // The status bar's timings (a few dozen pixels) differ from run to run.
     let opts = egui_kittest::SnapshotOptions::new().max_failed_pixels(600);
     h.snapshot_options("studio_window", &opts);
+}
+
+/// The app shows a reader's error (file, line, field) in its status bar, as the CLI prints it.
+#[test]
+fn reader_errors_show_in_the_status_bar() {
+    let mut h = harness_on(Path::new(ROOT).join("tests/bad-inputs/round/nan"));
+    h.run_steps(2);
+    let status = h.state().status.clone();
+    assert!(h.state().status_is_error, "{status}");
+    for part in ["00_tracks.csv", "line 5", "xCenter"] {
+        assert!(status.contains(part), "status {status:?} lacks {part:?}");
+    }
+    h.get_by_label_contains("line 5");
 }

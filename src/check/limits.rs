@@ -235,11 +235,19 @@ impl Limits {
     /// Reads [`Limits::from_json`] from a file.
     pub fn load(path: &Path) -> Result<Limits, LimitsError> {
         let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| LimitsError::Io {
+        let bytes = std::fs::read(path).map_err(|source| LimitsError::Io {
             path: p.clone(),
             source,
         })?;
-        Limits::from_json(&text, &p)
+        let text =
+            std::str::from_utf8(crate::fsutil::strip_bom(&bytes)).map_err(|e| LimitsError::Io {
+                path: p.clone(),
+                source: std::io::Error::new(
+                    std::io::ErrorKind::InvalidData,
+                    format!("not UTF-8 text (byte {})", e.valid_up_to()),
+                ),
+            })?;
+        Limits::from_json(text, &p)
     }
 }
 

@@ -29,6 +29,17 @@ struct Cli {
     command: Option<Command>,
 }
 
+impl Cli {
+    /// Whether this run opens the app.
+    fn is_gui(&self) -> bool {
+        #[cfg(feature = "gui")]
+        if matches!(self.command, Some(Command::Gui { .. })) {
+            return true;
+        }
+        self.command.is_none()
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Synthesize a rounD-format recording (four files) on a real rounD map.
@@ -246,6 +257,15 @@ struct EvalArgs {
 /// Entry point of the binary: errors are printed with their context chain, exit code 1.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
+    // Text commands end quietly on a closed pipe (`pita info … | head`), as Unix tools do;
+    // the app (no subcommand, or `gui`) keeps Rust's default for its display connections.
+    // SAFETY: before any thread exists; SIG_DFL is always a valid disposition for SIGPIPE.
+    #[cfg(unix)]
+    if !cli.is_gui() {
+        unsafe {
+            libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+        }
+    }
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

@@ -16,6 +16,7 @@ use rayon::prelude::*;
 
 use super::types::{Class, Recording, RecordingMeta, Track, TrackFrames, TrackMeta};
 use crate::files::Files;
+use crate::fsutil::strip_bom;
 
 /// Column order of `NN_tracks.csv` as written.
 pub const TRACKS_COLUMNS: [&str; 17] = [
@@ -126,6 +127,16 @@ pub enum RoundError {
         line: usize,
         column: &'static str,
         value: String,
+    },
+    /// A number outside what the field can hold: beyond ±[`MAX_MAGNITUDE`], a negative
+    /// size, a frame rate that is not positive.
+    #[error("{file}: line {line}, column '{column}': '{value}' is out of range ({expected})")]
+    OutOfRange {
+        file: String,
+        line: usize,
+        column: &'static str,
+        value: String,
+        expected: &'static str,
     },
     /// A numeric field is NaN or infinite.
     #[error("{file}: line {line}, column '{column}': '{value}' is not a finite number")]
@@ -256,6 +267,7 @@ impl RoundError {
             | RoundError::NotANumber { line, .. }
             | RoundError::NotFinite { line, .. }
             | RoundError::NotAnInteger { line, .. }
+            | RoundError::OutOfRange { line, .. }
             | RoundError::FrameOrder { line, .. }
             | RoundError::FrameGap { line, .. }
             | RoundError::TrackLifetime { line, .. }
@@ -265,7 +277,13 @@ impl RoundError {
             | RoundError::TrackNotInOtherFile { line, .. }
             | RoundError::MetaMismatch { line, .. }
             | RoundError::NumFrames { line, .. } => *line += offset,
-            _ => {}
+            // No line (listed, so that a new variant with one is not forgotten here).
+            RoundError::MissingFile { .. }
+            | RoundError::Io { .. }
+            | RoundError::Empty { .. }
+            | RoundError::RecordingMetaRows { .. }
+            | RoundError::Csv { .. }
+            | RoundError::InvalidRecording { .. } => {}
         }
         self
     }
@@ -303,7 +321,14 @@ enum NumErr {
     NonFinite,
     /// A number, but not a u32 (fractional, negative, too large).
     Fractional,
+    /// Finite, but beyond ±[`MAX_MAGNITUDE`].
+    Huge,
 }
+
+/// The largest magnitude a rounD number may have (UTM origins are ~6·10⁶ m; every other
+/// quantity is far smaller). Larger values are refused: they would overflow to infinity in
+/// the distances and squares computed downstream.
+pub const MAX_MAGNITUDE: f64 = 1e9;
 
 fn display_value(b: &[u8]) -> String {
     let s = String::from_utf8_lossy(b);
@@ -337,6 +362,13 @@ fn num_error(kind: NumErr, file: &str, line: usize, column: &'static str, b: &[u
             line,
             column,
             value,
+        },
+        NumErr::Huge => RoundError::OutOfRange {
+            file,
+            line,
+            column,
+            value,
+            expected: "at most 1e9 in magnitude",
         },
     }
 }
@@ -400,10 +432,14 @@ fn parse_f64(field: &[u8]) -> Result<f64, NumErr> {
     if fast && n_digits > 0 && n_digits <= 15 && frac < POW10.len() {
         // m < 10^15 < 2^63: the signed conversion is one instruction, the unsigned one is not.
         let v = (m as i64) as f64 / POW10[frac];
+        if v > MAX_MAGNITUDE {
+            return Err(NumErr::Huge);
+        }
         return Ok(if neg { -v } else { v });
     }
     let s = std::str::from_utf8(b).map_err(|_| NumErr::Syntax)?;
     match s.parse::<f64>() {
+        Ok(v) if v.abs() > MAX_MAGNITUDE && v.is_finite() => Err(NumErr::Huge),
         Ok(v) if v.is_finite() => Ok(v),
         Ok(_) => Err(NumErr::NonFinite),
         Err(_) => Err(NumErr::Syntax),
@@ -434,10 +470,6 @@ fn parse_u32(field: &[u8]) -> Result<u32, NumErr> {
         Ok(_) => Err(NumErr::Fractional),
         Err(e) => Err(e),
     }
-}
-
-fn strip_bom(bytes: &[u8]) -> &[u8] {
-    bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes)
 }
 
 fn header_index(
@@ -578,6 +610,27 @@ fn field_f64(
     parse_f64(b).map_err(|e| num_error(e, file, line, column, b))
 }
 
+/// A box size: a number ≥ 0 (rounD gives pedestrians and cyclists 0).
+fn field_size(
+    rec: &csv::ByteRecord,
+    idx: usize,
+    file: &str,
+    line: usize,
+    column: &'static str,
+) -> Result<f64, RoundError> {
+    let v = field_f64(rec, idx, file, line, column)?;
+    if v < 0.0 {
+        return Err(RoundError::OutOfRange {
+            file: file.to_string(),
+            line,
+            column,
+            value: display_value(rec.get(idx).unwrap_or(b"")),
+            expected: "a size, at least 0",
+        });
+    }
+    Ok(v)
+}
+
 fn check_recording_id(
     expected: &mut Option<u32>,
     found: u32,
@@ -636,8 +689,8 @@ pub fn parse_tracks_meta_csv(
         let initial_frame = field_u32(rec, c_init, file, line, "initialFrame")?;
         let final_frame = field_u32(rec, c_final, file, line, "finalFrame")?;
         let num_frames = field_u32(rec, c_num, file, line, "numFrames")?;
-        let width = field_f64(rec, c_w, file, line, "width")?;
-        let length = field_f64(rec, c_l, file, line, "length")?;
+        let width = field_size(rec, c_w, file, line, "width")?;
+        let length = field_size(rec, c_l, file, line, "length")?;
         let class_b = rec.get(c_class).unwrap_or(b"");
         let class = std::str::from_utf8(class_b)
             .ok()
@@ -742,6 +795,15 @@ pub fn parse_recording_meta_csv(
         y_utm_origin: f(13)?,
         ortho_px_to_meter: f(14)?,
     };
+    if meta.frame_rate <= 0.0 {
+        return Err(RoundError::OutOfRange {
+            file: file.to_string(),
+            line,
+            column: "frameRate",
+            value: display_value(rec.get(c[2]).unwrap_or(b"")),
+            expected: "frames per second, more than 0",
+        });
+    }
     let mut expected = expected_recording_id;
     check_recording_id(&mut expected, meta.recording_id, file, line)?;
     Ok(meta)
@@ -1930,11 +1992,15 @@ mod tests {
             "-1.5E3",
             ".5",
             "5.",
-            "999999999999999",
-            "1234567890.1234567",
+            "999999999.999999",
+            "-123456789.1234567",
+            "1e9",
         ] {
             let want: f64 = s.parse().unwrap();
             assert_eq!(parse_f64(s.as_bytes()).ok(), Some(want), "{s}");
+        }
+        for s in ["999999999999999", "1234567890.1234567", "-1e300", "1000000000.5"] {
+            assert!(matches!(parse_f64(s.as_bytes()), Err(NumErr::Huge)), "{s}");
         }
         for s in ["nan", "NaN", "inf", "-inf", "infinity", "1e400"] {
             assert!(

@@ -50,9 +50,9 @@ impl Variant {
     /// Decoder output size for windows of `t` steps.
     pub fn output_dim(self, t: usize) -> usize {
         match self {
-            Variant::Ae => 2 * t,
-            Variant::Action => 2 * t + 4,
-            Variant::PitaRec | Variant::PitaPhy => 6 * t,
+            Variant::Ae => t.saturating_mul(2),
+            Variant::Action => t.saturating_mul(2).saturating_add(4),
+            Variant::PitaRec | Variant::PitaPhy => t.saturating_mul(6),
         }
     }
 }
@@ -196,7 +196,7 @@ impl ModelConfig {
 
     /// Layer sizes of the encoder, input first: [2T, widths…, latent].
     pub fn encoder_dims(&self) -> Vec<usize> {
-        let mut d = vec![2 * self.t];
+        let mut d = vec![self.t.saturating_mul(2)];
         d.extend(&self.encoder_widths);
         d.push(self.latent);
         d
@@ -210,10 +210,50 @@ impl ModelConfig {
         d
     }
 
-    /// Number of trainable parameters (weights and biases of all linear layers).
+    /// Why this configuration cannot be built (a card from elsewhere may say anything):
+    /// sizes must be positive and within [`ModelConfig::MAX_DIM`], the parameters within
+    /// [`ModelConfig::MAX_PARAMS`], dt positive.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.t == 0 || self.t > Self::MAX_DIM {
+            return Err(format!("t = {} (1..={} steps)", self.t, Self::MAX_DIM));
+        }
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return Err(format!("dt = {} (a positive number of seconds)", self.dt));
+        }
+        if self.latent == 0 || self.latent > Self::MAX_DIM {
+            return Err(format!("latent = {} (1..={})", self.latent, Self::MAX_DIM));
+        }
+        if let Some(w) = self
+            .encoder_widths
+            .iter()
+            .find(|w| **w == 0 || **w > Self::MAX_DIM)
+        {
+            return Err(format!("encoder width {w} (1..={})", Self::MAX_DIM));
+        }
+        let n = self.num_params();
+        if n > Self::MAX_PARAMS {
+            return Err(format!(
+                "{n} parameters (at most {} are loaded)",
+                Self::MAX_PARAMS
+            ));
+        }
+        Ok(())
+    }
+
+    /// The largest layer width or window length a card may give.
+    pub const MAX_DIM: usize = 1 << 16;
+    /// The most parameters a card may give (4 GB of f32 weights).
+    pub const MAX_PARAMS: usize = 1 << 30;
+
+    /// Number of trainable parameters (weights and biases of all linear layers); saturates
+    /// instead of overflowing on absurd sizes.
     pub fn num_params(&self) -> usize {
-        let count = |d: &[usize]| d.windows(2).map(|w| w[0] * w[1] + w[1]).sum::<usize>();
-        count(&self.encoder_dims()) + count(&self.decoder_dims())
+        let count = |d: &[usize]| {
+            d.windows(2).fold(0usize, |acc, w| {
+                acc.saturating_add(w[0].saturating_mul(w[1]).saturating_add(w[1]))
+            })
+        };
+        count(&self.encoder_dims()).saturating_add(count(&self.decoder_dims()))
     }
 }
 

@@ -176,7 +176,7 @@ fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, ModelIoEr
 }
 
 fn parse_json<T: serde::de::DeserializeOwned>(text: &[u8], path: &Path) -> Result<T, ModelIoError> {
-    serde_json::from_slice(text).map_err(|e| ModelIoError::Card {
+    serde_json::from_slice(crate::fsutil::strip_bom(text)).map_err(|e| ModelIoError::Card {
         path: path.to_path_buf(),
         line: e.line(),
         column: e.column(),
@@ -301,6 +301,13 @@ pub fn read_card_from(files: &Files) -> Result<ModelCard, ModelIoError> {
         source,
     })?;
     let card: ModelCard = parse_json(&text, &cp)?;
+    if let Err(message) = card.config.validate() {
+        return Err(ModelIoError::Mismatch {
+            path: cp,
+            expected: "a configuration that can be built".into(),
+            found: message,
+        });
+    }
     if card.format != CARD_FORMAT {
         return Err(ModelIoError::Mismatch {
             path: cp,
