@@ -227,14 +227,19 @@ impl Studio {
         self.recordings = RecordingInfo::scan(&data)?;
         self.data = data;
         self.scene = None;
+        self.clear_selection();
+        self.frame = 0;
+        Ok(())
+    }
+
+    /// No vehicle selected, no edit, no history.
+    fn clear_selection(&mut self) {
         self.track = None;
         self.edit = None;
         self.generated = None;
         self.original = None;
         self.undo.clear();
         self.redo.clear();
-        self.frame = 0;
-        Ok(())
     }
 
     /// Shows a loaded recording (loaded with [`Scene::load`], possibly on another thread).
@@ -247,12 +252,7 @@ impl Studio {
             .min()
             .unwrap_or(0);
         self.scene = Some(scene);
-        self.track = None;
-        self.edit = None;
-        self.generated = None;
-        self.original = None;
-        self.undo.clear();
-        self.redo.clear();
+        self.clear_selection();
     }
 
     /// Loads and shows recording `id` on this thread.

@@ -86,8 +86,9 @@ fn model_with_card(dir: &Path, card: &[u8]) -> PathBuf {
     m
 }
 
-fn generate_with(model: &Path, out: &Path) -> Output {
-    pita(&[
+/// `pita generate` of the sample's track 14 with `model`, JSON to `out`.
+fn generate_args(model: &str, out: &str) -> Vec<String> {
+    [
         "generate",
         "--data",
         "assets/sample",
@@ -96,12 +97,19 @@ fn generate_with(model: &Path, out: &Path) -> Output {
         "--track",
         "14",
         "--model",
-        s(model),
+        model,
         "--format",
         "json",
         "--out",
-        s(out),
-    ])
+        out,
+    ]
+    .map(String::from)
+    .to_vec()
+}
+
+fn generate_with(model: &Path, out: &Path) -> Output {
+    let args = generate_args(s(model), s(out));
+    pita(&args.iter().map(String::as_str).collect::<Vec<_>>())
 }
 
 #[test]
@@ -321,24 +329,7 @@ fn bad_arguments_are_clear_errors() {
     let o = out.join("x.json");
     let o = s(&o);
     let gen = |extra: &[&'static str]| -> Vec<String> {
-        let mut v: Vec<String> = [
-            "generate",
-            "--data",
-            "assets/sample",
-            "--recording",
-            "0",
-            "--track",
-            "14",
-            "--model",
-            "pita-phy",
-            "--format",
-            "json",
-            "--out",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-        v.push(o.to_string());
+        let mut v = generate_args("pita-phy", o);
         v.extend(extra.iter().map(|s| s.to_string()));
         v
     };

@@ -469,6 +469,15 @@ fn check_section(app: &mut StudioApp, ui: &mut egui::Ui) {
     }
 }
 
+fn selected_formats(app: &StudioApp) -> Vec<crate::export::Format> {
+    app.view
+        .export_formats
+        .iter()
+        .filter(|(_, on)| *on)
+        .map(|(f, _)| *f)
+        .collect()
+}
+
 fn export_section(app: &mut StudioApp, ui: &mut egui::Ui) {
     ui.heading("Export");
     for (f, on) in app.view.export_formats.iter_mut() {
@@ -490,13 +499,7 @@ fn export_section(app: &mut StudioApp, ui: &mut egui::Ui) {
     ui.checkbox(&mut app.view.export_force, "overwrite");
     #[cfg(target_arch = "wasm32")]
     if ui.button("Download").clicked() {
-        let formats: Vec<_> = app
-            .view
-            .export_formats
-            .iter()
-            .filter(|(_, on)| *on)
-            .map(|(f, _)| *f)
-            .collect();
+        let formats = selected_formats(app);
         let name = app.view.export_name.trim().to_string();
         let r = app.studio.as_ref().map(|s| s.export_files(&formats, &name));
         match r {
@@ -510,13 +513,7 @@ fn export_section(app: &mut StudioApp, ui: &mut egui::Ui) {
     }
     #[cfg(not(target_arch = "wasm32"))]
     if ui.button("Export").clicked() {
-        let formats: Vec<_> = app
-            .view
-            .export_formats
-            .iter()
-            .filter(|(_, on)| *on)
-            .map(|(f, _)| *f)
-            .collect();
+        let formats = selected_formats(app);
         let dir = std::path::PathBuf::from(app.view.export_dir.trim());
         let name = app.view.export_name.trim().to_string();
         let r = app

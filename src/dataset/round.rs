@@ -1999,7 +1999,12 @@ mod tests {
             let want: f64 = s.parse().unwrap();
             assert_eq!(parse_f64(s.as_bytes()).ok(), Some(want), "{s}");
         }
-        for s in ["999999999999999", "1234567890.1234567", "-1e300", "1000000000.5"] {
+        for s in [
+            "999999999999999",
+            "1234567890.1234567",
+            "-1e300",
+            "1000000000.5",
+        ] {
             assert!(matches!(parse_f64(s.as_bytes()), Err(NumErr::Huge)), "{s}");
         }
         for s in ["nan", "NaN", "inf", "-inf", "infinity", "1e400"] {
