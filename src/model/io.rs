@@ -301,18 +301,18 @@ pub fn read_card_from(files: &Files) -> Result<ModelCard, ModelIoError> {
         source,
     })?;
     let card: ModelCard = parse_json(&text, &cp)?;
-    if let Err(message) = card.config.validate() {
-        return Err(ModelIoError::Mismatch {
-            path: cp,
-            expected: "a configuration that can be built".into(),
-            found: message,
-        });
-    }
     if card.format != CARD_FORMAT {
         return Err(ModelIoError::Mismatch {
             path: cp,
             expected: format!("format {CARD_FORMAT}"),
             found: format!("format {}", card.format),
+        });
+    }
+    if let Err(message) = card.config.validate() {
+        return Err(ModelIoError::Mismatch {
+            path: cp.clone(),
+            expected: "a configuration that can be built".into(),
+            found: message,
         });
     }
     if card.parameters != card.config.num_params() {
@@ -348,10 +348,11 @@ pub fn load_from(files: &Files, device: &Device) -> Result<(Autoencoder, ModelCa
     };
     let mut store = match files {
         Files::Dir(d) => {
-            if !d.join(WEIGHTS_FILE).is_file() {
+            let path = weights_path(d);
+            if !path.is_file() {
                 return Err(missing());
             }
-            SafetensorsStore::from_file(weights_path(d))
+            SafetensorsStore::from_file(path)
         }
         Files::Memory(_) => {
             let bytes = files.read(WEIGHTS_FILE).map_err(|_| missing())?;
