@@ -1,6 +1,8 @@
-//! Edge-case mining throughput: candidates decoded (batched) and checked per second by
-//! `pita mine`'s search on the bundled sample with the bundled pita-phy model, for each
-//! target, with and without the drivable-area pre-filter. Target: ≥ 2 000/s on 2 cores.
+//! Edge-case mining throughput: candidates decoded (batched), projected onto the KBM and
+//! checked per second by `pita mine`'s search on the bundled sample with the bundled
+//! pita-phy model, for each target, with and without the drivable-area pre-filter, and the
+//! same searches on the raw decoder output (no projection) side by side: the projection's
+//! goal is ≥ 75 % of the raw throughput.
 //!   cargo bench --bench mine
 
 use std::path::Path;
@@ -10,6 +12,7 @@ use pita::dataset::round;
 use pita::map::MapCatalog;
 use pita::mine::{self, MineOptions, Target};
 use pita::model::infer::Model;
+use pita::projection::Output;
 use pita::render::DrivableMask;
 
 fn main() {
@@ -30,27 +33,45 @@ fn main() {
         .collect();
     let budget = 2_000;
     let mut c = Criterion::default().sample_size(10).configure_from_args();
-    for (name, target, on_road) in [
-        ("collision", Target::Collision, true),
-        ("near-miss", Target::NearMiss, true),
-        ("ttc:1.0", Target::Ttc(1.0), true),
-        ("collision, no road filter", Target::Collision, false),
+    for (name, target, on_road, output) in [
+        ("collision", Target::Collision, true, Output::default()),
+        ("collision, raw", Target::Collision, true, Output::Raw),
+        ("near-miss", Target::NearMiss, true, Output::default()),
+        ("near-miss, raw", Target::NearMiss, true, Output::Raw),
+        ("ttc:1.0", Target::Ttc(1.0), true, Output::default()),
+        ("ttc:1.0, raw", Target::Ttc(1.0), true, Output::Raw),
+        (
+            "collision, no road filter",
+            Target::Collision,
+            false,
+            Output::default(),
+        ),
+        (
+            "collision, no road filter, raw",
+            Target::Collision,
+            false,
+            Output::Raw,
+        ),
     ] {
         let opts = MineOptions {
             target,
             budget,
             stay_on_road: on_road,
+            output,
             ..Default::default()
         };
         let r = mine::mine(&model, &space, &recs, &masks, &opts, &|_| {}).unwrap();
         println!(
-            "{name}: {} candidates in {:.2} s = {:.0}/s (decode {:.2} s, check {:.2} s), {} edge cases",
+            "{name}: {} candidates in {:.2} s = {:.0}/s (decode {:.2} s, projection {:.2} core-s, \
+             place + project + check {:.2} s), {} edge cases; rejected {:?}",
             r.candidates,
             r.seconds,
             r.candidates as f64 / r.seconds,
             r.decode_seconds,
+            r.project_seconds,
             r.check_seconds,
-            r.found.len()
+            r.found.len(),
+            r.rejected
         );
         c.bench_function(&format!("mine {budget} candidates, {name}"), |b| {
             b.iter(|| mine::mine(&model, &space, &recs, &masks, &opts, &|_| {}).unwrap())

@@ -9,6 +9,7 @@ use crate::dataset::windows::{track_windows, Window, WindowConfig};
 use crate::dataset::Recording;
 use crate::latent::{self, LatentSpace, Sliders};
 use crate::model::infer::{InferError, Model, Reconstruction};
+use crate::projection::{Output, OutputKind};
 use crate::scenario::{self, Provenance, Scenario, ScenarioError};
 
 /// Why an edit failed.
@@ -24,14 +25,16 @@ pub enum EditError {
     Check(#[from] CheckError),
 }
 
-/// One decoded, placed and checked variant.
+/// One decoded, placed (projected unless raw) and checked variant.
 #[derive(Debug, Clone)]
 pub struct Generated {
     pub reconstruction: Reconstruction,
+    /// The one series that is shown, checked and exported.
     pub ego: EgoTrajectory,
     pub verdict: Verdict,
-    /// Time to decode and to check (ms).
+    /// Time to decode, to project (0 for raw output) and to check (ms).
     pub decode_ms: f64,
+    pub project_ms: f64,
     pub check_ms: f64,
 }
 
@@ -102,7 +105,8 @@ impl Edit {
         self.sliders.latent(space)
     }
 
-    /// Decodes, places and checks the variant against `others` (the recording's actors).
+    /// Decodes, places, projects (unless `output` is raw) and checks the variant against
+    /// `others` (the recording's actors).
     pub fn generate(
         &self,
         model: &Model,
@@ -110,6 +114,7 @@ impl Edit {
         recording: &Recording,
         others: &[Actor],
         opts: &CheckOptions,
+        output: &Output,
     ) -> Result<Generated, EditError> {
         let t0 = Instant::now();
         let reconstruction = model.decode(&self.latent(space))?;
@@ -121,20 +126,24 @@ impl Edit {
                 recording_id: self.recording_id,
                 track_id: self.track_id,
             })?;
-        let ego = scenario::place(
+        let ego = scenario::place_as(
             &self.window,
             &reconstruction,
             track,
             self.time_shift,
             recording.num_frames(),
+            output,
         )?;
+        let project_ms = t1.elapsed().as_secs_f64() * 1e3;
+        let t2 = Instant::now();
         let verdict = check::check(&ego, others, opts)?;
         Ok(Generated {
             reconstruction,
             ego,
             verdict,
             decode_ms,
-            check_ms: t1.elapsed().as_secs_f64() * 1e3,
+            project_ms,
+            check_ms: t2.elapsed().as_secs_f64() * 1e3,
         })
     }
 
@@ -160,6 +169,12 @@ impl Edit {
                 sliders: Some(self.sliders.clone()),
                 seed: self.seed,
                 method: self.method.clone(),
+                output: if g.ego.projection.is_some() {
+                    OutputKind::Projected
+                } else {
+                    OutputKind::Raw
+                },
+                projection: g.ego.projection,
             },
         )
     }

@@ -19,6 +19,7 @@ pub mod latent;
 pub mod map;
 pub mod mine;
 pub mod model;
+pub mod projection;
 pub mod render;
 pub mod scenario;
 pub mod studio;

@@ -14,9 +14,14 @@ use crate::fsutil::{self, WriteError};
 use crate::kbm::{invert_positions, DT};
 use crate::latent::Sliders;
 use crate::model::infer::Reconstruction;
+use crate::projection::{Output, OutputKind, ProjectionReport};
 
-/// Format tag (and schema version) of scenario JSON files.
-pub const SCENARIO_FORMAT: &str = "pita-scenario/1";
+/// Format tag (and schema version) of scenario JSON files this version writes.
+pub const SCENARIO_FORMAT: &str = "pita-scenario/2";
+
+/// Format tags this version reads (`/1`: before the projection; its ego is the decoder's
+/// raw output).
+pub const SCENARIO_FORMATS_READ: [&str; 2] = ["pita-scenario/1", SCENARIO_FORMAT];
 
 /// Why a scenario could not be built, written or read.
 #[derive(Debug, thiserror::Error)]
@@ -69,6 +74,11 @@ pub enum ScenarioError {
     },
     #[error("{path}: {message}")]
     Invalid { path: PathBuf, message: String },
+    #[error("track {track_id}: {error}")]
+    Projection {
+        track_id: u32,
+        error: crate::projection::ProjectionError,
+    },
     #[error(transparent)]
     Write(#[from] WriteError),
     #[error(transparent)]
@@ -176,6 +186,12 @@ pub struct Provenance {
     pub seed: Option<u64>,
     /// How it was made, e.g. `generate`, `mine collision`.
     pub method: String,
+    /// Whether the ego is the KBM projection of the decode or the decoder's raw output.
+    #[serde(default = "OutputKind::legacy")]
+    pub output: OutputKind,
+    /// How far the projection moved the decoded positions (projected egos).
+    #[serde(default)]
+    pub projection: Option<ProjectionReport>,
 }
 
 /// A generated scenario.
@@ -225,8 +241,32 @@ pub fn window_start(
 }
 
 /// A model's (edited) reconstruction of `window`, back in the scene and moved by
-/// `time_shift` frames, standing in for `track`. Refused when the shift leaves the
-/// recording.
+/// `time_shift` frames, standing in for `track`, as `output` says: projected onto the KBM
+/// or raw. Refused when the shift leaves the recording or the projection fails.
+pub fn place_as(
+    window: &Window,
+    rec: &Reconstruction,
+    track: &Track,
+    time_shift: i64,
+    num_frames: u32,
+    output: &Output,
+) -> Result<EgoTrajectory, ScenarioError> {
+    let raw = place(window, rec, track, time_shift, num_frames)?;
+    match output {
+        Output::Raw => Ok(raw),
+        Output::Projected(settings) => {
+            raw.projected(settings)
+                .map_err(|error| ScenarioError::Projection {
+                    track_id: track.meta.track_id,
+                    error,
+                })
+        }
+    }
+}
+
+/// A model's (edited) reconstruction of `window` as decoded (raw), back in the scene and
+/// moved by `time_shift` frames, standing in for `track`. Refused when the shift leaves
+/// the recording.
 pub fn place(
     window: &Window,
     rec: &Reconstruction,
@@ -355,10 +395,11 @@ impl Scenario {
             path: path.to_path_buf(),
             message,
         };
-        if s.format != SCENARIO_FORMAT {
+        if !SCENARIO_FORMATS_READ.contains(&s.format.as_str()) {
             return Err(bad(format!(
-                "format {:?}, this version reads {SCENARIO_FORMAT:?}",
-                s.format
+                "format {:?}, this version reads {}",
+                s.format,
+                SCENARIO_FORMATS_READ.map(|f| format!("{f:?}")).join(", ")
             )));
         }
         if s.window.last < s.window.first || s.ego.states.len() != s.window.len() {

@@ -166,6 +166,8 @@ pub struct Studio {
     /// The check of the selected vehicle as recorded, for comparison.
     pub original: Option<Verdict>,
     pub check_options: CheckOptions,
+    /// Projected (the default) or raw decoder output.
+    pub output: crate::projection::Output,
     undo: Vec<EditState>,
     redo: Vec<EditState>,
     /// Playback position (absolute frame).
@@ -195,6 +197,7 @@ impl Studio {
             generated: None,
             original: None,
             check_options: CheckOptions::default(),
+            output: Default::default(),
             undo: Vec::new(),
             redo: Vec::new(),
             frame: 0,
@@ -312,6 +315,7 @@ impl Studio {
             &scene.recording,
             &scene.actors,
             &self.check_options,
+            &self.output,
         ) {
             Ok(g) => {
                 self.generated = Some(g);
@@ -322,6 +326,16 @@ impl Studio {
                 Err(err.into())
             }
         }
+    }
+
+    /// Switches between the projected and the raw decoder output, and regenerates.
+    pub fn set_raw(&mut self, raw: bool) -> Result<(), StudioError> {
+        self.output = if raw {
+            crate::projection::Output::Raw
+        } else {
+            crate::projection::Output::default()
+        };
+        self.regenerate()
     }
 
     /// Changes the edit through `f` and regenerates. `coalesce` merges the change into the
@@ -450,6 +464,9 @@ impl Studio {
         let path = |f: Format| dir.join(f.file_name(name));
         for f in formats.iter().filter(|f| **f != Format::Round) {
             guard_overwrite(&path(*f), force)?;
+            if *f == Format::CommonRoad {
+                guard_overwrite(&export::replay_path(&path(*f)), force)?;
+            }
         }
         std::fs::create_dir_all(dir)
             .map_err(|e| StudioError::Other(format!("{}: {e}", dir.display())))?;
@@ -461,7 +478,10 @@ impl Studio {
         };
         let mut out = Vec::new();
         for f in formats {
-            out.push(export::write(*f, &path(*f), &s, &ctx)?);
+            let p = export::write(*f, &path(*f), &s, &ctx)?;
+            let replay = (*f == Format::CommonRoad).then(|| export::replay_path(&p));
+            out.push(p);
+            out.extend(replay);
         }
         Ok(out)
     }
@@ -674,7 +694,8 @@ mod tests {
                 "v_round/00_tracksMeta.csv",
                 "v_round/00_recordingMeta.csv",
                 "v_round/00_background.png",
-                "v.cr.xml"
+                "v.cr.xml",
+                "v.replay.cr.xml"
             ]
         );
         for (name, bytes) in &files {

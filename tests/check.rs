@@ -23,6 +23,8 @@ fn ego(xy: Vec<[f64; 2]>, heading: Option<Vec<f64>>) -> EgoTrajectory {
         heading,
         states_controls: None,
         replaces: Some(1),
+        raw_xy: None,
+        projection: None,
     }
 }
 
@@ -131,7 +133,7 @@ fn a_3_m_radius_at_10_mps_is_infeasible() {
 }
 
 #[test]
-fn states_and_controls_are_checked_with_their_residual() {
+fn states_are_checked_against_positions_by_the_one_step_defect() {
     let u = vec![
         Control {
             kappa: 0.05,
@@ -149,17 +151,63 @@ fn states_and_controls_are_checked_with_their_residual() {
     let mut e = ego(states.iter().map(|s| [s.x, s.y]).collect(), None);
     e.states_controls = Some((states.clone(), u.clone()));
     let v = check(&e, &[], &CheckOptions::default()).unwrap();
-    let consistent = v.max_residual.unwrap();
-    // Central differences inside, one-sided O(Δt) differences at the two ends.
-    assert!(consistent < 0.15, "{consistent}");
-    // Claimed speeds that the positions do not follow: a large residual.
+    // An exact rollout has zero defect (to rounding), unlike a central-difference residual.
+    let c = v.consistency.unwrap();
+    assert!(c.position.value < 1e-12, "{c:?}");
+    assert!(c.heading.value < 1e-12 && c.speed.value < 1e-12, "{c:?}");
+    assert_eq!(c.tier, Tier::Feasible);
+    assert_eq!(v.feasibility, Tier::Feasible, "{:#?}", v.violations);
+    // Claimed speeds that the positions do not follow: infeasible, with where.
     let mut bad = states.clone();
     for s in bad.iter_mut().skip(50) {
         s.v += 3.0;
     }
     e.states_controls = Some((bad, u));
     let v = check(&e, &[], &CheckOptions::default()).unwrap();
-    assert!(v.max_residual.unwrap() > 2.9, "{:?}", v.max_residual);
+    let c = v.consistency.unwrap();
+    assert_eq!(c.tier, Tier::Infeasible);
+    assert_eq!(v.feasibility, Tier::Infeasible);
+    assert!((c.speed.value - 3.0).abs() < 1e-9, "{c:?}");
+    assert_eq!(c.speed.frame, 50);
+    let s = v
+        .violations
+        .iter()
+        .find(|s| s.quantity == Quantity::PositionDefect && s.tier == Tier::Infeasible)
+        .expect("position defect flagged");
+    assert!((s.worst - 0.12).abs() < 0.01, "{s:?}");
+    assert!(Quantity::PositionDefect
+        .label()
+        .contains("states do not match positions"));
+}
+
+#[test]
+fn frame_to_frame_zigzag_is_infeasible_whatever_the_states_say() {
+    // 1 cm alternating across a straight line at 8 m/s: the central difference of a central
+    // difference does not see it, the three-point stencil does (4 cm / Δt² = 25 m/s²).
+    let u = vec![Control { kappa: 0.0, a: 0.0 }; 200];
+    let states = rollout(
+        State {
+            x: 0.0,
+            y: 0.0,
+            theta: 0.0,
+            v: 8.0,
+        },
+        &u[..199],
+        DT,
+    );
+    let xy: Vec<[f64; 2]> = states
+        .iter()
+        .enumerate()
+        .map(|(k, s)| [s.x, s.y + if k % 2 == 0 { 0.01 } else { -0.01 }])
+        .collect();
+    let mut e = ego(xy, None);
+    e.states_controls = Some((states, u));
+    let v = check(&e, &[], &CheckOptions::default()).unwrap();
+    assert_eq!(v.feasibility, Tier::Infeasible, "{:#?}", v.violations);
+    assert!(v
+        .violations
+        .iter()
+        .any(|s| s.tier == Tier::Infeasible && s.quantity == Quantity::CombinedAcceleration));
 }
 
 #[test]
@@ -389,7 +437,7 @@ fn a_bundled_model_reconstruction_checks_in_the_scene_frame() {
         &CheckOptions::default(),
     )
     .unwrap();
-    assert!(v.max_residual.is_some());
+    assert!(v.consistency.is_some());
     assert_eq!(
         (v.first_frame, v.last_frame),
         (w.start_frame, w.start_frame + 349)

@@ -17,6 +17,10 @@ use pita::export::{self, Format};
 use pita::model::infer::Model;
 use pita::scenario::{Scenario, ScenarioError};
 
+mod common {
+    pub mod commonroad;
+}
+
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
 fn model() -> &'static Model {
@@ -84,6 +88,8 @@ fn xmllint(file: &Path, xsd: &str) {
 struct Generated {
     edit: Edit,
     scenario: Scenario,
+    /// The decoder's positions the exported (projected) ego was fitted to.
+    raw: Vec<[f64; 2]>,
 }
 
 fn generate(offsets: &[(usize, f64)], time_shift: i64) -> Result<Generated, edit::EditError> {
@@ -97,9 +103,21 @@ fn generate(offsets: &[(usize, f64)], time_shift: i64) -> Result<Generated, edit
     }
     e.time_shift = time_shift;
     let others = check::others(rec, Some(e.track_id));
-    let g = e.generate(m, space, rec, &others, &CheckOptions::default())?;
+    let g = e.generate(
+        m,
+        space,
+        rec,
+        &others,
+        &CheckOptions::default(),
+        &pita::projection::Output::default(),
+    )?;
     let scenario = e.scenario(m, "pita-phy", space, rec, &g);
-    Ok(Generated { edit: e, scenario })
+    let raw = g.ego.raw_xy.clone().expect("projected by default");
+    Ok(Generated {
+        edit: e,
+        scenario,
+        raw,
+    })
 }
 
 #[test]
@@ -109,12 +127,15 @@ fn sliders_start_at_the_encoding_and_move_the_trajectory() {
     assert_eq!(space.dim, m.config().latent);
     assert!(space.k() >= 8);
     let base = generate(&[], 0).unwrap();
-    // Unmoved sliders decode exactly the model's reconstruction of the window.
+    // Unmoved sliders decode exactly the model's reconstruction of the window; the
+    // exported ego is its projection, within the reported displacement of it.
     let rec = m.decode(&base.edit.encoded).unwrap();
     let pose = base.edit.window.pose;
-    for (s, p) in base.scenario.ego.states.iter().zip(&rec.xy) {
+    let shown = base.scenario.provenance.projection.unwrap();
+    for ((r, p), s) in base.raw.iter().zip(&rec.xy).zip(&base.scenario.ego.states) {
         let q = pose.denormalize(*p);
-        assert!((s.x - q[0]).abs() < 1e-9 && (s.y - q[1]).abs() < 1e-9);
+        assert!((r[0] - q[0]).abs() < 1e-9 && (r[1] - q[1]).abs() < 1e-9);
+        assert!((s.x - r[0]).hypot(s.y - r[1]) <= shown.displacement_max + 1e-9);
     }
     // Two σ along the first component moves the trajectory by metres, not millimetres.
     let moved = generate(&[(0, 2.0)], 0).unwrap();
@@ -164,7 +185,27 @@ fn scenario_json_round_trips_and_rejects_bad_files() {
     assert!(!back.others.is_empty());
 
     let text = std::fs::read_to_string(&p).unwrap();
-    std::fs::write(&p, text.replace("pita-scenario/1", "pita-scenario/9")).unwrap();
+    assert!(text.contains("\"format\": \"pita-scenario/2\""));
+    assert!(text.contains("\"output\": \"projected\""));
+    // A file of the first version (no projection fields, tag /1) still reads: its ego is
+    // the decoder's raw output.
+    let v1: serde_json::Value = {
+        let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        v["format"] = "pita-scenario/1".into();
+        let prov = v["provenance"].as_object_mut().unwrap();
+        prov.remove("output");
+        prov.remove("projection");
+        let verdict = v["verdict"].as_object_mut().unwrap();
+        verdict.remove("consistency");
+        verdict.remove("projection");
+        verdict.insert("max_residual".into(), 0.5.into());
+        v
+    };
+    std::fs::write(&p, serde_json::to_vec(&v1).unwrap()).unwrap();
+    let old = Scenario::read_json(&p).unwrap();
+    assert_eq!(old.provenance.output, pita::projection::OutputKind::Raw);
+    assert!(old.provenance.projection.is_none() && old.verdict.consistency.is_none());
+    std::fs::write(&p, text.replace("pita-scenario/2", "pita-scenario/9")).unwrap();
     let e = Scenario::read_json(&p).unwrap_err().to_string();
     assert!(e.contains("s.json") && e.contains("pita-scenario/9"), "{e}");
     std::fs::write(&p, &text[..text.len() / 2]).unwrap();
@@ -220,43 +261,68 @@ fn commonroad_export_validates_and_reads_back() {
     let g = generate(&[(0, 1.0)], 0).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("s.cr.xml");
+    let replay = export::replay_path(&p);
+    assert_eq!(replay, dir.path().join("s.replay.cr.xml"));
     write(Format::CommonRoad, &p, &g.scenario, false).unwrap();
-    xmllint(&p, "CommonRoad_2020a.xsd");
+    // Road users entering after step 0 start at their entry step (the layout of
+    // commonroad-io and the dataset converters, outside the 2020a XSD): where the window
+    // has none, the planner's file validates.
+    if export::commonroad::fits_2020a(&g.scenario) {
+        xmllint(&p, "CommonRoad_2020a.xsd");
+    }
+    let mut present = g.scenario.clone();
+    let first = present.window.first;
+    present
+        .others
+        .retain(|o| o.states.len() >= 2 && o.states[0].frame == first);
+    assert!(export::commonroad::fits_2020a(&present));
+    let pp = dir.path().join("present.cr.xml");
+    write(Format::CommonRoad, &pp, &present, false).unwrap();
+    xmllint(&pp, "CommonRoad_2020a.xsd");
 
     let text = std::fs::read_to_string(&p).unwrap();
     // The lanelet network reads back with the map parser: the location's lanelets, unchanged.
     let back = pita::map::parse_lanelet_xml(&text, "s.cr.xml").unwrap();
     let map = pita::map::MapCatalog::default().load(0).unwrap();
     assert_eq!(back.lanelets.len(), map.lanelets.len());
-    // One obstacle per road user with two or more frames in the window, plus the ego.
-    let users = g
-        .scenario
-        .others
-        .iter()
-        .filter(|o| o.states.len() >= 2)
-        .count();
-    assert_eq!(text.matches("<dynamicObstacle ").count(), users + 1);
-    assert_eq!(text.matches("<planningProblem ").count(), 1);
-    assert!(text.contains("timeStepSize=\"0.04\""));
-    // The ego's obstacle holds every generated step: initial state + 349 trajectory states.
+    // The planner's file: one obstacle per other road user, the ego only as the planning
+    // problem (a planner must not meet itself at t = 0).
     let ego_id = format!(
         "<dynamicObstacle id=\"{}\">",
         100_000 + g.scenario.ego.track_id
     );
-    let start = text.find(&ego_id).expect("ego obstacle");
-    let end = start + text[start..].find("</dynamicObstacle>").unwrap();
     assert_eq!(
-        text[start..end].matches("<state>").count(),
+        text.matches("<dynamicObstacle ").count(),
+        g.scenario.others.len()
+    );
+    assert!(!text.contains(&ego_id));
+    assert_eq!(text.matches("<planningProblem ").count(), 1);
+    assert!(text.contains("timeStepSize=\"0.04\""));
+    // The replay beside it holds the ego's every generated step: initial state + 349
+    // trajectory states.
+    let rt = std::fs::read_to_string(&replay).unwrap();
+    assert_eq!(
+        rt.matches("<dynamicObstacle ").count(),
+        g.scenario.others.len() + 1
+    );
+    let start = rt.find(&ego_id).expect("ego obstacle in the replay");
+    let end = start + rt[start..].find("</dynamicObstacle>").unwrap();
+    assert_eq!(
+        rt[start..end].matches("<state>").count(),
         g.scenario.window.len() - 1
     );
     let e = &g.scenario.ego.states[100];
-    assert!(text[start..end].contains(&format!("<x>{:.4}</x>", e.x)));
+    assert!(rt[start..end].contains(&format!("<x>{:.4}</x>", e.x)));
 
-    // No overwrite without force; with force, a whole new file and no temporary left.
+    // No overwrite without force; with force, whole new files and no temporary left.
     let err = write(Format::CommonRoad, &p, &g.scenario, false).unwrap_err();
     assert!(matches!(err, ScenarioError::Exists(_)), "{err}");
     write(Format::CommonRoad, &p, &g.scenario, true).unwrap();
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 4);
+
+    // commonroad-io reads both files; every obstacle exists exactly at pita's frames with
+    // pita's pose, and the Drivability Checker sees pita's contacts.
+    common::commonroad::check(&g.scenario, &[&p, &replay]);
 }
 
 #[test]

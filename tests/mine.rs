@@ -13,6 +13,10 @@ use pita::mine::{self, MineOptions, MineReport, Shard, Target};
 use pita::model::infer::Model;
 use pita::render::DrivableMask;
 
+mod common {
+    pub mod commonroad;
+}
+
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
 fn model() -> &'static Model {
@@ -105,6 +109,49 @@ fn collisions_found_are_feasible_on_road_and_distinct() {
     }
     // Ranked most critical first.
     assert!(r.found.windows(2).all(|w| w[0].loss <= w[1].loss));
+    // Every find is a projected, exactly consistent series within the displacement bound.
+    for f in &r.found {
+        let p = f.ego.projection.expect("projected");
+        assert!(p.displacement_rmse <= mine::MAX_DISPLACEMENT, "{p:?}");
+        assert!(f.verdict.consistency.unwrap().position.value < 1e-9);
+    }
+    let rej = r.rejected;
+    assert_eq!(
+        r.infeasible,
+        rej.limits + rej.off_road + rej.projection + rej.displacement
+    );
+
+    // commonroad-io and the Drivability Checker see pita's contacts on every ego–other pair
+    // of the mined scenarios (planner and replay files).
+    let dir = tempfile::tempdir().unwrap();
+    let xml = MapCatalog::default().xml(recs[0].meta.location_id).unwrap();
+    for (i, f) in r.found.iter().enumerate() {
+        let s = pita::scenario::Scenario::build(
+            &recs[0],
+            &f.ego,
+            f.time_shift,
+            f.verdict.clone(),
+            pita::scenario::Provenance {
+                tool: "test".into(),
+                model: "pita-phy".into(),
+                variant: "pita-phy".into(),
+                latent: f.latent.clone(),
+                sliders: Some(f.sliders.clone()),
+                seed: Some(1),
+                method: "mine collision".into(),
+                output: pita::projection::OutputKind::Projected,
+                projection: f.ego.projection,
+            },
+        );
+        let p = dir.path().join(format!("{i}.cr.xml"));
+        let ctx = pita::export::Context {
+            recording: &recs[0],
+            map_xml: &xml,
+            force: false,
+        };
+        pita::export::write(pita::export::Format::CommonRoad, &p, &s, &ctx).unwrap();
+        common::commonroad::check(&s, &[&p, &pita::export::replay_path(&p)]);
+    }
 }
 
 #[test]

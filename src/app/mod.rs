@@ -76,7 +76,7 @@ pub struct StudioApp {
     pending: usize,
     pub(crate) loading: Option<String>,
     /// Decode + check time of the last edit (ms).
-    pub last_edit_ms: Option<(f64, f64)>,
+    pub last_edit_ms: Option<(f64, f64, f64)>,
     /// Reconstructions of the other models for the overlay (name, scene positions).
     pub(crate) overlays: Vec<(String, Vec<[f64; 2]>)>,
     /// The window the overlays belong to (recording, track, start frame): they depend on
@@ -235,7 +235,7 @@ impl StudioApp {
             .studio
             .as_ref()
             .and_then(|s| s.generated.as_ref())
-            .map(|g| (g.decode_ms, g.check_ms));
+            .map(|g| (g.decode_ms, g.project_ms, g.check_ms));
     }
 
     /// Opens recording `id` (off the UI thread where there are threads; in the browser,

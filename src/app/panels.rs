@@ -76,8 +76,10 @@ pub fn status_bar(app: &mut StudioApp, ui: &mut egui::Ui) {
                 ui.spinner();
                 ui.label(l);
             }
-            if let Some((d, c)) = app.last_edit_ms {
-                ui.label(format!("last edit: decode {d:.1} ms + check {c:.1} ms"));
+            if let Some((d, p, c)) = app.last_edit_ms {
+                ui.label(format!(
+                    "last edit: decode {d:.1} ms + projection {p:.1} ms + check {c:.1} ms"
+                ));
                 ui.separator();
             }
             let col = if app.status_is_error {
@@ -325,7 +327,17 @@ fn latent_section(app: &mut StudioApp, ui: &mut egui::Ui) {
     let Some(st) = app.studio.as_mut() else {
         return;
     };
-    let r = if let Some((i, v, c)) = change {
+    let mut raw = matches!(st.output, crate::projection::Output::Raw);
+    let raw_toggled = ui
+        .checkbox(&mut raw, "raw decoder output (no KBM projection)")
+        .on_hover_text(
+            "By default the variant is the exact kinematic-bicycle trajectory nearest to the \
+             decoded positions; raw keeps the decoder's output, checked as written.",
+        )
+        .changed();
+    let r = if raw_toggled {
+        st.set_raw(raw)
+    } else if let Some((i, v, c)) = change {
         st.set_slider(i, v, c)
     } else if let Some(c) = shift_changed {
         st.set_time_shift(shift, c)
@@ -459,8 +471,30 @@ fn check_section(app: &mut StudioApp, ui: &mut egui::Ui) {
             }
         });
     }
-    if let Some(r) = v.max_residual {
-        ui.small(format!("largest KBM residual {r:.2}"));
+    match v.projection {
+        Some(p) => {
+            ui.horizontal(|ui| {
+                ui.small(format!(
+                    "projected onto the KBM: moved {:.2} m RMS, {:.2} m at most",
+                    p.displacement_rmse, p.displacement_max
+                ));
+                if ui
+                    .small_button(format!("frame {}", p.displacement_max_frame))
+                    .clicked()
+                {
+                    jump = Some(p.displacement_max_frame);
+                }
+            });
+        }
+        None => {
+            ui.small("raw decoder output (not projected)");
+        }
+    }
+    if let Some(c) = v.consistency {
+        ui.small(format!(
+            "states vs positions: {:.3} m, {:.3} rad, {:.3} m/s at most",
+            c.position.value, c.heading.value, c.speed.value
+        ));
     }
     if let Some(f) = jump {
         if let Some(st) = app.studio.as_mut() {

@@ -5,7 +5,7 @@ use egui::Color32;
 use egui_plot::{Legend, Line, Plot, PlotPoints, Polygon, VLine};
 
 use super::StudioApp;
-use crate::check::kinematics::{motion_from_positions, motion_from_states, StepMotion};
+use crate::check::kinematics::{motion_from_positions, StepMotion};
 use crate::check::limits::Bounds;
 use crate::kbm::DT;
 
@@ -41,12 +41,12 @@ pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
     let xy: Vec<[f64; 2]> = (0..f.len()).map(|i| [f.x[i], f.y[i]]).collect();
     let recorded = motion_from_positions(&xy, DT);
     let t0 = track.meta.initial_frame as f64;
+    // What is written and checked: the positions, for recorded and generated alike.
     let generated = st.generated.as_ref().map(|g| {
-        let m = match &g.ego.states_controls {
-            Some((s, c)) => motion_from_states(s, c, DT),
-            None => motion_from_positions(&g.ego.xy, DT),
-        };
-        (g.ego.first_frame as f64, m)
+        (
+            g.ego.first_frame as f64,
+            motion_from_positions(&g.ego.xy, DT),
+        )
     });
     let profile = st.check_options.limits.profile(track.meta.class).copied();
     let series = [
@@ -84,6 +84,25 @@ pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
     let height = (ui.available_height() - 8.0).max(90.0);
     ui.horizontal(|ui| {
         for s in &series {
+            // The y range follows the data; the limit bands are clipped to it.
+            let values = recorded
+                .iter()
+                .chain(generated.iter().flat_map(|(_, m)| m.iter()))
+                .map(|m| (s.get)(m))
+                .filter(|v| v.is_finite());
+            let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(v), b.max(v))
+            });
+            let pad = (0.1 * (hi - lo)).max(1e-3);
+            let (lo, hi) = if lo.is_finite() {
+                (lo - pad, hi + pad)
+            } else {
+                (-1.0, 1.0)
+            };
+            let clipped = |name: &'static str, a: f64, b: f64, c: Color32| {
+                let (a, b) = (a.max(lo), b.min(hi));
+                (a < b).then(|| band(name, x0, x1, a, b, c))
+            };
             ui.vertical(|ui| {
                 ui.label(format!("{} ({})", s.name, s.unit));
                 Plot::new(s.name)
@@ -93,40 +112,42 @@ pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
                     .allow_scroll(false)
                     .show(ui, |p| {
                         if let Some(b) = s.bounds.0 {
-                            p.polygon(band(
-                                "aggressive",
-                                x0,
-                                x1,
-                                b.aggressive,
-                                b.infeasible,
-                                Color32::from_rgba_unmultiplied(240, 190, 40, 40),
-                            ));
-                            p.polygon(band(
-                                "infeasible",
-                                x0,
-                                x1,
-                                b.infeasible,
-                                b.infeasible * 1.5,
-                                Color32::from_rgba_unmultiplied(240, 70, 60, 50),
-                            ));
+                            let bands = [
+                                clipped(
+                                    "aggressive",
+                                    b.aggressive,
+                                    b.infeasible,
+                                    Color32::from_rgba_unmultiplied(240, 190, 40, 40),
+                                ),
+                                clipped(
+                                    "infeasible",
+                                    b.infeasible,
+                                    f64::INFINITY,
+                                    Color32::from_rgba_unmultiplied(240, 70, 60, 50),
+                                ),
+                            ];
+                            for poly in bands.into_iter().flatten() {
+                                p.polygon(poly);
+                            }
                         }
                         if let Some(b) = s.bounds.1 {
-                            p.polygon(band(
-                                "aggressive",
-                                x0,
-                                x1,
-                                -b.infeasible,
-                                -b.aggressive,
-                                Color32::from_rgba_unmultiplied(240, 190, 40, 40),
-                            ));
-                            p.polygon(band(
-                                "infeasible",
-                                x0,
-                                x1,
-                                -1.5 * b.infeasible,
-                                -b.infeasible,
-                                Color32::from_rgba_unmultiplied(240, 70, 60, 50),
-                            ));
+                            let bands = [
+                                clipped(
+                                    "aggressive",
+                                    -b.infeasible,
+                                    -b.aggressive,
+                                    Color32::from_rgba_unmultiplied(240, 190, 40, 40),
+                                ),
+                                clipped(
+                                    "infeasible",
+                                    f64::NEG_INFINITY,
+                                    -b.infeasible,
+                                    Color32::from_rgba_unmultiplied(240, 70, 60, 50),
+                                ),
+                            ];
+                            for poly in bands.into_iter().flatten() {
+                                p.polygon(poly);
+                            }
                         }
                         let pts: PlotPoints = recorded
                             .iter()

@@ -219,7 +219,8 @@ pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
         }
     }
 
-    // The selected vehicle: recorded path (white dashes) and generated variant (cyan).
+    // The selected vehicle: recorded path (white dashes) and generated variant (cyan; the
+    // raw decode faint beside it when projected).
     if let Some(t) = selected.and_then(|id| scene.recording.track(id)) {
         let f = &t.frames;
         let pts: Vec<Pos2> = (0..f.len())
@@ -242,6 +243,15 @@ pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
     }
     if let Some(g) = generated {
         let ego = &g.ego;
+        // The raw decode the projection was fitted to: thin and faint, for comparison.
+        if let Some(raw) = &ego.raw_xy {
+            let pts: Vec<Pos2> = raw.iter().map(|p| view.to_screen(rect, *p)).collect();
+            painter.add(egui::Shape::line(
+                pts,
+                Stroke::new(1.0, Color32::from_rgba_unmultiplied(0, 230, 255, 70)),
+            ));
+        }
+        // The variant that is checked and exported.
         let pts: Vec<Pos2> = ego.xy.iter().map(|p| view.to_screen(rect, *p)).collect();
         painter.add(egui::Shape::line(
             pts,

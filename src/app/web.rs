@@ -377,8 +377,8 @@ pub(crate) fn log_ready(app: &mut StudioApp) {
     app.ready_logged = true;
     let variant = match (&st.generated, st.track) {
         (Some(g), Some(t)) => format!(
-            ", track {t} decoded in {:.1} ms and checked in {:.1} ms",
-            g.decode_ms, g.check_ms
+            ", track {t} decoded in {:.1} ms, projected in {:.1} ms and checked in {:.1} ms",
+            g.decode_ms, g.project_ms, g.check_ms
         ),
         _ => String::new(),
     };
@@ -405,7 +405,8 @@ fn bench_edits(app: &mut StudioApp, n: usize) {
         log::error!("bench: no vehicle selected (add &recording=R&track=T)");
         return;
     };
-    let (mut decode, mut check) = (Vec::new(), Vec::new());
+    let (mut decode, mut project, mut check, mut total) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for i in 0..n {
         let k = i % base.len();
         if let Err(e) = st.set_slider(k, base[k] + 0.5 * (1 + i % 3) as f64, false) {
@@ -414,17 +415,25 @@ fn bench_edits(app: &mut StudioApp, n: usize) {
         }
         if let Some(g) = &st.generated {
             decode.push(g.decode_ms);
+            project.push(g.project_ms);
             check.push(g.check_ms);
+            total.push(g.decode_ms + g.project_ms + g.check_ms);
         }
     }
-    let median = |v: &mut Vec<f64>| {
+    let quantile = |v: &mut Vec<f64>, q: f64| {
         v.sort_by(f64::total_cmp);
-        v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+        v.get(((v.len() as f64 - 1.0) * q).round() as usize)
+            .copied()
+            .unwrap_or(f64::NAN)
     };
     log::info!(
-        "bench: {n} slider edits, median decode {:.2} ms, median check {:.2} ms",
-        median(&mut decode),
-        median(&mut check)
+        "bench: {n} slider edits, median decode {:.2} ms, median projection {:.2} ms, median \
+         check {:.2} ms; edit total median {:.2} ms, p99 {:.2} ms",
+        quantile(&mut decode, 0.5),
+        quantile(&mut project, 0.5),
+        quantile(&mut check, 0.5),
+        quantile(&mut total, 0.5),
+        quantile(&mut total, 0.99)
     );
     let _ = st.reset();
 }

@@ -35,8 +35,15 @@ impl Default for CriticalityOptions {
 /// A value and the ego frame where it occurs.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct AtFrame {
+    /// Infinite where nothing was found (e.g. the minimum distance to a vehicle that shares
+    /// no frame with the ego): JSON writes that as `null`, and it reads back as infinity.
+    #[serde(deserialize_with = "null_is_infinity")]
     pub value: f64,
     pub frame: u32,
+}
+
+fn null_is_infinity<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::INFINITY))
 }
 
 /// The criticality of the ego against one other vehicle.

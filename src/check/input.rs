@@ -135,5 +135,7 @@ pub fn parse_trajectory(
         heading: ch.map(|_| heading),
         states_controls: None,
         replaces: Some(base.meta.track_id),
+        raw_xy: None,
+        projection: None,
     })
 }

@@ -132,6 +132,12 @@ pub enum Quantity {
     LateralAcceleration,
     CombinedAcceleration,
     Jerk,
+    /// One-step defect of the written states against the written positions (m).
+    PositionDefect,
+    /// One-step defect of the heading (rad).
+    HeadingDefect,
+    /// One-step defect of the speed (m/s).
+    SpeedDefect,
 }
 
 impl Quantity {
@@ -157,11 +163,17 @@ impl Quantity {
             Quantity::LateralAcceleration => "|lateral acceleration| (m/s²)",
             Quantity::CombinedAcceleration => "combined acceleration (m/s²)",
             Quantity::Jerk => "|jerk| (m/s³)",
+            Quantity::PositionDefect => "states do not match positions: position defect (m)",
+            Quantity::HeadingDefect => "states do not match positions: heading defect (rad)",
+            Quantity::SpeedDefect => "states do not match positions: speed defect (m/s)",
         }
     }
 
     fn bounds(self, p: &LimitProfile) -> Bounds {
         match self {
+            Quantity::PositionDefect | Quantity::HeadingDefect | Quantity::SpeedDefect => {
+                unreachable!("defects are bounded by DefectLimits")
+            }
             Quantity::Speed => p.speed,
             Quantity::Acceleration => p.acceleration,
             Quantity::Braking => p.braking,
@@ -189,6 +201,7 @@ impl Quantity {
                 m.a_lon.hypot(lat)
             }
             Quantity::Jerk => m.jerk.abs(),
+            // Curvature terms below the minimum speed; defects are not motion.
             _ => return None,
         })
     }
@@ -222,12 +235,7 @@ pub fn violations(motion: &[StepMotion], profile: &LimitProfile) -> Vec<StepViol
             let Some(v) = q.value(m, profile) else {
                 continue;
             };
-            let bd = q.bounds(profile);
-            let (tier, limit) = if v > bd.infeasible || v.is_nan() {
-                (Tier::Infeasible, bd.infeasible)
-            } else if v > bd.aggressive {
-                (Tier::Aggressive, bd.aggressive)
-            } else {
+            let Some((tier, limit)) = classify(v, q.bounds(profile)) else {
                 continue;
             };
             out.push(StepViolation {
@@ -237,6 +245,110 @@ pub fn violations(motion: &[StepMotion], profile: &LimitProfile) -> Vec<StepViol
                 value: v,
                 limit,
             });
+        }
+    }
+    out
+}
+
+/// The tier of a value against its bounds and the threshold it exceeds (None: feasible).
+fn classify(v: f64, bd: Bounds) -> Option<(Tier, f64)> {
+    if v > bd.infeasible || v.is_nan() {
+        Some((Tier::Infeasible, bd.infeasible))
+    } else if v > bd.aggressive {
+        Some((Tier::Aggressive, bd.aggressive))
+    } else {
+        None
+    }
+}
+
+/// Tiers of the one-step defect ‖s[k+1] − RK4(s[k], u[k])‖ of a series that carries
+/// states: an exact rollout has zero defect (to rounding), so these only need to sit above
+/// the file formats' rounding and far below what a reader would notice. The infeasible
+/// position tier, 2 cm in one 40 ms step, is a 0.5 m/s disagreement between the speed the
+/// states claim and the speed the positions move at.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DefectLimits {
+    /// Position part (m).
+    pub position: Bounds,
+    /// Heading (rad): 0.02 rad per step is 0.5 rad/s of yaw the controls do not explain.
+    pub heading: Bounds,
+    /// Speed (m/s): 0.1 m/s per step is 2.5 m/s² the acceleration does not explain.
+    pub speed: Bounds,
+}
+
+impl Default for DefectLimits {
+    fn default() -> Self {
+        DefectLimits {
+            position: Bounds {
+                aggressive: 0.005,
+                infeasible: 0.02,
+            },
+            heading: Bounds {
+                aggressive: 0.005,
+                infeasible: 0.02,
+            },
+            speed: Bounds {
+                aggressive: 0.025,
+                infeasible: 0.1,
+            },
+        }
+    }
+}
+
+/// The one-step defect per step k (of k + 1 against the RK4 step from k) of a written
+/// series: positions `xy`, headings `heading`, speeds and controls from `states` and
+/// `controls` (their x, y are not used: the written positions are what is judged).
+/// Returns (position, |heading|, |speed|) per step, one fewer than frames.
+pub fn defects(
+    xy: &[P2],
+    heading: &[f64],
+    states: &[State],
+    controls: &[Control],
+    dt: f64,
+) -> Vec<[f64; 3]> {
+    let n = xy
+        .len()
+        .min(heading.len())
+        .min(states.len())
+        .min(controls.len());
+    (0..n.saturating_sub(1))
+        .map(|k| {
+            let s = State {
+                x: xy[k][0],
+                y: xy[k][1],
+                theta: heading[k],
+                v: states[k].v,
+            };
+            let p = crate::kbm::rk4_step(s, controls[k], dt);
+            let dth = crate::geometry::wrap_pi(heading[k + 1] - p.theta);
+            [
+                (xy[k + 1][0] - p.x).hypot(xy[k + 1][1] - p.y),
+                dth.abs(),
+                (states[k + 1].v - p.v).abs(),
+            ]
+        })
+        .collect()
+}
+
+/// Every defect beyond its aggressive tier, as step violations (step k: the step from k
+/// to k + 1).
+pub fn defect_violations(defects: &[[f64; 3]], limits: &DefectLimits) -> Vec<StepViolation> {
+    let mut out = Vec::new();
+    for (step, d) in defects.iter().enumerate() {
+        for (q, v, bd) in [
+            (Quantity::PositionDefect, d[0], limits.position),
+            (Quantity::HeadingDefect, d[1], limits.heading),
+            (Quantity::SpeedDefect, d[2], limits.speed),
+        ] {
+            if let Some((tier, limit)) = classify(v, bd) {
+                out.push(StepViolation {
+                    step,
+                    quantity: q,
+                    tier,
+                    value: v,
+                    limit,
+                });
+            }
         }
     }
     out

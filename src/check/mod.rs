@@ -15,9 +15,10 @@ use crate::dataset::{Class, Recording, Track};
 use crate::geometry::P2;
 use crate::kbm::{gradient, invert_positions, Control, State, DT};
 use crate::model::infer::Reconstruction;
+use crate::projection::{self, ProjectionError, ProjectionReport, ProjectionSettings};
 use collision::ContactSpan;
 use criticality::{AtFrame, CriticalityOptions, PairCriticality};
-use kinematics::{Tier, ViolationSummary};
+use kinematics::{DefectLimits, Tier, ViolationSummary};
 use limits::Limits;
 
 /// A vehicle as the checks see it: an oriented box with a pose and a velocity per frame,
@@ -124,8 +125,11 @@ impl Actor {
     }
 }
 
-/// The trajectory under check: positions per frame, with KBM states and controls when a
-/// model gave them (PITA), replacing `replaces` (a recorded track) if set.
+/// The trajectory under check, and the one that is shown and exported: positions per
+/// frame, with KBM states and controls when it carries them (a model's output, or its
+/// projection), replacing `replaces` (a recorded track) if set. The check judges exactly
+/// this series: its positions for the kinematics, its states against its positions for the
+/// consistency.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EgoTrajectory {
     pub track_id: u32,
@@ -139,6 +143,11 @@ pub struct EgoTrajectory {
     pub states_controls: Option<(Vec<State>, Vec<Control>)>,
     /// The recorded track this trajectory stands in for (left out of the others).
     pub replaces: Option<u32>,
+    /// For a projected series: the decoder's own positions it was fitted to (drawn for
+    /// comparison; never written or judged).
+    pub raw_xy: Option<Vec<P2>>,
+    /// For a projected series: how far the projection moved the decoded positions.
+    pub projection: Option<ProjectionReport>,
 }
 
 impl EgoTrajectory {
@@ -155,6 +164,8 @@ impl EgoTrajectory {
             heading: Some(f.heading.iter().map(|h| h.to_radians()).collect()),
             states_controls: None,
             replaces: Some(t.meta.track_id),
+            raw_xy: None,
+            projection: None,
         }
     }
 
@@ -187,19 +198,42 @@ impl EgoTrajectory {
             heading: Some(states.iter().map(|s| s.theta).collect()),
             states_controls: Some((states, rec.controls.clone())),
             replaces: Some(track.meta.track_id),
+            raw_xy: None,
+            projection: None,
         }
     }
 
-    /// The ego as an [`Actor`].
-    pub fn actor(&self) -> Actor {
-        let heading = match &self.heading {
-            Some(h) => h.clone(),
-            None => invert_positions(&self.xy, DT)
+    /// This series replaced by its KBM projection (`projection::project` of its
+    /// positions): an exact rollout whose positions, headings, states and controls agree.
+    pub fn projected(&self, settings: &ProjectionSettings) -> Result<Self, ProjectionError> {
+        let p = projection::project(&self.xy, self.first_frame, settings)?;
+        Ok(EgoTrajectory {
+            xy: p.states.iter().map(|s| [s.x, s.y]).collect(),
+            heading: Some(p.states.iter().map(|s| s.theta).collect()),
+            states_controls: Some((p.states, p.controls)),
+            raw_xy: Some(self.xy.clone()),
+            projection: Some(p.report),
+            ..self.clone()
+        })
+    }
+
+    /// Heading per frame (rad): the series' own, its states', or the direction of motion.
+    pub fn headings(&self) -> Vec<f64> {
+        match (&self.heading, &self.states_controls) {
+            (Some(h), _) => h.clone(),
+            (None, Some((s, _))) => s.iter().map(|s| s.theta).collect(),
+            (None, None) => invert_positions(&self.xy, DT)
                 .states
                 .iter()
                 .map(|s| s.theta)
                 .collect(),
-        };
+        }
+    }
+
+    /// The ego as an [`Actor`], moving with the states' velocity (v along θ) when
+    /// `states_velocity` (the states agree with the positions), else with the positions'.
+    pub fn actor_with(&self, states_velocity: bool) -> Actor {
+        let heading = self.headings();
         let poses = self
             .xy
             .iter()
@@ -214,16 +248,33 @@ impl EgoTrajectory {
             self.first_frame,
             poses,
         );
-        // A model's states give the velocity directly (v along θ): the TTC and impact speed
-        // then follow the vehicle's motion, not its position jitter.
-        if let Some((states, _)) = &self.states_controls {
+        if let (true, Some((states, _))) = (states_velocity, &self.states_controls) {
             a.velocities = states
                 .iter()
-                .map(|s| [s.v * s.theta.cos(), s.v * s.theta.sin()])
+                .zip(&a.poses)
+                .map(|(s, p)| [s.v * p[2].cos(), s.v * p[2].sin()])
                 .collect();
         }
         a
     }
+
+    /// The ego as an [`Actor`], with the states' velocity when it carries states.
+    pub fn actor(&self) -> Actor {
+        self.actor_with(true)
+    }
+}
+
+/// The largest one-step defects of a series' states against its positions, with where.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Consistency {
+    /// ‖(x, y)[k+1] − RK4(s[k], u[k])‖ (m), at the frame k + 1.
+    pub position: AtFrame,
+    /// |θ[k+1] − RK4(…)θ| (rad).
+    pub heading: AtFrame,
+    /// |v[k+1] − RK4(…)v| (m/s).
+    pub speed: AtFrame,
+    /// The worst tier of the three.
+    pub tier: Tier,
 }
 
 /// Thresholds of the safety verdict.
@@ -265,6 +316,8 @@ pub enum Safety {
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct CheckOptions {
     pub limits: Limits,
+    /// Tiers of the states-against-positions defect.
+    pub defects: DefectLimits,
     pub thresholds: SafetyThresholds,
     pub criticality: CriticalityOptions,
 }
@@ -280,8 +333,12 @@ pub struct Verdict {
     pub feasibility: Tier,
     /// Why: each limit exceeded, per tier (frames relative to `first_frame` are steps).
     pub violations: Vec<ViolationSummary>,
-    /// Largest norm of the paper's ODE residual when states and controls were given.
-    pub max_residual: Option<f64>,
+    /// States against positions, for a series that carries states (None: positions only).
+    #[serde(default)]
+    pub consistency: Option<Consistency>,
+    /// How far the KBM projection moved the decoded positions (None: not projected).
+    #[serde(default)]
+    pub projection: Option<ProjectionReport>,
     pub safety: Safety,
     pub thresholds: SafetyThresholds,
     pub contacts: Vec<ContactSpan>,
@@ -352,24 +409,58 @@ pub fn check(
         .limits
         .profile(ego.class)
         .ok_or(CheckError::NoProfile { class: ego.class })?;
-    let motion = match &ego.states_controls {
-        Some((s, c)) => kinematics::motion_from_states(s, c, DT),
-        None => kinematics::motion_from_positions(&ego.xy, DT),
-    };
-    let steps = kinematics::violations(&motion, profile);
+    // The kinematics of what is written: its positions, whatever states it carries.
+    let motion = kinematics::motion_from_positions(&ego.xy, DT);
+    let mut steps = kinematics::violations(&motion, profile);
+    let heading = ego.headings();
+    let consistency = ego.states_controls.as_ref().map(|(s, c)| {
+        let d = kinematics::defects(&ego.xy, &heading, s, c, DT);
+        steps.extend(kinematics::defect_violations(&d, &opts.defects));
+        let worst = |i: usize| {
+            let (k, v) = d
+                .iter()
+                .enumerate()
+                .map(|(k, r)| (k, r[i]))
+                .fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+            AtFrame {
+                value: v,
+                frame: ego.first_frame + k as u32 + 1,
+            }
+        };
+        let (position, heading, speed) = (worst(0), worst(1), worst(2));
+        let tier = [
+            (position.value, opts.defects.position),
+            (heading.value, opts.defects.heading),
+            (speed.value, opts.defects.speed),
+        ]
+        .into_iter()
+        .map(|(v, b)| {
+            if v > b.infeasible || v.is_nan() {
+                Tier::Infeasible
+            } else if v > b.aggressive {
+                Tier::Aggressive
+            } else {
+                Tier::Feasible
+            }
+        })
+        .max()
+        .unwrap_or(Tier::Feasible);
+        Consistency {
+            position,
+            heading,
+            speed,
+            tier,
+        }
+    });
     let violations = kinematics::summarize(&steps);
     let feasibility = violations
         .iter()
         .map(|v| v.tier)
         .max()
         .unwrap_or(Tier::Feasible);
-    let max_residual = ego.states_controls.as_ref().map(|(s, c)| {
-        kinematics::residual_norms(s, c, DT)
-            .into_iter()
-            .fold(0.0, f64::max)
-    });
 
-    let actor = ego.actor();
+    // Velocities for TTC and impact speed: the states' where they agree with the positions.
+    let actor = ego.actor_with(consistency.is_some_and(|c| c.tier != Tier::Infeasible));
     // Vehicles sharing frames with the ego, or within the PET window of them.
     let (f0, f1) = actor.frame_range();
     let pad = (opts.criticality.pet_window / DT).ceil() as u32;
@@ -429,7 +520,8 @@ pub fn check(
         last_frame,
         feasibility,
         violations,
-        max_residual,
+        consistency,
+        projection: ego.projection,
         safety,
         thresholds: *t,
         contacts,

@@ -1049,8 +1049,24 @@ fn check(
             s.limit
         );
     }
-    if let Some(r) = v.max_residual {
-        println!("  largest KBM residual {r:.4}");
+    if let Some(c) = v.consistency {
+        println!(
+            "  states against positions ({}): largest one-step defect {:.4} m (frame {}), {:.4} rad \
+             (frame {}), {:.4} m/s (frame {})",
+            tier(c.tier),
+            c.position.value,
+            c.position.frame,
+            c.heading.value,
+            c.heading.frame,
+            c.speed.value,
+            c.speed.frame
+        );
+    }
+    if let Some(p) = v.projection {
+        println!(
+            "  projected onto the KBM: moved {:.3} m RMS, {:.3} m at most (frame {})",
+            p.displacement_rmse, p.displacement_max, p.displacement_max_frame
+        );
     }
     let th = &v.thresholds;
     println!(

@@ -75,6 +75,10 @@ pub struct GenerateArgs {
     /// JSON file replacing limit values (see `pita check`).
     #[arg(long)]
     pub limits: Option<PathBuf>,
+    /// Keep the decoder's own output instead of its KBM projection (then checked as
+    /// written: positions, and states against positions).
+    #[arg(long)]
+    pub raw: bool,
     /// Overwrite existing outputs.
     #[arg(long)]
     pub force: bool,
@@ -135,6 +139,12 @@ pub struct MineArgs {
     /// variant may not leave them more often than the unedited reconstruction does).
     #[arg(long)]
     pub off_road: bool,
+    /// Search the decoder's own output instead of its KBM projection.
+    #[arg(long)]
+    pub raw: bool,
+    /// Reject candidates whose projection moves the decode by more than this RMSE (m).
+    #[arg(long, default_value_t = mine::MAX_DISPLACEMENT)]
+    pub max_displacement: f64,
     /// Replace an existing output folder's files.
     #[arg(long)]
     pub force: bool,
@@ -294,6 +304,9 @@ fn write_all(
         if *f != Format::Round {
             guard_overwrite(p, force)?;
         }
+        if *f == Format::CommonRoad {
+            guard_overwrite(&export::replay_path(p), force)?;
+        }
     }
     let mut written = Vec::new();
     for (f, p) in formats {
@@ -305,9 +318,20 @@ fn write_all(
             Format::Round => export::round::write(p, recording, s, recording_id, force)?,
             _ => export::write(*f, p, s, &ctx)?,
         };
+        let replay = (*f == Format::CommonRoad).then(|| export::replay_path(&path));
         written.push(path);
+        written.extend(replay);
     }
     Ok(written)
+}
+
+/// Projected (default) or raw output.
+fn output(raw: bool) -> pita::projection::Output {
+    if raw {
+        pita::projection::Output::Raw
+    } else {
+        pita::projection::Output::default()
+    }
 }
 
 /// `pita generate`: one edited variant of a track, checked and exported.
@@ -341,7 +365,7 @@ pub fn generate(args: &GenerateArgs, catalog: &MapCatalog) -> Result<()> {
     e.time_shift = args.time_shift;
     let opts = check_options(args.limits.as_deref())?;
     let others = check::others(&rec, Some(args.track));
-    let g = e.generate(&model, space, &rec, &others, &opts)?;
+    let g = e.generate(&model, space, &rec, &others, &opts, &output(args.raw))?;
     let s = e.scenario(&model, &label, space, &rec, &g);
     let outs = outputs(&args.format, &args.out);
     let written = write_all(
@@ -355,7 +379,7 @@ pub fn generate(args: &GenerateArgs, catalog: &MapCatalog) -> Result<()> {
     let v = &g.verdict;
     println!(
         "track {} of recording {:02}, frames {}..={} (shift {}), model {label}: {:?}, {:?}; \
-         closest {}; largest KBM residual {}; decode {:.2} ms, check {:.2} ms",
+         closest {}; {}; decode {:.2} ms, projection {:.2} ms, check {:.2} ms",
         args.track,
         args.recording,
         s.window.first,
@@ -367,8 +391,13 @@ pub fn generate(args: &GenerateArgs, catalog: &MapCatalog) -> Result<()> {
             "{:.2} m to track {id}",
             a.value
         )),
-        v.max_residual.map_or("-".into(), |r| format!("{r:.2}")),
+        v.projection
+            .map_or("raw decoder output".into(), |p| format!(
+                "projected onto the KBM: moved {:.3} m RMS, {:.3} m at most (frame {})",
+                p.displacement_rmse, p.displacement_max, p.displacement_max_frame
+            )),
         g.decode_ms,
+        g.project_ms,
         g.check_ms
     );
     println!(
@@ -419,6 +448,8 @@ pub fn mine(args: &MineArgs, catalog: &MapCatalog) -> Result<()> {
         shard: args.shard,
         tracks: args.tracks.clone().unwrap_or_default(),
         stay_on_road: !args.off_road,
+        output: output(args.raw),
+        max_displacement: args.max_displacement,
         check: check_options(args.limits.as_deref())?,
         ..Default::default()
     };
@@ -484,6 +515,8 @@ pub fn mine(args: &MineArgs, catalog: &MapCatalog) -> Result<()> {
                 sliders: Some(f.sliders.clone()),
                 seed: Some(opts.seed),
                 method: format!("mine {}", opts.target),
+                output: opts.output.kind(),
+                projection: f.ego.projection,
             },
         );
         let outs: Vec<(Format, PathBuf)> = {
@@ -513,6 +546,8 @@ pub fn mine(args: &MineArgs, catalog: &MapCatalog) -> Result<()> {
             min_ttc: v.min_ttc.map(|(_, a)| a.value),
             min_pet: v.min_pet.map(|(_, a)| a.value),
             contacts: v.contacts.iter().map(|c| c.other_track_id).collect(),
+            displacement_rmse: v.projection.map(|p| p.displacement_rmse),
+            displacement_max: v.projection.map(|p| p.displacement_max),
             files: written
                 .iter()
                 .map(|p| {
@@ -536,6 +571,7 @@ pub fn mine(args: &MineArgs, catalog: &MapCatalog) -> Result<()> {
         tasks: report.tasks,
         candidates: report.candidates,
         infeasible: report.infeasible,
+        rejected: report.rejected,
         hits: report.hits,
         seconds: report.seconds,
         entries,
@@ -560,12 +596,16 @@ pub fn mine(args: &MineArgs, catalog: &MapCatalog) -> Result<()> {
         manifest_path.display()
     );
     println!(
-        "  rejected: {} beyond the hard limits, {} by the residual guard, {} off the road; \
-         time: decode {:.2} s, place + check {:.2} s",
-        report.rejected_limits,
-        report.rejected_residual,
-        report.rejected_off_road,
+        "  rejected: {} beyond the hard limits, {} off the road, {} not projected, {} moved \
+         more than {} m by the projection; time: decode {:.2} s, projection {:.2} s (core \
+         seconds), place + project + check {:.2} s",
+        report.rejected.limits,
+        report.rejected.off_road,
+        report.rejected.projection,
+        report.rejected.displacement,
+        opts.max_displacement,
         report.decode_seconds,
+        report.project_seconds,
         report.check_seconds
     );
     for e in manifest.entries.iter().take(10) {

@@ -1,18 +1,27 @@
 //! CommonRoad 2020a export: the location's lanelet network (the map file's own lanelets,
-//! traffic signs and intersections, kept verbatim) and every road user of the scenario as a
-//! dynamic obstacle with its trajectory at dt = 0.04 s; the ego is an obstacle too, and the
-//! scenario's planning problem starts from its initial state (that is how CommonRoad marks
-//! the vehicle under test).
+//! traffic signs and intersections, kept verbatim) and the road users of the scenario as
+//! dynamic obstacles with their trajectories at dt = 0.04 s. Two documents:
 //!
-//! The 2020a schema fixes every obstacle's initial state at time step 0. A road user that
-//! enters the window later starts at its first recorded pose and its trajectory begins at
-//! the step it enters; one that leaves ends its trajectory there.
+//! - the planner's ([`to_xml`], `scenario.cr.xml`): every other road user as a dynamic
+//!   obstacle and the ego only as the planning problem (its initial state and a goal), so a
+//!   planner does not collide with the ego's own recorded box at t = 0;
+//! - the replay ([`to_replay_xml`], `scenario.replay.cr.xml`): the same road users plus the
+//!   ego's generated trajectory as dynamic obstacle `OBSTACLE_ID_BASE + trackId`, and no
+//!   planning problem (it is the generated scene to look at or check, not a benchmark).
+//!
+//! Each obstacle exists exactly at the steps where the road user has a pose, laid out as
+//! commonroad-io and the CommonRoad dataset converters write it: the initial state at its
+//! first step, the trajectory from the next step on (no trajectory for a road user present
+//! at one step only). The 2020a XSD fixes every initial state at time step 0 and asks for a
+//! trajectory, so a document validates exactly when [`fits_2020a`] holds (and the replay,
+//! having no planning problem, not at all); a road user entering later is not given a
+//! phantom pose at step 0.
 
 use std::fmt::Write;
 
 use super::{export_size, xml_escape};
 use crate::dataset::Class;
-use crate::scenario::{Scenario, ScenarioError};
+use crate::scenario::{RoadUser, Scenario, ScenarioError};
 
 /// Obstacle ids are `OBSTACLE_ID_BASE + trackId` (lanelet ids stay below it).
 pub const OBSTACLE_ID_BASE: u64 = 100_000;
@@ -41,9 +50,56 @@ struct Step {
     kappa: Option<f64>,
 }
 
-/// The scenario as a CommonRoad 2020a document on the lanelets of `map_xml` (a CommonRoad
-/// file of the location), dated `date` (YYYY-MM-DD).
+/// Which of the two documents.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Document {
+    /// Other road users as obstacles, the ego as the planning problem.
+    Planner,
+    /// Other road users and the ego as obstacles, no planning problem.
+    Replay,
+}
+
+/// The planner's CommonRoad 2020a document of the scenario, on the lanelets of `map_xml` (a
+/// CommonRoad file of the location), dated `date` (YYYY-MM-DD): the other road users as
+/// dynamic obstacles and the ego as planning problem `PLANNING_ID_BASE + trackId` only (no
+/// ego obstacle).
 pub fn to_xml(s: &Scenario, map_xml: &str, date: &str) -> Result<String, ScenarioError> {
+    document(s, map_xml, date, Document::Planner)
+}
+
+/// The replay document of the scenario: as [`to_xml`], with the ego's generated trajectory
+/// as dynamic obstacle `OBSTACLE_ID_BASE + trackId` instead of the planning problem.
+pub fn to_replay_xml(s: &Scenario, map_xml: &str, date: &str) -> Result<String, ScenarioError> {
+    document(s, map_xml, date, Document::Replay)
+}
+
+/// The replay file's name beside the planner file `name`: `scenario.cr.xml` →
+/// `scenario.replay.cr.xml` (`x.xml` → `x.replay.xml`, anything else gets
+/// `.replay.cr.xml` appended).
+pub fn replay_file_name(name: &str) -> String {
+    if let Some(stem) = name.strip_suffix(".cr.xml") {
+        format!("{stem}.replay.cr.xml")
+    } else if let Some(stem) = name.strip_suffix(".xml") {
+        format!("{stem}.replay.xml")
+    } else {
+        format!("{name}.replay.cr.xml")
+    }
+}
+
+/// Whether the planner document validates against the 2020a XSD: every road user is present
+/// at time step 0 and at a later step (the schema fixes initial states at step 0 and asks
+/// each obstacle for a trajectory of at least one state).
+pub fn fits_2020a(s: &Scenario) -> bool {
+    let from_start = |o: &RoadUser| o.states.len() >= 2 && o.states[0].frame == s.window.first;
+    s.window.len() >= 2 && s.others.iter().all(from_start)
+}
+
+fn document(
+    s: &Scenario,
+    map_xml: &str,
+    date: &str,
+    doc: Document,
+) -> Result<String, ScenarioError> {
     let invalid = |message: &str| ScenarioError::Invalid {
         path: "map".into(),
         message: message.to_string(),
@@ -96,16 +152,40 @@ pub fn to_xml(s: &Scenario, map_xml: &str, date: &str) -> Result<String, Scenari
             kappa: Some(e.kappa),
         })
         .collect();
-    let _ = writeln!(
-        x,
-        "  <!-- ego: dynamicObstacle {} (rounD track {}), generated by {}; planningProblem {} -->",
-        OBSTACLE_ID_BASE + s.ego.track_id as u64,
-        s.ego.track_id,
-        xml_escape(&s.provenance.model),
-        PLANNING_ID_BASE + s.ego.track_id as u64
-    );
-    let (l, w) = export_size(s.ego.class, s.ego.length, s.ego.width);
-    obstacle(&mut x, s.ego.track_id, s.ego.class, l, w, &ego_steps);
+    let ego_obstacle = OBSTACLE_ID_BASE + s.ego.track_id as u64;
+    let planning = PLANNING_ID_BASE + s.ego.track_id as u64;
+    let model = xml_escape(&s.provenance.model);
+    match doc {
+        Document::Planner => {
+            let _ = writeln!(
+                x,
+                "  <!-- ego: rounD track {}, generated by {model}: planningProblem {planning} \
+                 only; its generated trajectory is dynamicObstacle {ego_obstacle} of the \
+                 replay file -->",
+                s.ego.track_id
+            );
+        }
+        Document::Replay => {
+            let _ = writeln!(
+                x,
+                "  <!-- replay: ego rounD track {}, generated by {model}, is dynamicObstacle \
+                 {ego_obstacle}; no planning problem (planners get the scenario file with \
+                 planningProblem {planning}) -->",
+                s.ego.track_id
+            );
+        }
+    }
+    if !fits_2020a(s) {
+        x.push_str(
+            "  <!-- road users absent at time step 0 (or present at one step only) start at \
+             their first step, as commonroad-io writes them: outside the 2020a XSD, which \
+             fixes initial states at step 0 -->\n",
+        );
+    }
+    if doc == Document::Replay {
+        let (l, w) = export_size(s.ego.class, s.ego.length, s.ego.width);
+        obstacle(&mut x, s.ego.track_id, s.ego.class, l, w, &ego_steps);
+    }
     for o in &s.others {
         let steps: Vec<Step> = o
             .states
@@ -123,22 +203,19 @@ pub fn to_xml(s: &Scenario, map_xml: &str, date: &str) -> Result<String, Scenari
         let (l, w) = export_size(o.class, o.length, o.width);
         obstacle(&mut x, o.track_id, o.class, l, w, &steps);
     }
-    planning_problem(&mut x, s);
+    if doc == Document::Planner {
+        planning_problem(&mut x, s);
+    }
     x.push_str("</commonRoad>\n");
     Ok(x)
 }
 
 fn obstacle(x: &mut String, track_id: u32, class: Class, length: f64, width: f64, steps: &[Step]) {
-    // The initial state is at step 0 (the schema's rule); the trajectory needs one more.
-    let Some(first) = steps.first() else { return };
-    let rest: Vec<&Step> = if first.k == 0 {
-        steps.iter().skip(1).collect()
-    } else {
-        steps.iter().collect()
-    };
-    if rest.is_empty() {
+    // As commonroad-io writes it: the initial state at the first step the road user is
+    // present, the trajectory from the next one (none when there is no next one).
+    let Some((first, rest)) = steps.split_first() else {
         return;
-    }
+    };
     let _ = writeln!(
         x,
         "  <dynamicObstacle id=\"{}\">\n    <type>{}</type>\n    <shape>\n      <rectangle>\n        \
@@ -147,15 +224,18 @@ fn obstacle(x: &mut String, track_id: u32, class: Class, length: f64, width: f64
         OBSTACLE_ID_BASE + track_id as u64,
         obstacle_type(class)
     );
-    state(x, "initialState", first, Some(0));
-    x.push_str("    <trajectory>\n");
-    for st in rest {
-        state(x, "state", st, None);
+    state(x, "initialState", first);
+    if !rest.is_empty() {
+        x.push_str("    <trajectory>\n");
+        for st in rest {
+            state(x, "state", st);
+        }
+        x.push_str("    </trajectory>\n");
     }
-    x.push_str("    </trajectory>\n  </dynamicObstacle>\n");
+    x.push_str("  </dynamicObstacle>\n");
 }
 
-fn state(x: &mut String, tag: &str, s: &Step, time: Option<u32>) {
+fn state(x: &mut String, tag: &str, s: &Step) {
     let indent = if tag == "state" { "      " } else { "    " };
     let _ = write!(
         x,
@@ -167,7 +247,7 @@ fn state(x: &mut String, tag: &str, s: &Step, time: Option<u32>) {
         s.x,
         s.y,
         s.theta,
-        time.unwrap_or(s.k),
+        s.k,
         s.v
     );
     if let Some(a) = s.a {
@@ -220,4 +300,58 @@ fn planning_problem(x: &mut String, s: &Scenario) {
         e1.x,
         e1.y
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn step(k: u32) -> Step {
+        Step {
+            k,
+            x: 1.0,
+            y: 2.0,
+            theta: 0.5,
+            v: 3.0,
+            a: None,
+            kappa: None,
+        }
+    }
+
+    #[test]
+    fn obstacles_start_at_their_first_step() {
+        // A late entrant: initial state at its entry step, trajectory from the next one.
+        let mut x = String::new();
+        obstacle(
+            &mut x,
+            3,
+            Class::Car,
+            4.5,
+            1.8,
+            &[step(5), step(6), step(7)],
+        );
+        let (initial, trajectory) = x.split_once("<trajectory>").expect("a trajectory");
+        assert!(initial.contains("<initialState>") && initial.contains("<exact>5</exact>"));
+        assert_eq!(trajectory.matches("<state>").count(), 2);
+        assert!(trajectory.contains("<exact>6</exact>") && trajectory.contains("<exact>7</exact>"));
+        assert!(
+            !x.contains("<exact>0</exact>"),
+            "no phantom at step 0:\n{x}"
+        );
+        // One step only: the initial state and no trajectory, as commonroad-io writes it.
+        let mut one = String::new();
+        obstacle(&mut one, 4, Class::Pedestrian, 0.5, 0.5, &[step(9)]);
+        assert!(one.contains("<dynamicObstacle id=\"100004\">"));
+        assert!(one.contains("<exact>9</exact>") && !one.contains("<trajectory>"));
+    }
+
+    #[test]
+    fn replay_files_sit_beside_the_planner_file() {
+        assert_eq!(
+            replay_file_name("scenario.cr.xml"),
+            "scenario.replay.cr.xml"
+        );
+        assert_eq!(replay_file_name("v.xml"), "v.replay.xml");
+        assert_eq!(replay_file_name("out"), "out.replay.cr.xml");
+    }
 }

@@ -1,7 +1,7 @@
 //! Writing scenarios out: scenario JSON, an ego CSV, a rounD recording folder with the
-//! ego's rows replaced, CommonRoad 2020a XML and ASAM OpenSCENARIO 1.2. Every file is
-//! written atomically (temporary file, then rename); an existing output is replaced only
-//! with `force`.
+//! ego's rows replaced, CommonRoad 2020a XML (the planner's file and, beside it, the replay
+//! with the ego as an obstacle) and ASAM OpenSCENARIO 1.2. Every file is written atomically
+//! (temporary file, then rename); an existing output is replaced only with `force`.
 
 pub mod commonroad;
 pub mod openscenario;
@@ -24,7 +24,8 @@ pub enum Format {
     Csv,
     /// A rounD recording folder (four files) with the ego's rows replaced.
     Round,
-    /// CommonRoad 2020a XML.
+    /// CommonRoad 2020a XML: the planner's file (ego as planning problem only) and the
+    /// replay beside it (ego as dynamic obstacle), see [`commonroad::replay_file_name`].
     CommonRoad,
     /// ASAM OpenSCENARIO 1.2 XML.
     OpenScenario,
@@ -105,7 +106,8 @@ pub struct Context<'a> {
     pub force: bool,
 }
 
-/// Writes `s` in `format` to `path` (a file, or a folder for rounD).
+/// Writes `s` in `format` to `path` (a file, or a folder for rounD; for CommonRoad also the
+/// replay file beside it, [`commonroad::replay_file_name`]). Returns `path`.
 pub fn write(
     format: Format,
     path: &Path,
@@ -120,6 +122,17 @@ pub fn write(
             ctx.recording.meta.recording_id,
             ctx.force,
         ),
+        Format::CommonRoad => {
+            let replay = replay_path(path);
+            guard_overwrite(path, ctx.force)?;
+            guard_overwrite(&replay, ctx.force)?;
+            let date = today();
+            let planner = commonroad::to_xml(s, ctx.map_xml, &date)?;
+            let replayed = commonroad::to_replay_xml(s, ctx.map_xml, &date)?;
+            fsutil::write_bytes_atomic(path, planner.as_bytes())?;
+            fsutil::write_bytes_atomic(&replay, replayed.as_bytes())?;
+            Ok(path.to_path_buf())
+        }
         _ => {
             guard_overwrite(path, ctx.force)?;
             fsutil::write_bytes_atomic(path, &file_bytes(format, s, ctx)?)?;
@@ -128,8 +141,9 @@ pub fn write(
     }
 }
 
-/// `s` in `format` as named files in memory (the browser's downloads): `<base>.<ext>`, or
-/// for rounD the recording's files under `<base>_round/`.
+/// `s` in `format` as named files in memory (the browser's downloads): `<base>.<ext>`, for
+/// CommonRoad `<base>.cr.xml` and `<base>.replay.cr.xml`, for rounD the recording's files
+/// under `<base>_round/`.
 pub fn to_files(
     format: Format,
     s: &Scenario,
@@ -145,8 +159,24 @@ pub fn to_files(
                 .map(|(n, b)| (format!("{name}/{n}"), b))
                 .collect())
         }
+        Format::CommonRoad => {
+            let date = today();
+            let planner = commonroad::to_xml(s, ctx.map_xml, &date)?.into_bytes();
+            let replayed = commonroad::to_replay_xml(s, ctx.map_xml, &date)?.into_bytes();
+            let replay = commonroad::replay_file_name(&name);
+            Ok(vec![(name, planner), (replay, replayed)])
+        }
         _ => Ok(vec![(name, file_bytes(format, s, ctx)?)]),
     }
+}
+
+/// Where the CommonRoad replay file of the planner file `path` goes: beside it, named by
+/// [`commonroad::replay_file_name`].
+pub fn replay_path(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    path.with_file_name(commonroad::replay_file_name(&name))
 }
 
 /// A single-file format's bytes.

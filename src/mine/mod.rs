@@ -26,6 +26,7 @@ use crate::dataset::Recording;
 use crate::fsutil;
 use crate::latent::{LatentSpace, Sliders};
 use crate::model::infer::{InferError, Model};
+use crate::projection::Output;
 use crate::render::DrivableMask;
 use crate::scenario::ScenarioError;
 use cmaes::Cmaes;
@@ -142,12 +143,13 @@ pub struct MineOptions {
     pub dedup_radius: f64,
     /// Most edge cases kept per track.
     pub max_per_track: usize,
-    /// Consistency guard: a candidate whose largest KBM residual (positions against states
-    /// and controls) exceeds `residual_factor` × the unedited reconstruction's (at least
-    /// `residual_floor`) is rejected like one beyond the hard limits. Without it the search
-    /// finds codes where the decoded positions jitter by metres while the states look calm.
-    pub residual_factor: f64,
-    pub residual_floor: f64,
+    /// Candidates are projected onto the KBM before they are checked and ranked (the
+    /// default), or checked as decoded (raw).
+    pub output: Output,
+    /// A candidate whose projection moves the decoded positions by more than this RMSE
+    /// (m) is rejected: the decoder produced something no vehicle drives, and the exact
+    /// rollout nearest to it is no longer the variant the sliders stand for.
+    pub max_displacement: f64,
     /// Near misses and TTC targets need at least this gap (m): boxes closer than that are
     /// touching within annotation noise, not missing.
     pub min_gap: f64,
@@ -179,8 +181,8 @@ impl Default for MineOptions {
             max_per_track: 3,
             prior_weight: 0.01,
             stay_on_road: true,
-            residual_factor: 1.5,
-            residual_floor: 1.0,
+            output: Output::default(),
+            max_displacement: MAX_DISPLACEMENT,
             min_gap: 0.1,
             tracks: Vec::new(),
             check: CheckOptions::default(),
@@ -209,6 +211,10 @@ pub enum MineError {
     #[error("{path}: {message}")]
     Io { path: PathBuf, message: String },
 }
+
+/// The default bound on a candidate's projection displacement (RMSE, m): about 3× the
+/// displacement of the bundled models' unedited reconstructions (their position jitter).
+pub const MAX_DISPLACEMENT: f64 = 0.5;
 
 /// One search: a track's centred window.
 #[derive(Debug, Clone)]
@@ -274,30 +280,47 @@ pub struct Found {
 pub struct MineReport {
     pub tasks: usize,
     pub candidates: usize,
-    /// Candidates beyond the hard limits, the residual guard or the drivable area
-    /// (rejected), and of those, for each reason.
+    /// Candidates rejected (beyond the hard limits, off the drivable area, a projection
+    /// that failed or moved them too far), and of those, for each reason.
     pub infeasible: usize,
-    pub rejected_limits: usize,
-    pub rejected_residual: usize,
-    pub rejected_off_road: usize,
+    pub rejected: Rejections,
     /// Candidates that met the target (before de-duplication).
     pub hits: usize,
     pub found: Vec<Found>,
     pub seconds: f64,
-    /// Of which: decoding (encode included) and placing + checking.
+    /// Of which: decoding (encode included), projecting, and placing + checking.
     pub decode_seconds: f64,
+    pub project_seconds: f64,
     pub check_seconds: f64,
 }
 
-/// The loss the search minimises (lower = more critical for the target; candidates beyond
-/// the hard limits or the residual guard `residual_limit` are ranked behind every other)
-/// and whether the target is met. Near-miss and TTC targets are not met closer than
-/// `min_gap`.
-pub fn loss(target: Target, v: &Verdict, residual_limit: f64, min_gap: f64) -> (f64, bool) {
-    let residual = v.max_residual.unwrap_or(0.0);
-    if residual > residual_limit {
-        return (1000.0 + residual, false);
+/// Rejected candidates by reason.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Rejections {
+    /// Beyond the class's hard (infeasible-tier) limits.
+    pub limits: usize,
+    /// Off the drivable lanelets more often than the unedited reconstruction.
+    pub off_road: usize,
+    /// The projection did not converge (or the decode was not finite).
+    pub projection: usize,
+    /// The projection moved the decode by more than the bound.
+    pub displacement: usize,
+}
+
+impl Rejections {
+    /// Sums of two runs' counts (merged shards).
+    pub fn add(&mut self, o: &Rejections) {
+        self.limits += o.limits;
+        self.off_road += o.off_road;
+        self.projection += o.projection;
+        self.displacement += o.displacement;
     }
+}
+
+/// The loss the search minimises (lower = more critical for the target; candidates beyond
+/// the hard limits are ranked behind every other) and whether the target is met.
+/// Near-miss and TTC targets are not met closer than `min_gap`.
+pub fn loss(target: Target, v: &Verdict, min_gap: f64) -> (f64, bool) {
     if v.feasibility == Tier::Infeasible {
         let steps: usize = v
             .violations
@@ -345,14 +368,26 @@ pub fn criticality(target: Target, v: &Verdict) -> f64 {
 
 struct Search {
     base: Vec<f32>,
-    /// The residual guard of this track (see [`MineOptions::residual_factor`]).
-    residual_limit: f64,
-    /// Frames the unedited reconstruction spends off the drivable area.
+    /// Frames the unedited reconstruction spends off the drivable area: as decoded, and as
+    /// output (projected, unless raw).
+    off_road_raw: usize,
     off_road: usize,
     start: Vec<f64>,
     es: Cmaes,
     left: usize,
     found: Vec<Found>,
+}
+
+/// What became of one candidate (short-lived: one per candidate of a batch).
+#[allow(clippy::large_enum_variant)]
+enum Outcome {
+    /// Frames off the road beyond the unedited reconstruction's.
+    OffRoad(usize),
+    /// Projection failed / moved it too far (its time, s).
+    NoProjection(f64),
+    Displaced(f64),
+    /// Projected (or raw) and checked.
+    Checked(Box<EgoTrajectory>, Result<Verdict, check::CheckError>, f64),
 }
 
 /// A 64-bit mix of the job seed and a task's identity (SplitMix64).
@@ -409,19 +444,25 @@ pub fn mine(
             .map(|((task, base), r)| {
                 let rec = &recordings[task.recording];
                 let seed = task_seed(opts.seed, rec.meta.recording_id, task.window.track_id);
-                let residual =
-                    check::kinematics::residual_norms(&r.states, &r.controls, crate::kbm::DT)
-                        .into_iter()
-                        .fold(0.0, f64::max);
-                let off_road = drivable[task.recording].count_off(
-                    &r.xy
-                        .iter()
+                let raw: Vec<_> =
+                    r.xy.iter()
                         .map(|p| task.window.pose.denormalize(*p))
-                        .collect::<Vec<_>>(),
-                );
+                        .collect();
+                let off_road_raw = drivable[task.recording].count_off(&raw);
+                // The unedited output's; a reconstruction that cannot be projected keeps
+                // the raw count (its candidates are judged one by one anyway).
+                let off_road = match &opts.output {
+                    Output::Raw => off_road_raw,
+                    Output::Projected(settings) => crate::projection::project(&raw, 0, settings)
+                        .map(|p| {
+                            let xy: Vec<_> = p.states.iter().map(|s| [s.x, s.y]).collect();
+                            drivable[task.recording].count_off(&xy)
+                        })
+                        .unwrap_or(off_road_raw),
+                };
                 Search {
+                    off_road_raw,
                     off_road,
-                    residual_limit: (opts.residual_factor * residual).max(opts.residual_floor),
                     start: space.coords(&base, k),
                     base,
                     es: Cmaes::new(
@@ -480,28 +521,47 @@ pub fn mine(
                     let want = (clamped[k] / crate::kbm::DT).round() as i64;
                     let shift =
                         want.clamp(-(w.start_frame as i64), n - w.start_frame as i64 - t as i64);
-                    let ego = crate::scenario::place(w, r, track, shift, rec.num_frames())
+                    let raw = crate::scenario::place(w, r, track, shift, rec.num_frames())
                         .expect("shift clamped to the recording");
-                    // Off the road: rejected before the (costlier) physics check.
-                    let extra_off = if opts.stay_on_road {
-                        drivable[task.recording]
-                            .count_off(&ego.xy)
-                            .saturating_sub(searches[*si].off_road)
-                    } else {
-                        0
+                    let search = &searches[*si];
+                    let extra_off = |xy: &[crate::geometry::P2], base: usize| {
+                        if opts.stay_on_road {
+                            drivable[task.recording].count_off(xy).saturating_sub(base)
+                        } else {
+                            0
+                        }
                     };
-                    let v = (extra_off == 0)
-                        .then(|| check::check(&ego, &actors[task.recording], &opts.check));
-                    (
-                        *si,
-                        *xi,
-                        clamped.clone(),
-                        shift,
-                        ego,
-                        v,
-                        z.clone(),
-                        extra_off,
-                    )
+                    // Off the road as decoded: rejected before the (costlier) projection.
+                    let off = extra_off(&raw.xy, search.off_road_raw);
+                    let outcome = if off > 0 {
+                        Outcome::OffRoad(off)
+                    } else {
+                        let tp = web_time::Instant::now();
+                        let ego = match &opts.output {
+                            Output::Raw => Ok(raw),
+                            Output::Projected(settings) => raw.projected(settings),
+                        };
+                        let project_s = tp.elapsed().as_secs_f64();
+                        match ego {
+                            Err(_) => Outcome::NoProjection(project_s),
+                            Ok(ego)
+                                if ego.projection.is_some_and(|p| {
+                                    p.displacement_rmse > opts.max_displacement
+                                }) =>
+                            {
+                                Outcome::Displaced(project_s)
+                            }
+                            Ok(ego) => match extra_off(&ego.xy, search.off_road) {
+                                0 => {
+                                    let v =
+                                        check::check(&ego, &actors[task.recording], &opts.check);
+                                    Outcome::Checked(Box::new(ego), v, project_s)
+                                }
+                                off => Outcome::OffRoad(off),
+                            },
+                        }
+                    };
+                    (*si, *xi, clamped.clone(), shift, outcome, z.clone())
                 })
                 .collect();
             report.check_seconds += tc.elapsed().as_secs_f64();
@@ -509,31 +569,47 @@ pub fn mine(
             for (si, xs) in &asked {
                 losses.insert(*si, vec![f64::INFINITY; xs.len()]);
             }
-            for (si, xi, clamped, shift, ego, v, z, extra_off) in evaluated {
+            for (si, xi, clamped, shift, outcome, z) in evaluated {
                 report.candidates += 1;
                 let x = &asked.iter().find(|(s, _)| *s == si).expect("asked").1[xi];
                 let outside: f64 = x.iter().zip(&clamped).map(|(a, b)| (a - b).powi(2)).sum();
                 let prior: f64 = clamped.iter().map(|c| c * c).sum::<f64>() * opts.prior_weight;
                 let slot = &mut losses.get_mut(&si).expect("asked")[xi];
-                let v = match v {
-                    None => {
+                let (ego, v) = match outcome {
+                    Outcome::OffRoad(n) => {
                         report.infeasible += 1;
-                        report.rejected_off_road += 1;
-                        *slot = 1000.0 + extra_off as f64 + outside;
+                        report.rejected.off_road += 1;
+                        *slot = 1000.0 + n as f64 + outside;
                         continue;
                     }
-                    Some(Err(_)) => continue,
-                    Some(Ok(v)) => v,
+                    Outcome::NoProjection(sec) => {
+                        report.project_seconds += sec;
+                        report.infeasible += 1;
+                        report.rejected.projection += 1;
+                        *slot = 2000.0 + outside;
+                        continue;
+                    }
+                    Outcome::Displaced(sec) => {
+                        report.project_seconds += sec;
+                        report.infeasible += 1;
+                        report.rejected.displacement += 1;
+                        *slot = 1500.0 + outside;
+                        continue;
+                    }
+                    Outcome::Checked(_, Err(_), sec) => {
+                        report.project_seconds += sec;
+                        continue;
+                    }
+                    Outcome::Checked(ego, Ok(v), sec) => {
+                        report.project_seconds += sec;
+                        (*ego, v)
+                    }
                 };
-                let (l, hit) = loss(opts.target, &v, searches[si].residual_limit, opts.min_gap);
+                let (l, hit) = loss(opts.target, &v, opts.min_gap);
                 *slot = l + outside + prior;
                 if l >= 1000.0 {
                     report.infeasible += 1;
-                    if v.max_residual.unwrap_or(0.0) > searches[si].residual_limit {
-                        report.rejected_residual += 1;
-                    } else {
-                        report.rejected_limits += 1;
-                    }
+                    report.rejected.limits += 1;
                 }
                 if hit {
                     report.hits += 1;
@@ -631,6 +707,11 @@ pub struct ManifestEntry {
     pub min_pet: Option<f64>,
     /// Track ids the ego touches.
     pub contacts: Vec<u32>,
+    /// How far the projection moved the decoded positions (m; None: raw output).
+    #[serde(default)]
+    pub displacement_rmse: Option<f64>,
+    #[serde(default)]
+    pub displacement_max: Option<f64>,
     /// Files written, relative to the manifest.
     pub files: Vec<String>,
 }
@@ -648,6 +729,9 @@ pub struct Manifest {
     pub tasks: usize,
     pub candidates: usize,
     pub infeasible: usize,
+    /// The rejected candidates by reason.
+    #[serde(default)]
+    pub rejected: Rejections,
     pub hits: usize,
     pub seconds: f64,
     pub entries: Vec<ManifestEntry>,
@@ -668,11 +752,11 @@ impl Manifest {
         let opt = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x:.4}"));
         let mut csv = String::from(
             "rank,dir,recording_id,track_id,first_frame,last_frame,time_shift,safety,feasibility,\
-             criticality,min_distance,min_ttc,min_pet,contacts\n",
+             criticality,min_distance,min_ttc,min_pet,displacement_rmse,displacement_max,contacts\n",
         );
         for e in &self.entries {
             csv.push_str(&format!(
-                "{},{},{},{},{},{},{},{:?},{:?},{:.4},{},{},{},{}\n",
+                "{},{},{},{},{},{},{},{:?},{:?},{:.4},{},{},{},{},{},{}\n",
                 e.rank,
                 e.dir,
                 e.recording_id,
@@ -686,6 +770,8 @@ impl Manifest {
                 opt(e.min_distance),
                 opt(e.min_ttc),
                 opt(e.min_pet),
+                opt(e.displacement_rmse),
+                opt(e.displacement_max),
                 e.contacts
                     .iter()
                     .map(|c| c.to_string())
@@ -737,6 +823,7 @@ pub fn merge(parts: &[(String, Manifest)]) -> Result<Manifest, String> {
         tasks: 0,
         candidates: 0,
         infeasible: 0,
+        rejected: Rejections::default(),
         hits: 0,
         seconds: 0.0,
         ..first.clone()
@@ -765,6 +852,7 @@ pub fn merge(parts: &[(String, Manifest)]) -> Result<Manifest, String> {
         out.tasks += m.tasks;
         out.candidates += m.candidates;
         out.infeasible += m.infeasible;
+        out.rejected.add(&m.rejected);
         out.hits += m.hits;
         out.seconds += m.seconds;
         for e in &m.entries {

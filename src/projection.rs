@@ -1,0 +1,900 @@
+//! KBM projection: the exact kinematic-bicycle trajectory nearest to a decoded position
+//! series. A decoder's positions and states may disagree (PITA's positions jitter while its
+//! states stay calm); the projection replaces both by one series — an initial state and
+//! per-step controls rolled out with [`kbm::rk4_step`] — so that what is shown, checked
+//! and exported is one physically consistent trajectory.
+//!
+//! The problem, per frame k = 0..T−1, state z = (x, y, θ, v, κ, a), inputs w = (κ̇, j):
+//!
+//! ```text
+//! (x, y, θ, v)[k+1] = RK4((x, y, θ, v)[k], (κ[k], a[k]), Δt)     κ[k+1] = κ[k] + Δt κ̇[k]
+//!                                                                a[k+1] = a[k] + Δt j[k]
+//! J = Σ_k ‖(x, y)[k] − p[k]‖² + w_v·max(0, v_floor − v[k])²
+//!   + Σ_k w_κ̇ κ̇[k]² + w_j j[k]²  + Σ_i prior_i (z[0]_i − ref_i)²
+//! ```
+//!
+//! Solver: Gauss–Newton over states and inputs with the Riccati (iLQR) recursion, O(T) per
+//! iteration. The first iteration linearises about the central-difference inversion of the
+//! positions (an infeasible guess: its one-step defects enter the recursion as affine terms,
+//! as in multiple shooting) and rolls out with the feedback gains; later iterations are
+//! iLQR steps with a backtracking line search on J. Every iterate is an exact rollout.
+//! `tests/reference/projection.py` solves the same problem with scipy's `least_squares`.
+
+// The 6 × 6 kernels below read as the algebra they implement with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
+use serde::{Deserialize, Serialize};
+
+use crate::geometry::P2;
+use crate::kbm::{self, Control, State, DT};
+
+/// Weights and stopping rule of the projection.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ProjectionSettings {
+    /// Weight of κ̇² per step ((1/(m·s))⁻² m²): steering smoothness.
+    pub w_curvature_rate: f64,
+    /// Weight of jerk² per step ((m/s³)⁻² m²).
+    pub w_jerk: f64,
+    /// Weight of the one-sided speed penalty below `v_floor` ((m/s)⁻² m²).
+    pub w_speed_floor: f64,
+    /// The speed the penalty keeps the rollout above (m/s): a small margin so that v ≥ 0.
+    pub v_floor: f64,
+    /// Weights of the initial state's distance to the inversion's (x, y, θ, v, κ, a):
+    /// only there to fix what the positions do not observe (θ of a vehicle that never
+    /// moves, κ at standstill).
+    pub prior: [f64; 6],
+    /// Gauss–Newton iterations at most (per stage of the speed-floor continuation).
+    pub max_iterations: usize,
+    /// Converged when an iteration lowers J by less than this fraction; at the iteration
+    /// cap, 100× this still counts (slow linear convergence on a decode far from any KBM
+    /// path), anything more is an error.
+    pub tolerance: f64,
+}
+
+impl Default for ProjectionSettings {
+    /// Smoothness weights that put the filter's cut-off near 0.5 Hz (w_j ≈ ω_c⁻⁶ for jerk;
+    /// w_κ̇ ≈ w_j·v⁴ at 8 m/s for the lateral direction): the manoeuvres of road vehicles
+    /// at a roundabout (braking, turning in and out) take seconds, a decoder's jitter is
+    /// faster. Chosen by `cargo run --release --example projection_weights`: on the
+    /// bundled sample, pita-phy's reconstructions project feasible on 52 of 53 tracks at
+    /// 0.5 Hz (0.16 m mean displacement), on 23 at 0.75 Hz (0.17 m), and from 1 Hz up some
+    /// do not converge.
+    fn default() -> Self {
+        ProjectionSettings {
+            w_curvature_rate: 4.0,
+            w_jerk: 1e-3,
+            w_speed_floor: 1e6,
+            v_floor: 1e-3,
+            prior: [0.0, 0.0, 1e-6, 1e-6, 1e-6, 1e-6],
+            max_iterations: 200,
+            tolerance: 1e-7,
+        }
+    }
+}
+
+/// What a generated variant is made of.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Output {
+    /// The KBM projection of the decoded positions (the default).
+    Projected(ProjectionSettings),
+    /// The decoder's own output, checked as written.
+    Raw,
+}
+
+impl Default for Output {
+    fn default() -> Self {
+        Output::Projected(ProjectionSettings::default())
+    }
+}
+
+impl Output {
+    /// The kind, as recorded in a scenario's provenance.
+    pub fn kind(&self) -> OutputKind {
+        match self {
+            Output::Projected(_) => OutputKind::Projected,
+            Output::Raw => OutputKind::Raw,
+        }
+    }
+}
+
+/// `projected` or `raw`, as written in `pita-scenario/2`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OutputKind {
+    Projected,
+    Raw,
+}
+
+impl OutputKind {
+    /// What `pita-scenario/1` files hold (the decoder's output).
+    pub fn legacy() -> OutputKind {
+        OutputKind::Raw
+    }
+}
+
+/// How far the projection moved the positions, and what it cost.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ProjectionReport {
+    /// RMS of ‖projected − decoded‖ over the frames (m).
+    pub displacement_rmse: f64,
+    /// Largest ‖projected − decoded‖ (m) and its frame.
+    pub displacement_max: f64,
+    pub displacement_max_frame: u32,
+    /// J at the solution.
+    pub cost: f64,
+    /// Gauss–Newton iterations used.
+    pub iterations: usize,
+}
+
+/// An exact KBM rollout: `states[k + 1] = RK4(states[k], controls[k])`; the last control
+/// continues the one before it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Projection {
+    pub states: Vec<State>,
+    pub controls: Vec<Control>,
+    pub report: ProjectionReport,
+}
+
+/// Why a series could not be projected.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ProjectionError {
+    #[error("decoded position at frame {frame} is not finite")]
+    NonFinite { frame: u32 },
+    #[error("a projection needs at least 3 frames, got {0}")]
+    TooShort(usize),
+    #[error("KBM projection keeps the speed negative ({speed:.2e} m/s) at frame {frame}")]
+    NegativeSpeed { frame: u32, speed: f64 },
+    #[error(
+        "KBM projection did not converge in {iterations} iterations (last relative change \
+         {change:.1e}); largest displacement {displacement:.3} m at frame {frame}"
+    )]
+    NotConverged {
+        iterations: usize,
+        change: f64,
+        displacement: f64,
+        frame: u32,
+    },
+}
+
+type V6 = [f64; 6];
+type M6 = [[f64; 6]; 6];
+/// One Gauss–Newton step: the initial-state change, per-step feed-forward and feedback.
+type GnStep = (V6, Vec<[f64; 2]>, Vec<[[f64; 6]; 2]>);
+
+fn state6(z: &V6) -> (State, Control) {
+    (
+        State {
+            x: z[0],
+            y: z[1],
+            theta: z[2],
+            v: z[3],
+        },
+        Control {
+            kappa: z[4],
+            a: z[5],
+        },
+    )
+}
+
+/// One step of the augmented model.
+fn step(z: &V6, w: [f64; 2], dt: f64) -> V6 {
+    let (s, u) = state6(z);
+    let n = kbm::rk4_step(s, u, dt);
+    [n.x, n.y, n.theta, n.v, z[4] + dt * w[0], z[5] + dt * w[1]]
+}
+
+/// ∂(x, y, θ, v)[k+1] / ∂z[k]: the RK4 step differentiated stage by stage.
+fn jacobian(z: &V6, dt: f64) -> [[f64; 6]; 4] {
+    let (kappa, a) = (z[4], z[5]);
+    let mut acc = [[0.0; 6]; 4];
+    let mut prev_k = [0.0; 4];
+    let mut prev_j = [[0.0; 6]; 4];
+    for (stage, (c, wgt)) in [(0.0, 1.0), (0.5, 2.0), (0.5, 2.0), (1.0, 1.0)]
+        .into_iter()
+        .enumerate()
+    {
+        let ch = c * dt;
+        // Stage state and its derivative with respect to z.
+        let th = z[2] + ch * prev_k[2];
+        let v = z[3] + ch * prev_k[3];
+        let mut ds = [[0.0; 6]; 4];
+        for r in 0..4 {
+            for col in 0..6 {
+                let e = if r == col { 1.0 } else { 0.0 };
+                ds[r][col] = e + if stage == 0 { 0.0 } else { ch * prev_j[r][col] };
+            }
+        }
+        let (sin, cos) = th.sin_cos();
+        let mut j = [[0.0; 6]; 4];
+        for col in 0..6 {
+            j[0][col] = -v * sin * ds[2][col] + cos * ds[3][col];
+            j[1][col] = v * cos * ds[2][col] + sin * ds[3][col];
+            j[2][col] = kappa * ds[3][col];
+        }
+        j[2][4] += v;
+        j[3][5] = 1.0;
+        for r in 0..4 {
+            for col in 0..6 {
+                acc[r][col] += wgt * j[r][col];
+            }
+        }
+        prev_k = [v * cos, v * sin, v * kappa, a];
+        prev_j = j;
+    }
+    let mut out = [[0.0; 6]; 4];
+    for r in 0..4 {
+        for col in 0..6 {
+            out[r][col] = if r == col { 1.0 } else { 0.0 } + dt / 6.0 * acc[r][col];
+        }
+    }
+    out
+}
+
+/// The full 6 × 6 state Jacobian (the κ, a rows are the identity).
+fn full_a(j: &[[f64; 6]; 4]) -> M6 {
+    let mut a = [[0.0; 6]; 6];
+    a[..4].copy_from_slice(j);
+    a[4][4] = 1.0;
+    a[5][5] = 1.0;
+    a
+}
+
+struct Problem<'a> {
+    target: &'a [P2],
+    s: ProjectionSettings,
+    reference: V6,
+    dt: f64,
+}
+
+impl Problem<'_> {
+    fn cost(&self, z: &[V6], w: &[[f64; 2]]) -> f64 {
+        let s = &self.s;
+        let mut j = 0.0;
+        for (zk, p) in z.iter().zip(self.target) {
+            let (dx, dy) = (zk[0] - p[0], zk[1] - p[1]);
+            let low = (s.v_floor - zk[3]).max(0.0);
+            j += dx * dx + dy * dy + s.w_speed_floor * low * low;
+        }
+        for wk in w {
+            j += s.w_curvature_rate * wk[0] * wk[0] + s.w_jerk * wk[1] * wk[1];
+        }
+        for i in 0..6 {
+            let d = z[0][i] - self.reference[i];
+            j += s.prior[i] * d * d;
+        }
+        j
+    }
+
+    /// Gradient and Gauss–Newton Hessian (diagonal) of the stage cost at z[k].
+    fn stage(&self, k: usize, zk: &V6) -> (V6, V6) {
+        let p = self.target[k];
+        let mut q = [0.0; 6];
+        let mut h = [0.0; 6];
+        q[0] = 2.0 * (zk[0] - p[0]);
+        q[1] = 2.0 * (zk[1] - p[1]);
+        h[0] = 2.0;
+        h[1] = 2.0;
+        let low = self.s.v_floor - zk[3];
+        if low > 0.0 {
+            q[3] = -2.0 * self.s.w_speed_floor * low;
+            h[3] = 2.0 * self.s.w_speed_floor;
+        }
+        (q, h)
+    }
+
+    /// One Gauss–Newton step about (z, w): the initial-state change and, per step, the
+    /// feed-forward and feedback of the inputs. `z` need not be a rollout of `w` (the
+    /// defects are part of the linear model).
+    fn backward(
+        &self,
+        z: &[V6],
+        w: &[[f64; 2]],
+        mu: f64,
+    ) -> GnStep {
+        let n = z.len();
+        let dt = self.dt;
+        let s = &self.s;
+        let (q, h) = self.stage(n - 1, &z[n - 1]);
+        let mut pm: M6 = [[0.0; 6]; 6];
+        for i in 0..6 {
+            pm[i][i] = h[i];
+        }
+        let mut pv: V6 = q;
+        let mut kff = vec![[0.0; 2]; n - 1];
+        let mut kfb = vec![[[0.0; 6]; 2]; n - 1];
+        for k in (0..n - 1).rev() {
+            let next = step(&z[k], w[k], dt);
+            let mut pp = pv;
+            for i in 0..6 {
+                let d: f64 = (0..6).map(|j| pm[i][j] * (next[j] - z[k + 1][j])).sum();
+                pp[i] += d;
+            }
+            let a = full_a(&jacobian(&z[k], dt));
+            // P·A
+            let mut pa = [[0.0; 6]; 6];
+            for i in 0..6 {
+                for j in 0..6 {
+                    let mut acc = 0.0;
+                    for l in 0..6 {
+                        acc += pm[i][l] * a[l][j];
+                    }
+                    pa[i][j] = acc;
+                }
+            }
+            let (qk, hk) = self.stage(k, &z[k]);
+            // Qz = q + Aᵀ pp; Qzz = H + Aᵀ P A.
+            let mut qz = qk;
+            let mut qzz = [[0.0; 6]; 6];
+            for i in 0..6 {
+                let mut acc = 0.0;
+                for l in 0..6 {
+                    acc += a[l][i] * pp[l];
+                }
+                qz[i] += acc;
+                for j in i..6 {
+                    let mut acc = 0.0;
+                    for l in 0..6 {
+                        acc += a[l][i] * pa[l][j];
+                    }
+                    qzz[i][j] = acc;
+                    qzz[j][i] = acc;
+                }
+                qzz[i][i] += hk[i];
+            }
+            // Inputs act on κ, a only (B = Δt on those rows).
+            let qw = [
+                2.0 * s.w_curvature_rate * w[k][0] + dt * pp[4],
+                2.0 * s.w_jerk * w[k][1] + dt * pp[5],
+            ];
+            let qww = [
+                [
+                    2.0 * s.w_curvature_rate + dt * dt * pm[4][4] + mu * s.w_curvature_rate,
+                    dt * dt * pm[4][5],
+                ],
+                [
+                    dt * dt * pm[5][4],
+                    2.0 * s.w_jerk + dt * dt * pm[5][5] + mu * s.w_jerk,
+                ],
+            ];
+            let mut qwz = [[0.0; 6]; 2];
+            for j in 0..6 {
+                qwz[0][j] = dt * pa[4][j];
+                qwz[1][j] = dt * pa[5][j];
+            }
+            let det = qww[0][0] * qww[1][1] - qww[0][1] * qww[1][0];
+            let inv = [
+                [qww[1][1] / det, -qww[0][1] / det],
+                [-qww[1][0] / det, qww[0][0] / det],
+            ];
+            let kf = [
+                -(inv[0][0] * qw[0] + inv[0][1] * qw[1]),
+                -(inv[1][0] * qw[0] + inv[1][1] * qw[1]),
+            ];
+            let mut kb = [[0.0; 6]; 2];
+            for j in 0..6 {
+                kb[0][j] = -(inv[0][0] * qwz[0][j] + inv[0][1] * qwz[1][j]);
+                kb[1][j] = -(inv[1][0] * qwz[0][j] + inv[1][1] * qwz[1][j]);
+            }
+            // V_k: P = Qzz + Qwzᵀ K, p = Qz + Qwzᵀ k.
+            for i in 0..6 {
+                pv[i] = qz[i] + qwz[0][i] * kf[0] + qwz[1][i] * kf[1];
+                for j in i..6 {
+                    let v = qzz[i][j] + qwz[0][i] * kb[0][j] + qwz[1][i] * kb[1][j];
+                    pm[i][j] = v;
+                    pm[j][i] = v;
+                }
+            }
+            kff[k] = kf;
+            kfb[k] = kb;
+        }
+        // The initial state is free: minimise V_0 plus the prior.
+        for i in 0..6 {
+            pm[i][i] += 2.0 * s.prior[i] + 1e-12 + mu * pm[i][i];
+            pv[i] += 2.0 * s.prior[i] * (z[0][i] - self.reference[i]);
+        }
+        let dz0 = solve6(pm, pv.map(|x| -x));
+        (dz0, kff, kfb)
+    }
+
+    /// The rollout of the step's law with step size `alpha`.
+    fn forward(
+        &self,
+        z: &[V6],
+        w: &[[f64; 2]],
+        gn: &GnStep,
+        alpha: f64,
+    ) -> (Vec<V6>, Vec<[f64; 2]>) {
+        let n = z.len();
+        let (dz0, kff, kfb) = gn;
+        let mut nz = Vec::with_capacity(n);
+        let mut nw = Vec::with_capacity(n - 1);
+        let mut cur = [0.0; 6];
+        for i in 0..6 {
+            cur[i] = z[0][i] + alpha * dz0[i];
+        }
+        nz.push(cur);
+        for k in 0..n - 1 {
+            let mut dz = [0.0; 6];
+            for i in 0..6 {
+                dz[i] = cur[i] - z[k][i];
+            }
+            let mut wk = w[k];
+            for r in 0..2 {
+                wk[r] += alpha * kff[k][r];
+                for i in 0..6 {
+                    wk[r] += kfb[k][r][i] * dz[i];
+                }
+            }
+            cur = step(&cur, wk, self.dt);
+            nz.push(cur);
+            nw.push(wk);
+        }
+        (nz, nw)
+    }
+}
+
+/// Solves the symmetric positive definite system M x = b (Cholesky).
+fn solve6(m: M6, b: V6) -> V6 {
+    let mut l = [[0.0; 6]; 6];
+    for i in 0..6 {
+        for j in 0..=i {
+            let mut s = m[i][j];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k];
+            }
+            if i == j {
+                l[i][i] = s.max(1e-300).sqrt();
+            } else {
+                l[i][j] = s / l[j][j];
+            }
+        }
+    }
+    let mut y = [0.0; 6];
+    for i in 0..6 {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[i][k] * y[k];
+        }
+        y[i] = s / l[i][i];
+    }
+    let mut x = [0.0; 6];
+    for i in (0..6).rev() {
+        let mut s = y[i];
+        for k in i + 1..6 {
+            s -= l[k][i] * x[k];
+        }
+        x[i] = s / l[i][i];
+    }
+    x
+}
+
+/// Half width (frames) of the moving average the initial guess is inverted from.
+const WARM_SMOOTHING: usize = 4;
+
+/// The initial guess: central-difference inversion of the positions after a ±4-frame
+/// moving average (a jittery decode's raw differences would start the solver far from
+/// any smooth path), κ and a clipped to what a vehicle can do.
+fn warm_start(xy: &[P2], dt: f64) -> (Vec<V6>, Vec<[f64; 2]>) {
+    let n = xy.len();
+    let smooth: Vec<P2> = (0..n)
+        .map(|k| {
+            let h = WARM_SMOOTHING.min(k).min(n - 1 - k);
+            let (mut sx, mut sy) = (0.0, 0.0);
+            for p in &xy[k - h..=k + h] {
+                sx += p[0];
+                sy += p[1];
+            }
+            let m = (2 * h + 1) as f64;
+            [sx / m, sy / m]
+        })
+        .collect();
+    let mut sc = kbm::invert_positions(&smooth, dt);
+    // A forward-only model cannot reverse. Where the direction of motion turns by more
+    // than 90° in one step the positions change between driving forwards and backwards;
+    // the majority of the steps is taken as forwards, and on the others the guess is a
+    // standstill facing against the motion rather than a half turn on the spot.
+    let mut sign = vec![true; n];
+    for k in 1..n {
+        let d = crate::geometry::wrap_pi(sc.states[k].theta - sc.states[k - 1].theta);
+        sign[k] = if d.abs() > std::f64::consts::FRAC_PI_2 {
+            !sign[k - 1]
+        } else {
+            sign[k - 1]
+        };
+    }
+    let forward = 2 * sign.iter().filter(|s| **s).count() >= n;
+    let reversing: Vec<bool> = sign.iter().map(|s| *s != forward).collect();
+    let mut theta: Vec<f64> = sc
+        .states
+        .iter()
+        .zip(&reversing)
+        .map(|(s, &r)| s.theta + if r { std::f64::consts::PI } else { 0.0 })
+        .collect();
+    crate::geometry::unwrap_angles(&mut theta);
+    for ((s, th), &r) in sc.states.iter_mut().zip(theta).zip(&reversing) {
+        s.theta = th;
+        if r {
+            s.v = 0.0;
+        }
+    }
+    let z: Vec<V6> = sc
+        .states
+        .iter()
+        .zip(&sc.controls)
+        .zip(&reversing)
+        .map(|((s, u), &rev)| {
+            let (kappa, a) = if rev { (0.0, 0.0) } else { (u.kappa, u.a) };
+            [
+                s.x,
+                s.y,
+                s.theta,
+                s.v,
+                kappa.clamp(-0.5, 0.5),
+                a.clamp(-10.0, 10.0),
+            ]
+        })
+        .collect();
+    let w = z
+        .windows(2)
+        .map(|p| [(p[1][4] - p[0][4]) / dt, (p[1][5] - p[0][5]) / dt])
+        .collect();
+    (z, w)
+}
+
+/// An exact rollout that follows the smoothed path of `guide` (its positions and speeds):
+/// speed held to the guide's, curvature by pure pursuit of the point 0.4 s ahead. Stable
+/// however far the guide is from a KBM path, so it is a safe starting point.
+fn tracking_rollout(guide: &[V6], dt: f64) -> (Vec<V6>, Vec<[f64; 2]>) {
+    const AHEAD: usize = 10;
+    let n = guide.len();
+    let mut z = Vec::with_capacity(n);
+    let mut w = Vec::with_capacity(n.saturating_sub(1));
+    let mut cur = guide[0];
+    cur[4] = 0.0;
+    cur[5] = 0.0;
+    cur[3] = cur[3].max(0.0);
+    z.push(cur);
+    for k in 0..n - 1 {
+        let g = guide[(k + AHEAD).min(n - 1)];
+        let (dx, dy) = (g[0] - cur[0], g[1] - cur[1]);
+        let (sin, cos) = cur[2].sin_cos();
+        let (along, lateral) = (dx * cos + dy * sin, -dx * sin + dy * cos);
+        let d2 = dx * dx + dy * dy;
+        let kappa = if d2 > 0.25 && along > 0.0 {
+            (2.0 * lateral / d2).clamp(-0.5, 0.5)
+        } else {
+            0.0
+        };
+        // Speed: the guide's, corrected towards the look-ahead point's distance.
+        let ahead = (AHEAD.min(n - 1 - k)) as f64 * dt;
+        let target = if ahead > 0.0 {
+            (0.5 * guide[k + 1][3] + 0.5 * along.max(0.0) / ahead).max(0.0)
+        } else {
+            guide[k + 1][3]
+        };
+        let a = ((target - cur[3]) / (4.0 * dt)).clamp(-10.0, 10.0);
+        let wk = [(kappa - cur[4]) / dt, (a - cur[5]) / dt];
+        cur = step(&cur, wk, dt);
+        z.push(cur);
+        w.push(wk);
+    }
+    (z, w)
+}
+
+/// Projects `xy` (frames consecutive from `first_frame`, which only names frames in errors
+/// and the report) onto the KBM.
+pub fn project(
+    xy: &[P2],
+    first_frame: u32,
+    settings: &ProjectionSettings,
+) -> Result<Projection, ProjectionError> {
+    project_with(xy, first_frame, settings, None)
+}
+
+/// The reference initial state (x, y, θ, v, κ, a) of the prior: the initial guess's.
+pub fn reference_state(xy: &[P2]) -> [f64; 6] {
+    warm_start(xy, DT).0[0]
+}
+
+/// [`project`] with the prior's reference initial state given (None: [`reference_state`]),
+/// e.g. to solve exactly the problem another solver was given.
+pub fn project_with(
+    xy: &[P2],
+    first_frame: u32,
+    settings: &ProjectionSettings,
+    reference: Option<[f64; 6]>,
+) -> Result<Projection, ProjectionError> {
+    let n = xy.len();
+    if let Some(i) = xy
+        .iter()
+        .position(|p| !p[0].is_finite() || !p[1].is_finite())
+    {
+        return Err(ProjectionError::NonFinite {
+            frame: first_frame + i as u32,
+        });
+    }
+    if n < 3 {
+        return Err(ProjectionError::TooShort(n));
+    }
+    let dt = DT;
+    let (z_warm, w_warm) = warm_start(xy, dt);
+    let problem = Problem {
+        target: xy,
+        s: *settings,
+        reference: reference.unwrap_or(z_warm[0]),
+        dt,
+    };
+    // Iteration 0: from the (infeasible) inversion to an exact rollout, by one Gauss–Newton
+    // step with the defects; where the inversion is too far from any KBM path for its
+    // linearisation to hold (a jittery decode), a path-tracking rollout is the better start.
+    let gn = problem.backward(&z_warm, &w_warm, 0.0);
+    let (z, w) = problem.forward(&z_warm, &w_warm, &gn, 1.0);
+    let (zt, wt) = tracking_rollout(&z_warm, dt);
+    let (c_gn, c_track) = (problem.cost(&z, &w), problem.cost(&zt, &wt));
+    let (mut z, mut w, mut cost) = if c_gn.is_finite() && c_gn <= c_track {
+        (z, w, c_gn)
+    } else {
+        (zt, wt, c_track)
+    };
+    let mut iterations = 1;
+    let mut change = f64::INFINITY;
+    let mut converged = false;
+    let mut limit = settings.max_iterations;
+    let mut problem = problem;
+    // Levenberg–Marquardt damping of the input and initial-state Hessians (relative), raised
+    // when no step along the Gauss–Newton direction lowers J.
+    let mut mu = 0.0;
+    loop {
+        while iterations < limit {
+            iterations += 1;
+            let gn = problem.backward(&z, &w, mu);
+            let mut alpha = 1.0;
+            let mut accepted = None;
+            while alpha > 1e-4 {
+                let (nz, nw) = problem.forward(&z, &w, &gn, alpha);
+                let c = problem.cost(&nz, &nw);
+                if c.is_finite() && c < cost {
+                    accepted = Some((nz, nw, c));
+                    break;
+                }
+                alpha *= 0.5;
+            }
+            match accepted {
+                Some((nz, nw, c)) => {
+                    mu = if mu > 1e-3 { mu / 10.0 } else { 0.0 };
+                    change = (cost - c) / cost.max(1e-300);
+                    z = nz;
+                    w = nw;
+                    cost = c;
+                    if change < settings.tolerance {
+                        converged = true;
+                        break;
+                    }
+                }
+                None if mu >= 1e4 => {
+                    // Not even a tiny damped step lowers J: a minimum up to rounding.
+                    converged = true;
+                    change = 0.0;
+                    break;
+                }
+                None => mu = (mu * 10.0).max(1e-2),
+            }
+        }
+        // A decode that pulls hard backwards can hold the speed a little below the floor:
+        // stiffen the penalty (continuation) until v ≥ 0.
+        let negative = z.iter().any(|zk| zk[3] < 0.0);
+        if converged && negative && problem.s.w_speed_floor < 1e10 {
+            problem.s.w_speed_floor *= 10.0;
+            mu = 0.0;
+            cost = problem.cost(&z, &w);
+            converged = false;
+            limit += settings.max_iterations;
+            continue;
+        }
+        if !converged && change < 100.0 * settings.tolerance {
+            converged = true;
+            continue;
+        }
+        break;
+    }
+    if let Some(k) = z.iter().position(|zk| zk[3] < 0.0).filter(|_| converged) {
+        return Err(ProjectionError::NegativeSpeed {
+            frame: first_frame + k as u32,
+            speed: z[k][3],
+        });
+    }
+    let (rmse, max, max_i) = displacement(&z, xy);
+    if !converged || !cost.is_finite() {
+        return Err(ProjectionError::NotConverged {
+            iterations,
+            change,
+            displacement: max,
+            frame: first_frame + max_i as u32,
+        });
+    }
+    let states: Vec<State> = z.iter().map(|zk| state6(zk).0).collect();
+    let controls: Vec<Control> = z.iter().map(|zk| state6(zk).1).collect();
+    Ok(Projection {
+        states,
+        controls,
+        report: ProjectionReport {
+            displacement_rmse: rmse,
+            displacement_max: max,
+            displacement_max_frame: first_frame + max_i as u32,
+            cost,
+            iterations,
+        },
+    })
+}
+
+fn displacement(z: &[V6], xy: &[P2]) -> (f64, f64, usize) {
+    let mut sum = 0.0;
+    let (mut max, mut at) = (0.0, 0);
+    for (i, (zk, p)) in z.iter().zip(xy).enumerate() {
+        let d = (zk[0] - p[0]).hypot(zk[1] - p[1]);
+        sum += d * d;
+        if d > max {
+            max = d;
+            at = i;
+        }
+    }
+    ((sum / z.len().max(1) as f64).sqrt(), max, at)
+}
+
+/// The cost J of an exact rollout from `states[0]` under `controls` against `xy`, as
+/// [`project_with`] minimises it with the prior's `reference`.
+pub fn cost_of(
+    xy: &[P2],
+    states: &[State],
+    controls: &[Control],
+    settings: &ProjectionSettings,
+    reference: [f64; 6],
+) -> f64 {
+    let z: Vec<V6> = states
+        .iter()
+        .zip(controls)
+        .map(|(s, u)| [s.x, s.y, s.theta, s.v, u.kappa, u.a])
+        .collect();
+    let w: Vec<[f64; 2]> = z
+        .windows(2)
+        .map(|p| [(p[1][4] - p[0][4]) / DT, (p[1][5] - p[0][5]) / DT])
+        .collect();
+    Problem {
+        target: xy,
+        s: *settings,
+        reference,
+        dt: DT,
+    }
+    .cost(&z, &w)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn circle(n: usize, r: f64, v: f64) -> Vec<P2> {
+        (0..n)
+            .map(|i| {
+                let t = i as f64 * DT;
+                let w = v / r;
+                [r * (w * t).sin(), r - r * (w * t).cos()]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn jacobian_matches_finite_differences() {
+        let z = [1.0, 2.0, 0.3, 7.0, 0.05, -0.8];
+        let j = jacobian(&z, DT);
+        for col in 0..6 {
+            let h = 1e-6;
+            let (mut zp, mut zm) = (z, z);
+            zp[col] += h;
+            zm[col] -= h;
+            let (fp, fm) = (step(&zp, [0.0; 2], DT), step(&zm, [0.0; 2], DT));
+            for r in 0..4 {
+                let fd = (fp[r] - fm[r]) / (2.0 * h);
+                assert!(
+                    (fd - j[r][col]).abs() < 1e-7,
+                    "{r},{col}: {fd} vs {}",
+                    j[r][col]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn an_exact_rollout_projects_onto_itself() {
+        let u: Vec<Control> = (0..349)
+            .map(|i| Control {
+                kappa: 0.04 * (i as f64 * 0.02).sin(),
+                a: 0.6 * (i as f64 * 0.015).cos(),
+            })
+            .collect();
+        let s = kbm::rollout(
+            State {
+                x: 3.0,
+                y: -2.0,
+                theta: 0.4,
+                v: 6.0,
+            },
+            &u,
+            DT,
+        );
+        let xy: Vec<P2> = s.iter().map(|s| [s.x, s.y]).collect();
+        let p = project(&xy, 0, &ProjectionSettings::default()).unwrap();
+        // Smoothness costs a little at the free end only.
+        assert!(p.report.displacement_rmse < 0.01, "{:?}", p.report);
+        assert!(p.report.displacement_max < 0.05, "{:?}", p.report);
+        // Re-integrating the controls reproduces the states.
+        let again = kbm::rollout(p.states[0], &p.controls[..348], DT);
+        for (a, b) in again.iter().zip(&p.states) {
+            assert!((a.x - b.x).abs() < 1e-9 && (a.y - b.y).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn zigzag_is_removed_and_speed_follows_the_positions() {
+        let mut xy = circle(350, 25.0, 8.0);
+        for (i, p) in xy.iter_mut().enumerate() {
+            let s = if i % 2 == 0 { 0.05 } else { -0.05 };
+            p[0] += s;
+        }
+        let p = project(&xy, 100, &ProjectionSettings::default()).unwrap();
+        assert!(p.report.iterations < 20, "{:?}", p.report);
+        let truth = circle(350, 25.0, 8.0);
+        let err = p
+            .states
+            .iter()
+            .zip(&truth)
+            .skip(5)
+            .take(340)
+            .map(|(s, t)| (s.x - t[0]).hypot(s.y - t[1]))
+            .fold(0.0, f64::max);
+        assert!(err < 0.02, "max error to the clean circle {err}");
+        for s in &p.states[5..345] {
+            assert!((s.v - 8.0).abs() < 0.1, "{}", s.v);
+        }
+        assert!(
+            (p.report.displacement_rmse - 0.05).abs() < 0.005,
+            "{:?}",
+            p.report
+        );
+    }
+
+    #[test]
+    fn standstill_keeps_speed_non_negative() {
+        // Brake to a stop, wait 2 s (with 1 cm of jitter), pull away again.
+        let mut xy = Vec::new();
+        let mut s = 0.0;
+        let mut v: f64 = 6.0;
+        for i in 0..350 {
+            let t = i as f64 * DT;
+            let a = if t < 3.0 {
+                -2.0
+            } else if t < 5.0 {
+                0.0
+            } else {
+                1.5
+            };
+            v = (v + a * DT).max(0.0);
+            s += v * DT;
+            let j = if i % 2 == 0 { 0.01 } else { -0.01 };
+            xy.push([s + j, 0.3 * s + j]);
+        }
+        let p = project(&xy, 0, &ProjectionSettings::default()).unwrap();
+        let vmin = p.states.iter().map(|s| s.v).fold(f64::INFINITY, f64::min);
+        assert!(vmin >= 0.0, "v goes down to {vmin}");
+        assert!(p.states.iter().all(|s| s.theta.is_finite()));
+        assert!(p.report.displacement_max < 0.1, "{:?}", p.report);
+    }
+
+    #[test]
+    fn bad_input_names_the_frame() {
+        let mut xy = circle(20, 25.0, 8.0);
+        xy[7][1] = f64::NAN;
+        let e = project(&xy, 1000, &ProjectionSettings::default()).unwrap_err();
+        assert_eq!(e, ProjectionError::NonFinite { frame: 1007 });
+        assert!(e.to_string().contains("frame 1007"));
+    }
+}
