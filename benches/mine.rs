@@ -34,17 +34,32 @@ fn main() {
     let budget = 2_000;
     let mut c = Criterion::default().sample_size(10).configure_from_args();
     for (name, target, on_road, output) in [
-        ("collision", Target::Collision, true, Output::default()),
+        (
+            "collision",
+            Target::Collision,
+            true,
+            Output::Projected(mine::MINING_PROJECTION),
+        ),
         ("collision, raw", Target::Collision, true, Output::Raw),
-        ("near-miss", Target::NearMiss, true, Output::default()),
+        (
+            "near-miss",
+            Target::NearMiss,
+            true,
+            Output::Projected(mine::MINING_PROJECTION),
+        ),
         ("near-miss, raw", Target::NearMiss, true, Output::Raw),
-        ("ttc:1.0", Target::Ttc(1.0), true, Output::default()),
+        (
+            "ttc:1.0",
+            Target::Ttc(1.0),
+            true,
+            Output::Projected(mine::MINING_PROJECTION),
+        ),
         ("ttc:1.0, raw", Target::Ttc(1.0), true, Output::Raw),
         (
             "collision, no road filter",
             Target::Collision,
             false,
-            Output::default(),
+            Output::Projected(mine::MINING_PROJECTION),
         ),
         (
             "collision, no road filter, raw",

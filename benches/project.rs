@@ -41,19 +41,29 @@ fn main() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
         let mut times = Vec::new();
         let mut iters = Vec::new();
+        let mut disp = Vec::new();
+        let mut failed = 0;
         for _ in 0..200 {
             let z = space.sample(&mut rng);
             let r = model.decode(&z).expect("decode");
             let t = Instant::now();
-            let p = project(&r.xy, 0, &settings).expect("projection of a draw");
+            let p = project(&r.xy, 0, &settings);
             times.push(t.elapsed().as_secs_f64() * 1e3);
-            iters.push(p.report.iterations as f64);
+            match p {
+                Ok(p) => {
+                    iters.push(p.report.iterations as f64);
+                    disp.push(p.report.displacement_rmse);
+                }
+                Err(_) => failed += 1,
+            }
         }
         let (tm, tp) = quantiles(&mut times);
         let (im, ip) = quantiles(&mut iters);
+        let (dm, dp) = quantiles(&mut disp);
         eprintln!(
             "projection of 200 random draws: median {tm:.3} ms, p99 {tp:.3} ms; iterations \
-             median {im}, p99 {ip}"
+             median {im}, p99 {ip}; displacement RMSE median {dm:.3} m, p99 {dp:.3} m; {failed} \
+             did not converge"
         );
     }
 

@@ -60,16 +60,21 @@ impl Default for ProjectionSettings {
     /// 0.5 Hz (0.16 m mean displacement), on 23 at 0.75 Hz (0.17 m), and from 1 Hz up some
     /// do not converge.
     fn default() -> Self {
-        ProjectionSettings {
-            w_curvature_rate: 4.0,
-            w_jerk: 1e-3,
-            w_speed_floor: 1e6,
-            v_floor: 1e-3,
-            prior: [0.0, 0.0, 1e-6, 1e-6, 1e-6, 1e-6],
-            max_iterations: 200,
-            tolerance: 1e-7,
-        }
+        Self::DEFAULT
     }
+}
+
+impl ProjectionSettings {
+    /// [`Default::default`] as a constant.
+    pub const DEFAULT: ProjectionSettings = ProjectionSettings {
+        w_curvature_rate: 4.0,
+        w_jerk: 1e-3,
+        w_speed_floor: 1e6,
+        v_floor: 1e-3,
+        prior: [0.0, 0.0, 1e-6, 1e-6, 1e-6, 1e-6],
+        max_iterations: 200,
+        tolerance: 1e-7,
+    };
 }
 
 /// What a generated variant is made of.
@@ -285,12 +290,7 @@ impl Problem<'_> {
     /// One Gauss–Newton step about (z, w): the initial-state change and, per step, the
     /// feed-forward and feedback of the inputs. `z` need not be a rollout of `w` (the
     /// defects are part of the linear model).
-    fn backward(
-        &self,
-        z: &[V6],
-        w: &[[f64; 2]],
-        mu: f64,
-    ) -> GnStep {
+    fn backward(&self, z: &[V6], w: &[[f64; 2]], mu: f64) -> GnStep {
         let n = z.len();
         let dt = self.dt;
         let s = &self.s;

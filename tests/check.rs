@@ -181,6 +181,31 @@ fn states_are_checked_against_positions_by_the_one_step_defect() {
 }
 
 #[test]
+fn reversing_states_are_flagged_though_consistent() {
+    // Backwards at 1 m/s, exactly integrated: zero defect, but no forward-driving vehicle.
+    let u = vec![Control { kappa: 0.0, a: 0.0 }; 100];
+    let states = rollout(
+        State {
+            x: 0.0,
+            y: 0.0,
+            theta: 0.0,
+            v: -1.0,
+        },
+        &u[..99],
+        DT,
+    );
+    let mut e = ego(states.iter().map(|s| [s.x, s.y]).collect(), None);
+    e.states_controls = Some((states, u));
+    let v = check(&e, &[], &CheckOptions::default()).unwrap();
+    assert!(v.consistency.unwrap().position.value < 1e-12);
+    assert_eq!(v.feasibility, Tier::Infeasible);
+    assert!(v
+        .violations
+        .iter()
+        .any(|s| s.quantity == Quantity::Reversing && s.steps == 100));
+}
+
+#[test]
 fn frame_to_frame_zigzag_is_infeasible_whatever_the_states_say() {
     // 1 cm alternating across a straight line at 8 m/s: the central difference of a central
     // difference does not see it, the three-point stencil does (4 cm / Δt² = 25 m/s²).

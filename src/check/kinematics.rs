@@ -138,6 +138,9 @@ pub enum Quantity {
     HeadingDefect,
     /// One-step defect of the speed (m/s).
     SpeedDefect,
+    /// Backwards speed of the states (m/s): the KBM's v < 0, which positions alone cannot
+    /// tell from forward driving.
+    Reversing,
 }
 
 impl Quantity {
@@ -166,14 +169,16 @@ impl Quantity {
             Quantity::PositionDefect => "states do not match positions: position defect (m)",
             Quantity::HeadingDefect => "states do not match positions: heading defect (rad)",
             Quantity::SpeedDefect => "states do not match positions: speed defect (m/s)",
+            Quantity::Reversing => "reversing: negative speed state (m/s)",
         }
     }
 
     fn bounds(self, p: &LimitProfile) -> Bounds {
         match self {
-            Quantity::PositionDefect | Quantity::HeadingDefect | Quantity::SpeedDefect => {
-                unreachable!("defects are bounded by DefectLimits")
-            }
+            Quantity::PositionDefect
+            | Quantity::HeadingDefect
+            | Quantity::SpeedDefect
+            | Quantity::Reversing => unreachable!("defects are bounded by DefectLimits"),
             Quantity::Speed => p.speed,
             Quantity::Acceleration => p.acceleration,
             Quantity::Braking => p.braking,
@@ -274,6 +279,10 @@ pub struct DefectLimits {
     pub heading: Bounds,
     /// Speed (m/s): 0.1 m/s per step is 2.5 m/s² the acceleration does not explain.
     pub speed: Bounds,
+    /// Backwards speed (m/s): creeping back is aggressive, reversing at walking pace or
+    /// faster is beyond the forward-driving model (and no road user backs up in a
+    /// roundabout).
+    pub reversing: Bounds,
 }
 
 impl Default for DefectLimits {
@@ -290,6 +299,10 @@ impl Default for DefectLimits {
             speed: Bounds {
                 aggressive: 0.025,
                 infeasible: 0.1,
+            },
+            reversing: Bounds {
+                aggressive: 0.05,
+                infeasible: 0.5,
             },
         }
     }
@@ -331,9 +344,24 @@ pub fn defects(
 }
 
 /// Every defect beyond its aggressive tier, as step violations (step k: the step from k
-/// to k + 1).
-pub fn defect_violations(defects: &[[f64; 3]], limits: &DefectLimits) -> Vec<StepViolation> {
+/// to k + 1), and every step whose speed state is backwards beyond the reversing tier.
+pub fn defect_violations(
+    defects: &[[f64; 3]],
+    states: &[State],
+    limits: &DefectLimits,
+) -> Vec<StepViolation> {
     let mut out = Vec::new();
+    for (step, s) in states.iter().enumerate() {
+        if let Some((tier, limit)) = classify(-s.v, limits.reversing) {
+            out.push(StepViolation {
+                step,
+                quantity: Quantity::Reversing,
+                tier,
+                value: -s.v,
+                limit,
+            });
+        }
+    }
     for (step, d) in defects.iter().enumerate() {
         for (q, v, bd) in [
             (Quantity::PositionDefect, d[0], limits.position),

@@ -415,7 +415,7 @@ pub fn check(
     let heading = ego.headings();
     let consistency = ego.states_controls.as_ref().map(|(s, c)| {
         let d = kinematics::defects(&ego.xy, &heading, s, c, DT);
-        steps.extend(kinematics::defect_violations(&d, &opts.defects));
+        steps.extend(kinematics::defect_violations(&d, s, &opts.defects));
         let worst = |i: usize| {
             let (k, v) = d
                 .iter()

@@ -448,7 +448,11 @@ pub fn mine(args: &MineArgs, catalog: &MapCatalog) -> Result<()> {
         shard: args.shard,
         tracks: args.tracks.clone().unwrap_or_default(),
         stay_on_road: !args.off_road,
-        output: output(args.raw),
+        output: if args.raw {
+            pita::projection::Output::Raw
+        } else {
+            pita::projection::Output::Projected(mine::MINING_PROJECTION)
+        },
         max_displacement: args.max_displacement,
         check: check_options(args.limits.as_deref())?,
         ..Default::default()

@@ -26,7 +26,7 @@ use crate::dataset::Recording;
 use crate::fsutil;
 use crate::latent::{LatentSpace, Sliders};
 use crate::model::infer::{InferError, Model};
-use crate::projection::Output;
+use crate::projection::{Output, ProjectionSettings};
 use crate::render::DrivableMask;
 use crate::scenario::ScenarioError;
 use cmaes::Cmaes;
@@ -181,7 +181,7 @@ impl Default for MineOptions {
             max_per_track: 3,
             prior_weight: 0.01,
             stay_on_road: true,
-            output: Output::default(),
+            output: Output::Projected(MINING_PROJECTION),
             max_displacement: MAX_DISPLACEMENT,
             min_gap: 0.1,
             tracks: Vec::new(),
@@ -211,6 +211,16 @@ pub enum MineError {
     #[error("{path}: {message}")]
     Io { path: PathBuf, message: String },
 }
+
+/// The projection settings of mining: the default weights, with a looser stop (J falling
+/// by less than 1e-5 relative, at most 30 iterations). A candidate that needs more is one
+/// the decoder made far from any KBM path, and is rejected as not projected; the kept
+/// ones are exact rollouts all the same, only less polished than `generate`'s.
+pub const MINING_PROJECTION: ProjectionSettings = ProjectionSettings {
+    max_iterations: 30,
+    tolerance: 1e-5,
+    ..ProjectionSettings::DEFAULT
+};
 
 /// The default bound on a candidate's projection displacement (RMSE, m): about 3× the
 /// displacement of the bundled models' unedited reconstructions (their position jitter).
