@@ -38,6 +38,7 @@ log "physics check"
 cargo bench --bench check 2>&1 | grep -E "time:|thrpt:|^check" | tee "$OUT/check.txt"
 
 log "edge-case mining"
+cargo bench --bench project 2>&1 | grep -vE "^\s*$|Gnuplot|Warming|Collecting|Analyzing|Benchmarking" | tail -12 | tee "$OUT/project_bench.txt"
 cargo bench --bench mine 2>&1 | grep -vE "^\s*$|Gnuplot|Warming|Collecting|Analyzing|Benchmarking" | tail -20 | tee "$OUT/mine_bench.txt"
 rm -rf "$OUT/mined"
 /usr/bin/time -v "$PITA" mine --data assets/sample --model pita-phy --target collision --budget 10000 --out "$OUT/mined" \

@@ -18,7 +18,7 @@ use crate::scenario::{guard_overwrite, Scenario, ScenarioError};
 /// An output format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Format {
-    /// `scenario.json` (format `pita-scenario/1`).
+    /// `scenario.json` (format `pita-scenario/2`).
     Json,
     /// The ego's trajectory: t, frame, x, y, θ, v, κ, a.
     Csv,
