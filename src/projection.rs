@@ -132,7 +132,7 @@ pub struct ProjectionReport {
 }
 
 /// An exact KBM rollout: `states[k + 1] = RK4(states[k], controls[k])`; the last control
-/// continues the one before it.
+/// drives no step (it is the augmented state's κ, a at the last frame).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Projection {
     pub states: Vec<State>,
@@ -661,12 +661,15 @@ pub fn project_with(
             }
             match accepted {
                 Some((nz, nw, c)) => {
+                    // Damped steps are short by design: only an undamped one can tell
+                    // that J has stopped falling.
+                    let undamped = mu == 0.0;
                     mu = if mu > 1e-3 { mu / 10.0 } else { 0.0 };
                     change = (cost - c) / cost.max(1e-300);
                     z = nz;
                     w = nw;
                     cost = c;
-                    if change < settings.tolerance {
+                    if undamped && change < settings.tolerance {
                         converged = true;
                         break;
                     }

@@ -190,6 +190,12 @@ fn verdicts_agree_with_the_written_positions_for_every_model_raw_and_projected()
                          positions' speed"
                     );
                 }
+                if name.starts_with("pita") && matches!(output, Output::Raw) {
+                    // The raw PITA decode's states disagree with its positions, and the
+                    // verdict says so.
+                    let c = g.verdict.consistency.expect("PITA decodes carry states");
+                    assert_eq!(c.tier, Tier::Infeasible, "{what}: {c:?}");
+                }
                 if matches!(output, Output::Projected(_)) {
                     // A projected series is consistent by construction (its kinematics
                     // may still be beyond the limits: they are judged as they are).

@@ -1,5 +1,6 @@
 //! The KBM check of one trajectory: per step, the motion quantities a [`LimitProfile`]
-//! bounds, which limits each step violates and by how much, and the paper's ODE residual.
+//! bounds, which limits each step violates and by how much, and the one-step defect of a
+//! series' states against its positions.
 //!
 //! Every step gets every value (nothing is downsampled). From positions, velocity comes from
 //! central differences and acceleration from the three-point second difference, the
@@ -256,7 +257,7 @@ pub fn violations(motion: &[StepMotion], profile: &LimitProfile) -> Vec<StepViol
 }
 
 /// The tier of a value against its bounds and the threshold it exceeds (None: feasible).
-fn classify(v: f64, bd: Bounds) -> Option<(Tier, f64)> {
+pub fn classify(v: f64, bd: Bounds) -> Option<(Tier, f64)> {
     if v > bd.infeasible || v.is_nan() {
         Some((Tier::Infeasible, bd.infeasible))
     } else if v > bd.aggressive {
@@ -343,8 +344,9 @@ pub fn defects(
         .collect()
 }
 
-/// Every defect beyond its aggressive tier, as step violations (step k: the step from k
-/// to k + 1), and every step whose speed state is backwards beyond the reversing tier.
+/// Every defect beyond its aggressive tier, as step violations (at step k + 1 for the step
+/// from k to k + 1, where [`crate::check::Consistency`] reports it too), and every step
+/// whose speed state is backwards beyond the reversing tier.
 pub fn defect_violations(
     defects: &[[f64; 3]],
     states: &[State],
@@ -370,7 +372,7 @@ pub fn defect_violations(
         ] {
             if let Some((tier, limit)) = classify(v, bd) {
                 out.push(StepViolation {
-                    step,
+                    step: step + 1,
                     quantity: q,
                     tier,
                     value: v,

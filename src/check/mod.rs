@@ -421,7 +421,13 @@ pub fn check(
                 .iter()
                 .enumerate()
                 .map(|(k, r)| (k, r[i]))
-                .fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+                .fold((0, 0.0), |a, b| {
+                    if b.1 > a.1 || (b.1.is_nan() && !a.1.is_nan()) {
+                        b
+                    } else {
+                        a
+                    }
+                });
             AtFrame {
                 value: v,
                 frame: ego.first_frame + k as u32 + 1,
@@ -434,15 +440,7 @@ pub fn check(
             (speed.value, opts.defects.speed),
         ]
         .into_iter()
-        .map(|(v, b)| {
-            if v > b.infeasible || v.is_nan() {
-                Tier::Infeasible
-            } else if v > b.aggressive {
-                Tier::Aggressive
-            } else {
-                Tier::Feasible
-            }
-        })
+        .map(|(v, b)| kinematics::classify(v, b).map_or(Tier::Feasible, |(t, _)| t))
         .max()
         .unwrap_or(Tier::Feasible);
         Consistency {

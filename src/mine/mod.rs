@@ -338,7 +338,9 @@ pub fn loss(target: Target, v: &Verdict, min_gap: f64) -> (f64, bool) {
             .filter(|s| s.tier == Tier::Infeasible)
             .map(|s| s.steps)
             .sum();
-        return (1000.0 + steps as f64, false);
+        // Below the projection's rejections (1500, 2000): a projected but infeasible
+        // candidate is closer to the target than one the projection refused.
+        return (1000.0 + steps.min(499) as f64, false);
     }
     let depth = v.contacts.iter().map(|c| c.max_depth).fold(0.0, f64::max);
     let impact = v
@@ -391,8 +393,9 @@ struct Search {
 /// What became of one candidate (short-lived: one per candidate of a batch).
 #[allow(clippy::large_enum_variant)]
 enum Outcome {
-    /// Frames off the road beyond the unedited reconstruction's.
-    OffRoad(usize),
+    /// Frames off the road beyond the unedited reconstruction's (and the projection's
+    /// time, s, when it was projected first).
+    OffRoad(usize, f64),
     /// Projection failed / moved it too far (its time, s).
     NoProjection(f64),
     Displaced(f64),
@@ -544,7 +547,7 @@ pub fn mine(
                     // Off the road as decoded: rejected before the (costlier) projection.
                     let off = extra_off(&raw.xy, search.off_road_raw);
                     let outcome = if off > 0 {
-                        Outcome::OffRoad(off)
+                        Outcome::OffRoad(off, 0.0)
                     } else {
                         let tp = web_time::Instant::now();
                         let ego = match &opts.output {
@@ -567,7 +570,7 @@ pub fn mine(
                                         check::check(&ego, &actors[task.recording], &opts.check);
                                     Outcome::Checked(Box::new(ego), v, project_s)
                                 }
-                                off => Outcome::OffRoad(off),
+                                off => Outcome::OffRoad(off, project_s),
                             },
                         }
                     };
@@ -586,7 +589,8 @@ pub fn mine(
                 let prior: f64 = clamped.iter().map(|c| c * c).sum::<f64>() * opts.prior_weight;
                 let slot = &mut losses.get_mut(&si).expect("asked")[xi];
                 let (ego, v) = match outcome {
-                    Outcome::OffRoad(n) => {
+                    Outcome::OffRoad(n, sec) => {
+                        report.project_seconds += sec;
                         report.infeasible += 1;
                         report.rejected.off_road += 1;
                         *slot = 1000.0 + n as f64 + outside;
