@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use super::limits::{Bounds, LimitProfile};
 use crate::geometry::P2;
-use crate::kbm::{gradient, ode_residual, Control, State};
+use crate::kbm::{gradient, Control, State};
 
 /// The motion quantities of one step (SI units).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -62,15 +62,6 @@ pub fn motion_from_positions(xy: &[P2], dt: f64) -> Vec<StepMotion> {
         }
     }
     assemble(&speed, &a_lon, &kappa, dt)
-}
-
-/// The motion of a trajectory given as KBM states and controls (e.g. PITA's outputs).
-pub fn motion_from_states(states: &[State], controls: &[Control], dt: f64) -> Vec<StepMotion> {
-    let n = states.len().min(controls.len());
-    let speed: Vec<f64> = states[..n].iter().map(|s| s.v).collect();
-    let a: Vec<f64> = controls[..n].iter().map(|u| u.a).collect();
-    let k: Vec<f64> = controls[..n].iter().map(|u| u.kappa).collect();
-    assemble(&speed, &a, &k, dt)
 }
 
 fn zero_motion() -> StepMotion {
@@ -423,13 +414,4 @@ pub fn summarize(v: &[StepViolation]) -> Vec<ViolationSummary> {
         }
     }
     map.into_values().collect()
-}
-
-/// The paper's ODE residual (ẋ − v cos θ, ẏ − v sin θ, θ̇ − vκ, v̇ − a) per step, as its
-/// Euclidean norm; zero by construction for states recovered from positions.
-pub fn residual_norms(states: &[State], controls: &[Control], dt: f64) -> Vec<f64> {
-    ode_residual(states, controls, dt)
-        .iter()
-        .map(|r| (r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3]).sqrt())
-        .collect()
 }
