@@ -160,13 +160,23 @@ pub fn scene_png(
                 );
             }
         }
+        // The shared body table: VRUs have no recorded size; pedestrians are discs.
+        let body = crate::dataset::Body::of(t.meta.class, t.meta.length, t.meta.width);
+        let (length, width) = body.extent();
         let obb = Obb {
             center: [f.x[i], f.y[i]],
             heading: f.heading[i].to_radians(),
-            length: t.meta.length.max(0.6),
-            width: t.meta.width.max(0.6),
+            length: length.max(0.6),
+            width: width.max(0.6),
         };
-        if let Some(path) = polyline(&obb.corners(), true, px) {
+        let shape = match body {
+            crate::dataset::Body::Circle { radius } => {
+                let (cx, cy) = px(obb.center);
+                tiny_skia::PathBuilder::from_circle(cx, cy, ((radius * scale) as f32).max(2.0))
+            }
+            crate::dataset::Body::Rect { .. } => polyline(&obb.corners(), true, px),
+        };
+        if let Some(path) = shape {
             pm.fill_path(
                 &path,
                 &paint(r, g, b, 255),

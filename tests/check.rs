@@ -1,6 +1,7 @@
 //! The physics check: KBM limits on hand-made trajectories with known violations, collision
 //! scenarios with known first contact frames, and box distance against an independent
-//! separating-axis implementation (proptest).
+//! separating-axis implementation (proptest); car–pedestrian (circle) and car–bicycle
+//! (box) contacts and distances against an independent circle / SAT test.
 
 use pita::check::criticality::box_distance;
 use pita::check::kinematics::{Quantity, Tier};
@@ -313,6 +314,70 @@ fn parallel_lanes_half_a_metre_apart_are_safe() {
 }
 
 #[test]
+fn a_pedestrian_crossing_in_front_is_hit_at_the_known_frame() {
+    // Ego along +x from (−30, 0) at 10 m/s; a pedestrian (a 0.35 m circle) walks along +y
+    // from (5, −6) at 1.5 m/s into its path. The first contact frame is the first frame an
+    // independent circle–polygon test finds them overlapping.
+    let me = line([-30.0, 0.0], 0.0, 10.0, 120);
+    let ped = Actor::new(
+        9,
+        Class::Pedestrian,
+        0.0,
+        0.0,
+        0,
+        line([5.0, -6.0], std::f64::consts::FRAC_PI_2, 1.5, 120),
+    );
+    let mut opts = CheckOptions::default();
+    opts.thresholds.min_contact_depth = 0.0;
+    let v = check(&ego_from(&me), std::slice::from_ref(&ped), &opts).unwrap();
+    assert_eq!(v.safety, Safety::Collides);
+    assert_eq!(v.contacts.len(), 1, "{:#?}", v.contacts);
+    // Independent: the first frame where the circle reaches the ego's box.
+    let first = (0..120u32)
+        .find(|&k| {
+            let t = k as f64 * DT;
+            let car = corners([-30.0 + 10.0 * t, 0.0, 0.0], [L, W]);
+            circle_polygon_distance([5.0, -6.0 + 1.5 * t], 0.35, &car) == 0.0
+        })
+        .unwrap();
+    assert_eq!(v.contacts[0].first_frame, first);
+    // Passing 0.8 m behind the pedestrian is a near miss against a VRU (1 m), not against a
+    // car (0.5 m).
+    let late = line([-30.0, 0.0], 0.0, 10.0, 120);
+    let ahead = Actor::new(
+        9,
+        Class::Pedestrian,
+        0.0,
+        0.0,
+        0,
+        line(
+            [5.0, -0.9 - 0.35 - 0.8 - 3.0 * 1.5],
+            std::f64::consts::FRAC_PI_2,
+            1.5,
+            120,
+        )
+        .into_iter()
+        .map(|p| [p[0], p[1].min(-0.9 - 0.35 - 0.8), p[2]])
+        .collect(),
+    );
+    let v = check(&ego_from(&late), &[ahead], &CheckOptions::default()).unwrap();
+    let d = v.min_distance.unwrap().1.value;
+    assert!((d - 0.8).abs() < 1e-6, "{d}");
+    assert_eq!(v.safety, Safety::NearMiss);
+    let car_there = Actor::new(
+        9,
+        Class::Car,
+        L,
+        W,
+        0,
+        line([5.0, -0.9 - 0.8 - W / 2.0], 0.0, 0.0, 120),
+    );
+    let v = check(&ego_from(&late), &[car_there], &CheckOptions::default()).unwrap();
+    assert!((v.min_distance.unwrap().1.value - 0.8).abs() < 1e-6);
+    assert_eq!(v.safety, Safety::Safe, "{:?}", v.min_pet);
+}
+
+#[test]
 fn the_replaced_track_is_not_an_obstacle() {
     let me = line([0.0, 0.0], 0.0, 10.0, 50);
     // The recorded track 1 sits where the new trajectory drives; track 5 is far away.
@@ -398,7 +463,69 @@ fn sat_distance(a: &[[f64; 2]; 4], b: &[[f64; 2]; 4]) -> f64 {
     d
 }
 
+/// Distance from a circle (centre `c`, radius `r`) to a convex polygon, 0 when they
+/// overlap: the centre inside, or nearer to an edge than `r`.
+fn circle_polygon_distance(c: [f64; 2], r: f64, poly: &[[f64; 2]; 4]) -> f64 {
+    let inside = (0..4).all(|i| {
+        let (p, q) = (poly[i], poly[(i + 1) % 4]);
+        (q[0] - p[0]) * (c[1] - p[1]) - (q[1] - p[1]) * (c[0] - p[0]) >= 0.0
+    });
+    if inside {
+        return 0.0;
+    }
+    let edge = (0..4)
+        .map(|i| seg_point(c, poly[i], poly[(i + 1) % 4]))
+        .fold(f64::INFINITY, f64::min);
+    (edge - r).max(0.0)
+}
+
+/// One frame of a VRU of `class` at `p` against the ego car at the origin (heading 0.3):
+/// the check's contact count and closest distance.
+fn check_one_frame(class: Class, p: [f64; 3]) -> (usize, f64) {
+    let e = ego_from(&[[0.0, 0.0, 0.3]]);
+    // rounD's VRUs have no size: the body comes from the shared table.
+    let o = Actor::new(2, class, 0.0, 0.0, 0, vec![p]);
+    let mut opts = CheckOptions::default();
+    opts.thresholds.min_contact_depth = 0.0;
+    let v = check(&e, &[o], &opts).unwrap();
+    (
+        v.contacts.len(),
+        v.min_distance.map_or(f64::INFINITY, |(_, a)| a.value),
+    )
+}
+
 proptest! {
+    #[test]
+    fn car_pedestrian_contacts_agree_with_a_circle_test(
+        x in -4.0f64..4.0, y in -2.5f64..2.5,
+    ) {
+        let car = corners([0.0, 0.0, 0.3], [L, W]);
+        let d = circle_polygon_distance([x, y], 0.35, &car);
+        let (contacts, dist) = check_one_frame(Class::Pedestrian, [x, y, 1.0]);
+        prop_assert!((dist - d).abs() < 1e-6, "check {} circle test {}", dist, d);
+        if d > 1e-3 {
+            prop_assert_eq!(contacts, 0, "distance {}", d);
+        } else if circle_polygon_distance([x, y], 0.349, &car) == 0.0 {
+            prop_assert_eq!(contacts, 1, "distance {}", d);
+        }
+    }
+
+    #[test]
+    fn car_bicycle_contacts_agree_with_separating_axes(
+        x in -5.0f64..5.0, y in -3.0f64..3.0, h in -3.2f64..3.2,
+    ) {
+        let car = corners([0.0, 0.0, 0.3], [L, W]);
+        let bike = corners([x, y, h], [1.8, 0.6]);
+        let d = sat_distance(&car, &bike);
+        let (contacts, dist) = check_one_frame(Class::Bicycle, [x, y, h]);
+        prop_assert!((dist - d).abs() < 1e-6, "check {} SAT {}", dist, d);
+        if d > 1e-3 || !sat_overlap(&car, &bike) {
+            prop_assert_eq!(contacts, 0, "SAT distance {}", d);
+        } else if sat_overlap(&car, &corners([x, y, h], [1.798, 0.598])) {
+            prop_assert_eq!(contacts, 1);
+        }
+    }
+
     #[test]
     fn box_distance_matches_separating_axes(
         xa in -10.0f64..10.0, ya in -10.0f64..10.0, ha in -3.2f64..3.2,

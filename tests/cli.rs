@@ -71,7 +71,7 @@ fn synth_then_info_then_snapshot() {
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&stats.stdout);
-    assert!(text.contains("overlapping box pairs 0"), "{text}");
+    assert!(text.contains("overlapping body pairs 0"), "{text}");
 
     let png = dir.path().join("snap.png");
     let snap = pita()
@@ -300,7 +300,7 @@ fn generate_writes_each_format_and_refuses_to_overwrite() {
         .unwrap();
     assert!(!bad.status.success());
     let err = String::from_utf8_lossy(&bad.stderr);
-    assert!(err.contains("track 5 has 76 frames"), "{err}");
+    assert!(err.contains("track 5 has 13 frames"), "{err}");
 }
 
 #[test]

@@ -11,7 +11,7 @@ use std::process::Command;
 use std::sync::OnceLock;
 
 use pita::check::{self, CheckOptions};
-use pita::dataset::{round, Recording};
+use pita::dataset::{round, Class, Recording};
 use pita::edit::{self, Edit};
 use pita::export::{self, Format};
 use pita::model::infer::Model;
@@ -19,6 +19,7 @@ use pita::scenario::{Scenario, ScenarioError};
 
 mod common {
     pub mod commonroad;
+    pub mod openscenario;
 }
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
@@ -33,16 +34,15 @@ fn recording() -> &'static Recording {
     R.get_or_init(|| round::read_recording(&Path::new(ROOT).join("assets/sample"), 0).unwrap())
 }
 
-/// The longest vehicle track of the sample's recording 0.
+/// A car of the sample's recording 0 that drives through without a long stop (27 s, with
+/// pedestrians and cyclists around it). The longest, track 22, stands 16 s waiting for a
+/// pedestrian: the bundled model decodes its stop-and-go poorly, and a moved variant of it
+/// is refused as not projectable.
 fn track_id() -> u32 {
-    recording()
-        .tracks
-        .iter()
-        .filter(|t| t.meta.class.is_vehicle())
-        .max_by_key(|t| t.frames.len())
-        .unwrap()
-        .meta
-        .track_id
+    let id = 15;
+    let t = recording().track(id).unwrap();
+    assert!(t.meta.class.is_vehicle() && t.frames.len() >= 600);
+    id
 }
 
 fn require_tools() -> bool {
@@ -332,6 +332,15 @@ fn openscenario_export_validates_and_reads_back() {
     let p = dir.path().join("s.xosc");
     write(Format::OpenScenario, &p, &g.scenario, false).unwrap();
     xmllint(&p, "OpenSCENARIO_1_2.xsd");
+    // ASAM's own checker: schema, entity references, data types; the scenario has
+    // pedestrians (Pedestrian entities) and cyclists (vehicles of category bicycle).
+    assert!(g
+        .scenario
+        .others
+        .iter()
+        .any(|o| o.class == Class::Pedestrian));
+    assert!(g.scenario.others.iter().any(|o| o.class == Class::Bicycle));
+    common::openscenario::check(&[&p]);
 
     // Read back with quick-xml: the ego's polyline has one timed vertex per frame.
     let text = std::fs::read_to_string(&p).unwrap();

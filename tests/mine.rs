@@ -7,7 +7,7 @@ use std::sync::OnceLock;
 
 use pita::check::kinematics::Tier;
 use pita::check::Safety;
-use pita::dataset::{round, Recording};
+use pita::dataset::{round, Class, Recording};
 use pita::map::MapCatalog;
 use pita::mine::{self, MineOptions, MineReport, Shard, Target};
 use pita::model::infer::Model;
@@ -15,6 +15,7 @@ use pita::render::DrivableMask;
 
 mod common {
     pub mod commonroad;
+    pub mod openscenario;
 }
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
@@ -40,7 +41,7 @@ fn run(target: Target, shard: Shard, seed: u64) -> MineReport {
     let opts = MineOptions {
         target,
         budget: 144,
-        tracks: vec![12, 13, 27, 29],
+        tracks: vec![12, 13, 28, 29],
         shard,
         seed,
         ..Default::default()
@@ -173,4 +174,95 @@ fn shards_merge_to_the_unsharded_run_and_the_seed_decides() {
     assert_eq!(key(&again), key(&whole));
     let other = run(Target::NearMiss, Shard::default(), 8);
     assert_ne!(key(&other), key(&whole));
+}
+
+#[test]
+fn vru_near_misses_are_found_at_every_site() {
+    // Aimed at pedestrians and cyclists, on two tracks per recording of the bundled sample
+    // (one recording per rounD site). Each case is a variant within the hard limits and on
+    // the road, touching nobody, that comes closer to a pedestrian or cyclist than the VRU
+    // near-miss thresholds (1 m, TTC 1.5 s or PET 1.5 s).
+    let m = model();
+    let sample = Path::new(ROOT).join("assets/sample");
+    for (rec_id, tracks) in [(0, vec![12, 29]), (1, vec![18, 19]), (2, vec![4, 15])] {
+        let rec = round::read_recording(&sample, rec_id).unwrap();
+        let map = MapCatalog::default().load(rec.meta.location_id).unwrap();
+        let mask = DrivableMask::new(&map, 0.25, mine::DRIVABLE_TOLERANCE);
+        let opts = MineOptions {
+            target: Target::NearMiss,
+            budget: 96,
+            tracks,
+            against: vec![Class::Pedestrian, Class::Bicycle],
+            ..Default::default()
+        };
+        let r = mine::mine(
+            m,
+            m.latent.as_ref().unwrap(),
+            std::slice::from_ref(&rec),
+            std::slice::from_ref(&mask),
+            &opts,
+            &|_| {},
+        )
+        .unwrap();
+        assert!(!r.found.is_empty(), "recording {rec_id}: no VRU near miss");
+        let others = pita::check::others(&rec, None);
+        for f in &r.found {
+            assert_ne!(f.verdict.feasibility, Tier::Infeasible);
+            assert!(f.verdict.contacts.is_empty(), "{:?}", f.verdict.contacts);
+            let focus = f.focus.as_ref().expect("aimed at VRUs");
+            assert_eq!(focus.safety, Safety::NearMiss);
+            let th = f.verdict.thresholds;
+            let vru_pairs: Vec<_> = focus
+                .pairs
+                .iter()
+                .filter(|p| th.is_near_miss(rec.track(p.other_track_id).unwrap().meta.class, p))
+                .collect();
+            assert!(!vru_pairs.is_empty());
+            for p in &focus.pairs {
+                assert!(rec.track(p.other_track_id).unwrap().meta.class.is_vru());
+            }
+            // On the road as often as the unedited reconstruction, and it re-checks the same.
+            let again = pita::check::check(&f.ego, &others, &Default::default()).unwrap();
+            assert_eq!(again, f.verdict);
+            assert!(mask.count_off(&f.ego.xy) <= 350);
+        }
+        // The best case in every format with its VRUs: commonroad-io and the Drivability
+        // Checker (pedestrians as circles), ASAM's OpenSCENARIO checker (Pedestrian entities,
+        // bicycles as vehicles).
+        let f = &r.found[0];
+        let s = pita::scenario::Scenario::build(
+            &rec,
+            &f.ego,
+            f.time_shift,
+            f.verdict.clone(),
+            pita::scenario::Provenance {
+                tool: "test".into(),
+                model: "pita-phy".into(),
+                variant: "pita-phy".into(),
+                latent: f.latent.clone(),
+                sliders: Some(f.sliders.clone()),
+                seed: Some(1),
+                method: "mine near-miss".into(),
+                output: pita::projection::OutputKind::Projected,
+                projection: f.ego.projection,
+            },
+        );
+        assert!(
+            s.others.iter().any(|o| o.class == Class::Pedestrian)
+                || s.others.iter().any(|o| o.class == Class::Bicycle)
+        );
+        let dir = tempfile::tempdir().unwrap();
+        let xml = MapCatalog::default().xml(rec.meta.location_id).unwrap();
+        let ctx = pita::export::Context {
+            recording: &rec,
+            map_xml: &xml,
+            force: false,
+        };
+        let cr = dir.path().join("case.cr.xml");
+        let xosc = dir.path().join("case.xosc");
+        pita::export::write(pita::export::Format::CommonRoad, &cr, &s, &ctx).unwrap();
+        pita::export::write(pita::export::Format::OpenScenario, &xosc, &s, &ctx).unwrap();
+        common::commonroad::check(&s, &[&cr, &pita::export::replay_path(&cr)]);
+        common::openscenario::check(&[&xosc]);
+    }
 }

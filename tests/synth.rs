@@ -238,3 +238,171 @@ fn bad_settings_are_errors() {
         assert!(synthesize(&m, site, &c, &mut |_| {}).is_err());
     }
 }
+
+// ---- pedestrians and cyclists ----
+
+/// Four-minute recordings of every location with raised VRU flows (300 pedestrians and
+/// 150 cyclists per hour), shared by the VRU tests.
+fn vru_recordings() -> &'static Vec<(LaneletMap, Recording)> {
+    static R: OnceLock<Vec<(LaneletMap, Recording)>> = OnceLock::new();
+    R.get_or_init(|| {
+        (0..3)
+            .map(|l| {
+                let c = SynthConfig {
+                    ped_flow_per_hour: 300.0,
+                    bike_flow_per_hour: 150.0,
+                    ..cfg(l, 4.0, 11)
+                };
+                run(l, &c)
+            })
+            .collect()
+    })
+}
+
+fn count(rec: &Recording, c: Class) -> usize {
+    rec.tracks.iter().filter(|t| t.meta.class == c).count()
+}
+
+/// FNV-1a, 64 bit: a stable digest of a written file.
+fn fnv(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ *b as u64).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+#[test]
+fn without_vrus_the_output_is_byte_identical_to_the_vehicle_only_synthesizer() {
+    // The bundled sample's recording 00 before VRUs existed (Neuweiler, 90 s, seed 1),
+    // digest of its tracks.csv as committed then; both flows 0 must reproduce it.
+    let c = SynthConfig {
+        minutes: 1.5,
+        seed: 1,
+        flow_per_hour: map::site(0).unwrap().default_flow,
+        ped_flow_per_hour: 0.0,
+        bike_flow_per_hour: 0.0,
+        ..Default::default()
+    };
+    let (_, rec) = run(0, &c);
+    let dir = tempfile::tempdir().unwrap();
+    round::write_recording(dir.path(), &rec).unwrap();
+    let csv = std::fs::read(dir.path().join("00_tracks.csv")).unwrap();
+    assert_eq!((csv.len(), fnv(&csv)), (1_527_323, 0xb388_dbba_991c_b6ea));
+}
+
+#[test]
+fn vrus_arrive_are_numbered_after_the_vehicles_and_never_overlap() {
+    for (_, rec) in vru_recordings() {
+        let loc = rec.meta.location_id;
+        let (peds, bikes) = (count(rec, Class::Pedestrian), count(rec, Class::Bicycle));
+        // 300/h and 150/h over 4 minutes (plus the warm-up): about 20 and 10 recorded.
+        assert!(peds >= 8, "location {loc}: {peds} pedestrians");
+        assert!(bikes >= 3, "location {loc}: {bikes} cyclists");
+        assert_eq!(rec.meta.num_vrus as usize, peds + bikes);
+        assert_eq!(find_overlaps(rec, 0.0), vec![], "location {loc}");
+        // Vehicles first, then VRUs: track ids of vehicles do not depend on the VRUs.
+        let first_vru = rec
+            .tracks
+            .iter()
+            .position(|t| t.meta.class.is_vru())
+            .unwrap();
+        assert!(rec.tracks[first_vru..]
+            .iter()
+            .all(|t| t.meta.class.is_vru()));
+        for t in rec.tracks.iter().filter(|t| t.meta.class.is_vru()) {
+            // rounD writes VRUs without a size.
+            assert_eq!((t.meta.width, t.meta.length), (0.0, 0.0), "{:?}", t.meta);
+            assert!(t.frames.width.iter().all(|w| *w == 0.0));
+            let f = &t.frames;
+            let speeds: Vec<f64> = (0..f.len())
+                .map(|i| f.x_velocity[i].hypot(f.y_velocity[i]))
+                .collect();
+            let max = speeds.iter().copied().fold(0.0, f64::max);
+            match t.meta.class {
+                // Walking speeds 1.0–1.6 m/s, plus the noise's share.
+                Class::Pedestrian => assert!(max < 2.6, "pedestrian {} at {max}", t.meta.track_id),
+                _ => assert!(max < 8.5, "cyclist {} at {max}", t.meta.track_id),
+            }
+        }
+    }
+}
+
+#[test]
+fn vehicle_track_ids_do_not_shift_when_vrus_are_added() {
+    // rounD-like VRU flows (the CLI's defaults): the same vehicles under the same ids. The
+    // VRUs are numbered after every vehicle; with heavy VRU traffic a cyclist can delay a
+    // vehicle enough to change which vehicles the recording holds, and so the numbering
+    // from there on (see vrus_arrive_are_numbered_after_the_vehicles_and_never_overlap).
+    let mut with_vrus = 0;
+    for l in 0..3 {
+        let base = cfg(l, 3.0, 3);
+        let (_, plain) = run(l, &base);
+        let (_, with) = run(
+            l,
+            &SynthConfig {
+                ped_flow_per_hour: base.flow_per_hour * pita::synth::PED_PER_VEHICLE,
+                bike_flow_per_hour: base.flow_per_hour * pita::synth::BIKE_PER_VEHICLE,
+                ..base
+            },
+        );
+        with_vrus += with.meta.num_vrus;
+        let vehicles = |r: &Recording| -> Vec<(u32, Class, u64)> {
+            r.tracks
+                .iter()
+                .filter(|t| t.meta.class.is_vehicle())
+                .map(|t| (t.meta.track_id, t.meta.class, (t.meta.length * 1e6) as u64))
+                .collect()
+        };
+        assert_eq!(vehicles(&plain), vehicles(&with), "location {l}");
+    }
+    assert!(with_vrus > 0, "no VRU in three 3-minute recordings");
+}
+
+#[test]
+fn pedestrians_wait_for_gaps_and_vehicles_stop_for_them() {
+    let mut waited = 0;
+    let mut close = 0;
+    for (_, rec) in vru_recordings() {
+        let n = rec.num_frames() as usize;
+        let peds: Vec<_> = rec
+            .tracks
+            .iter()
+            .filter(|t| t.meta.class == Class::Pedestrian)
+            .collect();
+        for p in &peds {
+            // Standing (speed < 0.2 m/s) for at least a second somewhere on the walk.
+            let f = &p.frames;
+            let mut run = 0;
+            let mut best = 0;
+            for i in 0..f.len() {
+                let v = f.x_velocity[i].hypot(f.y_velocity[i]);
+                run = if v < 0.2 { run + 1 } else { 0 };
+                best = best.max(run);
+            }
+            if best >= 25 {
+                waited += 1;
+            }
+        }
+        // Vehicles and pedestrians meet: centres within 4 m at some frame, never touching
+        // (find_overlaps is empty, checked above).
+        for frame in (0..n as u32).step_by(5) {
+            for p in &peds {
+                let Some(i) = p.index_of_frame(frame) else {
+                    continue;
+                };
+                let q = [p.frames.x[i], p.frames.y[i]];
+                close += rec
+                    .tracks
+                    .iter()
+                    .filter(|t| t.meta.class.is_vehicle())
+                    .filter_map(|t| t.index_of_frame(frame).map(|k| (t, k)))
+                    .filter(|(t, k)| (t.frames.x[*k] - q[0]).hypot(t.frames.y[*k] - q[1]) < 4.0)
+                    .count();
+            }
+        }
+    }
+    assert!(waited >= 3, "{waited} pedestrians waited at a kerb");
+    assert!(
+        close >= 5,
+        "{close} vehicle–pedestrian encounters within 4 m"
+    );
+}

@@ -1,12 +1,13 @@
 //! The scene: the map (the recording's background image, or the lanelets rendered), every
-//! road user at the playback frame as an oriented box coloured by class with its id and
-//! trail, the selected vehicle's recorded and generated paths, collision and near-miss
+//! road user at the playback frame coloured by class with its id and trail (vehicles and
+//! bicycles as oriented boxes, a bicycle with a dot for its rider, pedestrians as discs
+//! with dotted trails), the selected vehicle's recorded and generated paths, collision and near-miss
 //! marks. Drag to pan, scroll to zoom, click a vehicle to select it.
 
 use egui::{Color32, Pos2, Rect, Sense, Stroke, Vec2};
 
 use super::StudioApp;
-use crate::dataset::Class;
+use crate::dataset::{Body, Class};
 use crate::geometry::Obb;
 
 /// Pan and zoom, and the map texture of the open recording.
@@ -181,17 +182,29 @@ pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
         let trail: Vec<Pos2> = (i0..=i)
             .map(|k| view.to_screen(rect, [f.x[k], f.y[k]]))
             .collect();
+        let body = Body::of(t.meta.class, t.meta.length, t.meta.width);
         if trail.len() > 1 {
-            painter.add(egui::Shape::line(
-                trail,
-                Stroke::new(1.5, col.gamma_multiply(0.6)),
-            ));
+            // Pedestrians leave dotted trails, everyone else solid ones.
+            if t.meta.class == Class::Pedestrian {
+                painter.extend(egui::Shape::dotted_line(
+                    &trail,
+                    col.gamma_multiply(0.7),
+                    4.0,
+                    1.0,
+                ));
+            } else {
+                painter.add(egui::Shape::line(
+                    trail,
+                    Stroke::new(1.5, col.gamma_multiply(0.6)),
+                ));
+            }
         }
+        let (length, width) = body.extent();
         let obb = Obb {
             center: [f.x[i], f.y[i]],
             heading: f.heading[i].to_radians(),
-            length: t.meta.length.max(0.6),
-            width: t.meta.width.max(0.6),
+            length: length.max(0.6),
+            width: width.max(0.6),
         };
         let pts: Vec<Pos2> = obb
             .corners()
@@ -204,7 +217,26 @@ pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
         } else {
             Stroke::new(1.0, Color32::from_gray(20))
         };
-        painter.add(egui::Shape::convex_polygon(pts.clone(), fill, stroke));
+        let centre = view.to_screen(rect, obb.center);
+        match body {
+            Body::Circle { radius } => {
+                // Pedestrians: a disc, at least a few pixels across at any zoom.
+                let r = (view
+                    .to_screen(rect, [obb.center[0] + radius, obb.center[1]])
+                    .x
+                    - centre.x)
+                    .abs()
+                    .max(3.0);
+                painter.circle(centre, r, fill, stroke);
+            }
+            Body::Rect { .. } => {
+                painter.add(egui::Shape::convex_polygon(pts.clone(), fill, stroke));
+                if t.meta.class == Class::Bicycle {
+                    // The rider: a dark dot on the bicycle's box.
+                    painter.circle_filled(centre, 2.5, Color32::from_gray(30));
+                }
+            }
+        }
         painter.text(
             view.to_screen(rect, obb.center) + Vec2::new(0.0, -12.0),
             egui::Align2::CENTER_BOTTOM,
@@ -266,11 +298,13 @@ pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
             }
             if let Some(o) = scene.recording.track(c.other_track_id) {
                 if let Some(i) = o.index_of_frame(c.first_frame) {
+                    let (length, width) =
+                        Body::of(o.meta.class, o.meta.length, o.meta.width).extent();
                     let ob = Obb {
                         center: [o.frames.x[i], o.frames.y[i]],
                         heading: o.frames.heading[i].to_radians(),
-                        length: o.meta.length,
-                        width: o.meta.width,
+                        length,
+                        width,
                     };
                     let pts: Vec<Pos2> = ob
                         .corners()
@@ -284,9 +318,18 @@ pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
                 }
             }
         }
-        if let Some((_, a)) = g.verdict.min_distance.filter(|(_, a)| {
-            a.value < g.verdict.thresholds.near_miss_distance && g.verdict.contacts.is_empty()
-        }) {
+        let near_miss_at = |id: u32| {
+            let class = scene
+                .recording
+                .track(id)
+                .map_or(Class::Car, |t| t.meta.class);
+            g.verdict.thresholds.near_miss_for(class).0
+        };
+        if let Some((_, a)) = g
+            .verdict
+            .min_distance
+            .filter(|(id, a)| a.value < near_miss_at(*id) && g.verdict.contacts.is_empty())
+        {
             if let Some(p) = ego.xy.get((a.frame - ego.first_frame) as usize) {
                 painter.circle_stroke(
                     view.to_screen(rect, *p),

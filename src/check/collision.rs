@@ -1,5 +1,5 @@
-//! Contacts of the ego's box with the other vehicles, frame by frame: every vehicle is an
-//! oriented box on a kinematic rapier body, moved each frame; rapier's broad phase (a BVH)
+//! Contacts of the ego's box with the other road users, frame by frame: every one is its
+//! body (a box, a pedestrian's ball) on a kinematic rapier body, moved each frame; rapier's broad phase (a BVH)
 //! and narrow phase find the touching pairs and their penetration depth.
 //!
 //! Collision groups keep the narrow phase to ego–other pairs: the others never test each
@@ -12,6 +12,7 @@ use rapier2d::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::Actor;
+use crate::dataset::Body;
 
 /// One stretch of frames in which the ego's box overlaps another vehicle's.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -68,10 +69,13 @@ pub fn contacts(ego: &Actor, others: &[&Actor], min_depth: f64) -> Vec<ContactSp
         InteractionGroups::new(Group::GROUP_2, Group::GROUP_1, InteractionTestMode::And);
     let mut add = |a: &Actor, groups: InteractionGroups, tag: u128| {
         let rb = bodies.insert(RigidBodyBuilder::kinematic_position_based().enabled(false));
-        let co = ColliderBuilder::cuboid(a.length / 2.0, a.width / 2.0)
-            .active_collision_types(ActiveCollisionTypes::KINEMATIC_KINEMATIC)
-            .collision_groups(groups)
-            .user_data(tag);
+        let co = match a.body {
+            Body::Rect { length, width } => ColliderBuilder::cuboid(length / 2.0, width / 2.0),
+            Body::Circle { radius } => ColliderBuilder::ball(radius),
+        }
+        .active_collision_types(ActiveCollisionTypes::KINEMATIC_KINEMATIC)
+        .collision_groups(groups)
+        .user_data(tag);
         let ch = colliders.insert_with_parent(co, rb, &mut bodies);
         (rb, ch)
     };

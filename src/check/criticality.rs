@@ -1,16 +1,18 @@
-//! Criticality of the ego against each other vehicle (parry, through rapier's re-export):
-//! the minimum box-to-box distance over time, the time to collision under constant
-//! velocities (shape casting), and the post-encroachment time where the paths cross.
+//! Criticality of the ego against each other road user (parry, through rapier's
+//! re-export): the minimum body-to-body distance over time (boxes; pedestrians are balls),
+//! the time to collision under constant velocities (shape casting), and the
+//! post-encroachment time where the paths cross.
 //!
 //! Cheap lower bounds (centre distance minus the circumscribed radii) skip the exact
 //! queries that cannot improve the running minimum.
 
 use rapier2d::parry::query::{self, ShapeCastOptions, ShapeCastStatus};
-use rapier2d::parry::shape::Cuboid;
+use rapier2d::parry::shape::{Ball, Cuboid, Shape};
 use rapier2d::prelude::{Pose, Vector};
 use serde::{Deserialize, Serialize};
 
 use super::Actor;
+use crate::dataset::Body;
 use crate::kbm::DT;
 
 /// Settings of the criticality measures.
@@ -64,8 +66,28 @@ fn pose(p: [f64; 3]) -> Pose {
     Pose::new(Vector::new(p[0], p[1]), p[2])
 }
 
-fn cuboid(a: &Actor) -> Cuboid {
-    Cuboid::new(Vector::new(a.length / 2.0, a.width / 2.0))
+/// The actor's body as a parry shape: a cuboid, or a ball for a pedestrian.
+enum Shape2 {
+    Cuboid(Cuboid),
+    Ball(Ball),
+}
+
+impl Shape2 {
+    fn of(a: &Actor) -> Shape2 {
+        match a.body {
+            Body::Rect { length, width } => {
+                Shape2::Cuboid(Cuboid::new(Vector::new(length / 2.0, width / 2.0)))
+            }
+            Body::Circle { radius } => Shape2::Ball(Ball::new(radius)),
+        }
+    }
+
+    fn dyn_shape(&self) -> &dyn Shape {
+        match self {
+            Shape2::Cuboid(c) => c,
+            Shape2::Ball(b) => b,
+        }
+    }
 }
 
 /// Distance (m) between two oriented boxes given as (x, y, heading) and (length, width);
@@ -124,7 +146,8 @@ fn pair_with(
             pet: Some(p),
         });
     }
-    let (be, bo) = (cuboid(ego), cuboid(other));
+    let (se, so) = (Shape2::of(ego), Shape2::of(other));
+    let (be, bo) = (se.dyn_shape(), so.dyn_shape());
     let reach = ego.radius() + other.radius();
     let poses = || (f0..=f1).filter_map(|f| Some((f, ego.pose_at(f)?, other.pose_at(f)?)));
     let centre2 = |pe: &[f64; 3], po: &[f64; 3]| {
@@ -132,7 +155,7 @@ fn pair_with(
         dx * dx + dy * dy
     };
     let exact = |pe: &[f64; 3], po: &[f64; 3]| {
-        query::distance(&pose(*pe), &be, &pose(*po), &bo).map_or(f64::INFINITY, |d| d.distance)
+        query::distance(&pose(*pe), be, &pose(*po), bo).map_or(f64::INFINITY, |d| d.distance)
     };
     // Start from the exact distance where the centres are closest; the circumscribed
     // circles then rule out most other frames.
@@ -190,10 +213,10 @@ fn pair_with(
         let hit = query::cast_shapes(
             &pose(pe),
             Vector::new(ve[0], ve[1]),
-            &be,
+            be,
             &pose(po),
             Vector::new(vo[0], vo[1]),
-            &bo,
+            bo,
             ShapeCastOptions {
                 max_time_of_impact: limit,
                 target_distance: 0.0,

@@ -11,7 +11,7 @@ pub mod limits;
 use serde::{Deserialize, Serialize};
 
 use crate::dataset::windows::Window;
-use crate::dataset::{Class, Recording, Track};
+use crate::dataset::{Body, Class, Recording, Track};
 use crate::geometry::P2;
 use crate::kbm::{gradient, invert_positions, Control, State, DT};
 use crate::model::infer::Reconstruction;
@@ -21,14 +21,17 @@ use criticality::{AtFrame, CriticalityOptions, PairCriticality};
 use kinematics::{DefectLimits, Tier, ViolationSummary};
 use limits::Limits;
 
-/// A vehicle as the checks see it: an oriented box with a pose and a velocity per frame,
-/// frames consecutive from `first_frame`.
+/// A road user as the checks see it: a body (a vehicle's or bicycle's box, a pedestrian's
+/// circle: [`Body::of`]) with a pose and a velocity per frame, frames consecutive from
+/// `first_frame`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Actor {
     pub track_id: u32,
     pub class: Class,
+    /// Extent of the body's box (m): the recorded size, or the body table's for VRUs.
     pub length: f64,
     pub width: f64,
+    pub body: Body,
     pub first_frame: u32,
     /// x, y (m), heading (rad), one per frame.
     pub poses: Vec<[f64; 3]>,
@@ -40,7 +43,8 @@ pub struct Actor {
 }
 
 impl Actor {
-    /// An actor from poses (frames consecutive from `first_frame`).
+    /// An actor from poses (frames consecutive from `first_frame`); `length` × `width` is
+    /// the recorded box (zero for rounD's VRUs, whose body comes from the table).
     pub fn new(
         track_id: u32,
         class: Class,
@@ -71,11 +75,14 @@ impl Actor {
                 bbox[3].max(p[1]),
             ];
         }
+        let body = Body::of(class, length, width);
+        let (length, width) = body.extent();
         Actor {
             track_id,
             class,
             length,
             width,
+            body,
             first_frame,
             poses,
             velocities,
@@ -119,9 +126,9 @@ impl Actor {
             .unwrap_or([0.0, 0.0])
     }
 
-    /// Radius of the box's circumscribed circle.
+    /// Radius of the body's circumscribed circle.
     pub fn radius(&self) -> f64 {
-        0.5 * self.length.hypot(self.width)
+        self.body.radius()
     }
 }
 
@@ -277,29 +284,76 @@ pub struct Consistency {
     pub tier: Tier,
 }
 
-/// Thresholds of the safety verdict.
+/// Thresholds of the safety verdict. The ego is always a vehicle; against pedestrians and
+/// cyclists a near miss starts farther out and lasts longer in PET.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SafetyThresholds {
     /// Overlaps shallower than this are not contacts (m): box annotation noise.
     pub min_contact_depth: f64,
-    /// A near miss: closer than this (m) …
+    /// A near miss with a vehicle: closer than this (m) …
     pub near_miss_distance: f64,
     /// … or a time to collision below this (s) …
     pub near_miss_ttc: f64,
     /// … or a post-encroachment time below this (s).
     pub near_miss_pet: f64,
+    /// A near miss with a pedestrian or cyclist: closer than this (m), …
+    #[serde(default = "default_vru_distance")]
+    pub vru_near_miss_distance: f64,
+    /// … TTC below `near_miss_ttc`, or a PET below this (s).
+    #[serde(default = "default_vru_pet")]
+    pub vru_near_miss_pet: f64,
+}
+
+fn default_vru_distance() -> f64 {
+    SafetyThresholds::default().vru_near_miss_distance
+}
+
+fn default_vru_pet() -> f64 {
+    SafetyThresholds::default().vru_near_miss_pet
 }
 
 impl Default for SafetyThresholds {
     /// 1 cm contact depth; near miss below 0.5 m, TTC 1.5 s (a common critical TTC) or
-    /// PET 1 s.
+    /// PET 1 s. Against VRUs: below 1 m (German law asks 1.5 m when passing pedestrians
+    /// and cyclists in town, StVO § 5 (4): a pass at a third less is a near miss) or PET
+    /// 1.5 s (the bound of serious vehicle–pedestrian conflicts in the PET literature,
+    /// e.g. Zheng, Ismail & Meng 2014, Traffic conflict techniques for road safety analysis).
     fn default() -> Self {
         SafetyThresholds {
             min_contact_depth: 0.01,
             near_miss_distance: 0.5,
             near_miss_ttc: 1.5,
             near_miss_pet: 1.0,
+            vru_near_miss_distance: 1.0,
+            vru_near_miss_pet: 1.5,
         }
+    }
+}
+
+impl SafetyThresholds {
+    /// Near-miss distance (m), TTC (s) and PET (s) of the ego (a vehicle) against `other`.
+    pub fn near_miss_for(&self, other: Class) -> (f64, f64, f64) {
+        if other.is_vru() {
+            (
+                self.vru_near_miss_distance,
+                self.near_miss_ttc,
+                self.vru_near_miss_pet,
+            )
+        } else {
+            (
+                self.near_miss_distance,
+                self.near_miss_ttc,
+                self.near_miss_pet,
+            )
+        }
+    }
+
+    /// True when `pair` (against a road user of class `other`) is a near miss.
+    pub fn is_near_miss(&self, other: Class, pair: &PairCriticality) -> bool {
+        let (d, ttc, pet) = self.near_miss_for(other);
+        pair.min_distance.value < d
+            || pair.min_ttc.is_some_and(|a| a.value < ttc)
+            || pair.pet.is_some_and(|a| a.value < pet)
     }
 }
 
@@ -361,6 +415,58 @@ pub enum CheckError {
     NoProfile { class: Class },
 }
 
+impl Verdict {
+    /// The safety part of this verdict seen against only the road users `keep` accepts
+    /// (`class_of` gives each other's class): their contacts, pairs, closest approach, TTC
+    /// and PET, and the safety tier those give. Kinematics stay as they are. Used to aim a
+    /// search at one kind of road user (e.g. pedestrians).
+    pub fn restricted_to(
+        &self,
+        keep: &dyn Fn(u32) -> bool,
+        class_of: &dyn Fn(u32) -> Option<Class>,
+    ) -> Verdict {
+        let pairs: Vec<PairCriticality> = self
+            .pairs
+            .iter()
+            .filter(|p| keep(p.other_track_id))
+            .copied()
+            .collect();
+        let contacts: Vec<ContactSpan> = self
+            .contacts
+            .iter()
+            .filter(|c| keep(c.other_track_id))
+            .copied()
+            .collect();
+        let min_by = |f: &dyn Fn(&PairCriticality) -> Option<AtFrame>| {
+            pairs
+                .iter()
+                .filter_map(|p| f(p).map(|a| (p.other_track_id, a)))
+                .filter(|(_, a)| a.value.is_finite())
+                .min_by(|a, b| a.1.value.total_cmp(&b.1.value))
+        };
+        let t = &self.thresholds;
+        let safety = if !contacts.is_empty() {
+            Safety::Collides
+        } else if pairs
+            .iter()
+            .any(|p| class_of(p.other_track_id).is_some_and(|c| t.is_near_miss(c, p)))
+        {
+            Safety::NearMiss
+        } else {
+            Safety::Safe
+        };
+        Verdict {
+            safety,
+            min_distance: min_by(&|p| Some(p.min_distance)),
+            min_ttc: min_by(&|p| p.min_ttc),
+            min_pet: min_by(&|p| p.pet),
+            contacts,
+            pairs,
+            ..self.clone()
+        }
+    }
+}
+
 /// Checks many candidate trajectories (e.g. latent-space variants of one vehicle) against
 /// the same other vehicles, in parallel.
 pub fn check_batch(
@@ -375,11 +481,12 @@ pub fn check_batch(
         .collect()
 }
 
-/// The other vehicles of `rec` as actors (VRUs and the replaced track left out).
+/// The other road users of `rec` as actors, pedestrians and cyclists included (the
+/// replaced track left out).
 pub fn others(rec: &Recording, exclude: Option<u32>) -> Vec<Actor> {
     rec.tracks
         .iter()
-        .filter(|t| t.meta.class.is_vehicle() && Some(t.meta.track_id) != exclude)
+        .filter(|t| Some(t.meta.track_id) != exclude)
         .map(Actor::from_track)
         .collect()
 }
@@ -500,11 +607,12 @@ pub fn check(
     let min_ttc = min_by(&|p| p.min_ttc);
     let min_pet = min_by(&|p| p.pet);
     let t = &opts.thresholds;
+    let class_of = |id: u32| others.iter().find(|o| o.track_id == id).map(|o| o.class);
     let safety = if !contacts.is_empty() {
         Safety::Collides
-    } else if min_distance.is_some_and(|(_, a)| a.value < t.near_miss_distance)
-        || min_ttc.is_some_and(|(_, a)| a.value < t.near_miss_ttc)
-        || min_pet.is_some_and(|(_, a)| a.value < t.near_miss_pet)
+    } else if pairs
+        .iter()
+        .any(|p| class_of(p.other_track_id).is_some_and(|c| t.is_near_miss(c, p)))
     {
         Safety::NearMiss
     } else {

@@ -63,6 +63,14 @@ enum Command {
         /// 1500 at Neuweiler, 900 at Kackertstrasse and Thiergarten].
         #[arg(long)]
         flow: Option<f64>,
+        /// Pedestrians per hour on the site's sidewalks and crossings [default: rounD's
+        /// share, 1.0 % of the vehicle flow: 14 at Neuweiler, 9 elsewhere]. 0: none.
+        #[arg(long)]
+        ped_flow: Option<f64>,
+        /// Cyclists per hour on the road lanes [default: rounD's share, 0.8 % of the
+        /// vehicle flow: 12 at Neuweiler, 7 elsewhere]. 0: none.
+        #[arg(long)]
+        bike_flow: Option<f64>,
         /// Standard deviation of the smooth position noise (m).
         #[arg(long, default_value_t = 0.03)]
         noise: f64,
@@ -203,7 +211,8 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Render a recording frame over its map to a PNG (vehicles as boxes, with trails).
+    /// Render a recording frame over its map to a PNG (road users with trails: vehicles and
+    /// cyclists as boxes, pedestrians as discs).
     Snapshot {
         dir: PathBuf,
         #[arg(long)]
@@ -392,6 +401,8 @@ fn run(cli: Cli) -> Result<()> {
             out,
             recording_id,
             flow,
+            ped_flow,
+            bike_flow,
             noise,
             force,
         }) => {
@@ -413,6 +424,10 @@ fn run(cli: Cli) -> Result<()> {
                 minutes,
                 seed,
                 flow_per_hour: flow.unwrap_or(site.default_flow),
+                ped_flow_per_hour: ped_flow
+                    .unwrap_or(flow.unwrap_or(site.default_flow) * synth::PED_PER_VEHICLE),
+                bike_flow_per_hour: bike_flow
+                    .unwrap_or(flow.unwrap_or(site.default_flow) * synth::BIKE_PER_VEHICLE),
                 noise_std: noise,
                 ..Default::default()
             };
@@ -435,13 +450,16 @@ fn run(cli: Cli) -> Result<()> {
             round::write_recording(&out, &rec).with_context(|| {
                 format!("writing recording {recording_id:02} to {}", out.display())
             })?;
+            let count = |c: Class| rec.tracks.iter().filter(|t| t.meta.class == c).count();
             println!(
-                "wrote {}/{:02}_*: {} tracks, {} rows, {:.0} s recorded, simulated in {:.1} s \
-                 ({} routes, {} arrivals, {} dropped for overlap, {} removed in gridlock, \
-                 {} simulation runs)",
+                "wrote {}/{:02}_*: {} tracks ({} pedestrians, {} cyclists), {} rows, {:.0} s \
+                 recorded, simulated in {:.1} s ({} routes, {} arrivals, {} dropped for overlap, \
+                 {} removed in gridlock, {} simulation runs)",
                 out.display(),
                 recording_id,
                 rec.tracks.len(),
+                count(Class::Pedestrian),
+                count(Class::Bicycle),
                 rec.num_rows(),
                 rec.meta.duration,
                 sim_s,
@@ -664,6 +682,7 @@ fn info(
             location_id: q.location_id,
             minutes: q.minutes,
             motion: stats::motion_stats(&q.recs),
+            vrus: stats::vru_stats(&q.recs),
             overlapping_pairs: q.overlapping_pairs,
             off_road_frames: q.off_road_frames,
             checked_frames: q.checked_frames,
@@ -730,6 +749,7 @@ struct QualityReport {
     location_id: u32,
     minutes: f64,
     motion: stats::MotionStats,
+    vrus: stats::VruStats,
     overlapping_pairs: usize,
     off_road_frames: usize,
     checked_frames: usize,
@@ -783,8 +803,20 @@ fn print_quality(r: &QualityReport) {
         m.p999_lat_accel,
         stats::MIN_SPEED_FOR_CURVATURE
     );
+    let u = &r.vrus;
     println!(
-        "  overlapping box pairs {}, off-road frames {} of {} checked",
+        "  VRUs            {} pedestrians ({:.0}/h, median speed {:.2} m/s), {} cyclists \
+         ({:.0}/h, median speed {:.2} m/s): {:.1}% of road users",
+        u.pedestrians,
+        u.pedestrians_per_hour,
+        u.pedestrian_speed.median,
+        u.bicycles,
+        u.bicycles_per_hour,
+        u.bicycle_speed.median,
+        100.0 * u.share_of_road_users
+    );
+    println!(
+        "  overlapping body pairs {}, off-road frames {} of {} checked",
         r.overlapping_pairs, r.off_road_frames, r.checked_frames
     );
 }

@@ -7,7 +7,7 @@ use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use pita::check::{self, CheckOptions, Safety};
-use pita::dataset::{round, Recording};
+use pita::dataset::{round, Class, Recording};
 use pita::edit::{self, Edit};
 use pita::export::{self, Format};
 use pita::latent;
@@ -102,6 +102,10 @@ pub struct MineArgs {
     /// collision, near-miss or ttc:SECONDS.
     #[arg(long, default_value = "collision")]
     pub target: Target,
+    /// Aim the target at these classes only, comma-separated (e.g. pedestrian,bicycle;
+    /// `vru` for both) [default: every road user]. Touching anyone else is no hit.
+    #[arg(long, value_delimiter = ',', value_parser = parse_classes)]
+    pub against: Option<Vec<Classes>>,
     /// Candidates decoded and checked by the whole job (split over the tracks and shards).
     #[arg(long, default_value_t = 10_000)]
     pub budget: usize,
@@ -447,6 +451,12 @@ pub fn mine(args: &MineArgs, catalog: &MapCatalog) -> Result<()> {
         seed: args.seed,
         shard: args.shard,
         tracks: args.tracks.clone().unwrap_or_default(),
+        against: args
+            .against
+            .iter()
+            .flatten()
+            .flat_map(|c| c.0.iter().copied())
+            .collect(),
         stay_on_road: !args.off_road,
         output: if args.raw {
             pita::projection::Output::Raw
@@ -532,7 +542,8 @@ pub fn mine(args: &MineArgs, catalog: &MapCatalog) -> Result<()> {
                 .collect()
         };
         let written = write_all(&s, rec, catalog, &outs, rec.meta.recording_id, args.force)?;
-        let v = &f.verdict;
+        // The measures the case was judged by (against the aimed-at classes, if any).
+        let v = f.focus.as_ref().unwrap_or(&f.verdict);
         entries.push(ManifestEntry {
             rank: entries.len() + 1,
             dir: dir_name.clone(),
@@ -543,13 +554,22 @@ pub fn mine(args: &MineArgs, catalog: &MapCatalog) -> Result<()> {
             time_shift: f.time_shift,
             sliders: f.sliders.values.clone(),
             safety: v.safety,
-            feasibility: v.feasibility,
+            feasibility: f.verdict.feasibility,
             criticality: f.criticality,
             loss: f.loss,
             min_distance: v.min_distance.map(|(_, a)| a.value),
             min_ttc: v.min_ttc.map(|(_, a)| a.value),
             min_pet: v.min_pet.map(|(_, a)| a.value),
-            contacts: v.contacts.iter().map(|c| c.other_track_id).collect(),
+            contacts: f
+                .verdict
+                .contacts
+                .iter()
+                .map(|c| c.other_track_id)
+                .collect(),
+            other_track_id: f
+                .focus
+                .as_ref()
+                .and_then(|v| v.min_distance.map(|(id, _)| id)),
             displacement_rmse: v.projection.map(|p| p.displacement_rmse),
             displacement_max: v.projection.map(|p| p.displacement_max),
             files: written
@@ -569,6 +589,7 @@ pub fn mine(args: &MineArgs, catalog: &MapCatalog) -> Result<()> {
         format: mine::MANIFEST_FORMAT.into(),
         model: label.clone(),
         target: opts.target,
+        against: opts.against.clone(),
         budget: opts.budget,
         seed: opts.seed,
         shards: vec![opts.shard],
@@ -615,14 +636,22 @@ pub fn mine(args: &MineArgs, catalog: &MapCatalog) -> Result<()> {
     for e in manifest.entries.iter().take(10) {
         println!(
             "  #{:<3} recording {:02} track {:<5} shift {:+4} frames: {:?}, criticality {:.3}, \
-             closest {}",
+             closest {}{}",
             e.rank,
             e.recording_id,
             e.track_id,
             e.time_shift,
             e.safety,
             e.criticality,
-            e.min_distance.map_or("-".into(), |d| format!("{d:.2} m"))
+            e.min_distance.map_or("-".into(), |d| format!("{d:.2} m")),
+            e.other_track_id.map_or(String::new(), |id| {
+                let class = recs
+                    .iter()
+                    .find(|r| r.meta.recording_id == e.recording_id)
+                    .and_then(|r| r.track(id))
+                    .map_or("road user".to_string(), |t| t.meta.class.to_string());
+                format!(" to {class} {id}")
+            })
         );
     }
     Ok(())
@@ -671,4 +700,26 @@ fn relative_to(path: &Path, base: &Path) -> String {
         r.push(c);
     }
     r.to_string_lossy().into_owned()
+}
+
+/// Classes named by one `--against` item.
+#[derive(Debug, Clone)]
+pub struct Classes(pub Vec<Class>);
+
+/// A class name of tracksMeta, or `vru` (pedestrian and bicycle) / `vehicle`.
+fn parse_classes(s: &str) -> std::result::Result<Classes, String> {
+    match s.trim().to_ascii_lowercase().as_str() {
+        "vru" | "vrus" => Ok(Classes(vec![Class::Pedestrian, Class::Bicycle])),
+        "vehicle" | "vehicles" => Ok(Classes(
+            Class::ALL.into_iter().filter(|c| c.is_vehicle()).collect(),
+        )),
+        other => Class::parse(other)
+            .map(|c| Classes(vec![c]))
+            .ok_or_else(|| {
+                format!(
+                    "unknown class {s:?}; one of {}, vru, vehicle",
+                    Class::ALL.map(|c| c.as_str()).join(", ")
+                )
+            }),
+    }
 }

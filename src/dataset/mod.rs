@@ -1,8 +1,10 @@
 //! rounD recordings: types, CSV reading and writing, learning windows.
 
+pub mod body;
 pub mod round;
 pub mod stats;
 pub mod types;
 pub mod windows;
 
+pub use body::Body;
 pub use types::*;

@@ -4,8 +4,8 @@
 
 use serde::Serialize;
 
+use crate::dataset::body::{Body, Footprint};
 use crate::dataset::Recording;
-use crate::geometry::Obb;
 use crate::kbm::{invert_positions, DT};
 
 /// Speeds below this (m/s) are ignored for curvature and lateral acceleration, where
@@ -110,35 +110,77 @@ pub fn motion_stats<'a>(recs: impl IntoIterator<Item = &'a Recording>) -> Motion
     }
 }
 
-/// Pairs of tracks whose boxes overlap by more than `tol` metres in some frame:
+/// Pedestrians and cyclists of some recordings: how many, how often, how fast.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct VruStats {
+    pub pedestrians: usize,
+    pub bicycles: usize,
+    /// Per hour of recording.
+    pub pedestrians_per_hour: f64,
+    pub bicycles_per_hour: f64,
+    /// Share of all road users that are VRUs (rounD: 237 of 13 746, 1.7 %).
+    pub share_of_road_users: f64,
+    /// Per-track median speed (m/s) from the velocity columns, over the tracks of a class.
+    pub pedestrian_speed: Percentiles,
+    pub bicycle_speed: Percentiles,
+}
+
+/// VRU statistics of `recs`.
+pub fn vru_stats<'a>(recs: impl IntoIterator<Item = &'a Recording>) -> VruStats {
+    let (mut peds, mut bikes, mut all, mut seconds) = (Vec::new(), Vec::new(), 0usize, 0.0);
+    for r in recs {
+        seconds += r.meta.duration;
+        all += r.tracks.len();
+        for t in &r.tracks {
+            let f = &t.frames;
+            let mut v: Vec<f64> = (0..f.len())
+                .map(|i| f.x_velocity[i].hypot(f.y_velocity[i]))
+                .collect();
+            let median = quantile(&mut v, 0.5);
+            match t.meta.class {
+                super::Class::Pedestrian => peds.push(median),
+                super::Class::Bicycle => bikes.push(median),
+                _ => {}
+            }
+        }
+    }
+    let hours = (seconds / 3600.0).max(1e-9);
+    VruStats {
+        pedestrians: peds.len(),
+        bicycles: bikes.len(),
+        pedestrians_per_hour: peds.len() as f64 / hours,
+        bicycles_per_hour: bikes.len() as f64 / hours,
+        share_of_road_users: if all == 0 {
+            0.0
+        } else {
+            (peds.len() + bikes.len()) as f64 / all as f64
+        },
+        pedestrian_speed: Percentiles::of(peds),
+        bicycle_speed: Percentiles::of(bikes),
+    }
+}
+
+/// Pairs of road users whose bodies ([`Body`]: boxes, pedestrians as circles) overlap by
+/// more than `tol` metres in some frame:
 /// (track index a, track index b, first frame), a < b.
 pub fn find_overlaps(rec: &Recording, tol: f64) -> Vec<(usize, usize, u32)> {
     let nf = rec.num_frames() as usize;
-    let mut by_frame: Vec<Vec<(usize, Obb)>> = vec![Vec::new(); nf];
+    let mut by_frame: Vec<Vec<(usize, Footprint)>> = vec![Vec::new(); nf];
     for (ti, t) in rec.tracks.iter().enumerate() {
-        if t.meta.class.is_vru() {
-            continue;
-        }
         let f = &t.frames;
         for i in 0..f.len() {
-            by_frame[f.frame[i] as usize].push((
-                ti,
-                Obb {
-                    center: [f.x[i], f.y[i]],
-                    heading: f.heading[i].to_radians(),
-                    length: f.length[i],
-                    width: f.width[i],
-                },
-            ));
+            let body = Body::of(t.meta.class, f.length[i], f.width[i]);
+            by_frame[f.frame[i] as usize]
+                .push((ti, body.at([f.x[i], f.y[i]], f.heading[i].to_radians())));
         }
     }
     let mut found: std::collections::BTreeMap<(usize, usize), u32> = Default::default();
     for (frame, mut boxes) in by_frame.into_iter().enumerate() {
-        boxes.sort_by(|a, b| a.1.center[0].total_cmp(&b.1.center[0]));
+        boxes.sort_by(|a, b| a.1.center()[0].total_cmp(&b.1.center()[0]));
         for i in 0..boxes.len() {
             for j in i + 1..boxes.len() {
                 let (a, b) = (&boxes[i], &boxes[j]);
-                if b.1.center[0] - a.1.center[0] > a.1.radius() + 7.0 {
+                if b.1.center()[0] - a.1.center()[0] > a.1.radius() + 7.0 {
                     break;
                 }
                 if a.1.overlaps(&b.1, tol) {

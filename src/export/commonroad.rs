@@ -19,8 +19,8 @@
 
 use std::fmt::Write;
 
-use super::{export_size, xml_escape};
-use crate::dataset::Class;
+use super::xml_escape;
+use crate::dataset::{Body, Class};
 use crate::scenario::{RoadUser, Scenario, ScenarioError};
 
 /// Obstacle ids are `OBSTACLE_ID_BASE + trackId` (lanelet ids stay below it).
@@ -183,8 +183,8 @@ fn document(
         );
     }
     if doc == Document::Replay {
-        let (l, w) = export_size(s.ego.class, s.ego.length, s.ego.width);
-        obstacle(&mut x, s.ego.track_id, s.ego.class, l, w, &ego_steps);
+        let body = Body::of(s.ego.class, s.ego.length, s.ego.width);
+        obstacle(&mut x, s.ego.track_id, s.ego.class, body, &ego_steps);
     }
     for o in &s.others {
         let steps: Vec<Step> = o
@@ -200,8 +200,8 @@ fn document(
                 kappa: None,
             })
             .collect();
-        let (l, w) = export_size(o.class, o.length, o.width);
-        obstacle(&mut x, o.track_id, o.class, l, w, &steps);
+        let body = Body::of(o.class, o.length, o.width);
+        obstacle(&mut x, o.track_id, o.class, body, &steps);
     }
     if doc == Document::Planner {
         planning_problem(&mut x, s);
@@ -210,16 +210,25 @@ fn document(
     Ok(x)
 }
 
-fn obstacle(x: &mut String, track_id: u32, class: Class, length: f64, width: f64, steps: &[Step]) {
+fn obstacle(x: &mut String, track_id: u32, class: Class, body: Body, steps: &[Step]) {
     // As commonroad-io writes it: the initial state at the first step the road user is
     // present, the trajectory from the next one (none when there is no next one).
     let Some((first, rest)) = steps.split_first() else {
         return;
     };
+    // The shared body table: pedestrians are circles, as the rounD converter writes them.
+    let shape = match body {
+        Body::Rect { length, width } => format!(
+            "<rectangle>\n        <length>{length:.3}</length>\n        <width>{width:.3}</width>\n      \
+             </rectangle>"
+        ),
+        Body::Circle { radius } => {
+            format!("<circle>\n        <radius>{radius:.3}</radius>\n      </circle>")
+        }
+    };
     let _ = writeln!(
         x,
-        "  <dynamicObstacle id=\"{}\">\n    <type>{}</type>\n    <shape>\n      <rectangle>\n        \
-         <length>{length:.3}</length>\n        <width>{width:.3}</width>\n      </rectangle>\n    \
+        "  <dynamicObstacle id=\"{}\">\n    <type>{}</type>\n    <shape>\n      {shape}\n    \
          </shape>",
         OBSTACLE_ID_BASE + track_id as u64,
         obstacle_type(class)
@@ -326,8 +335,7 @@ mod tests {
             &mut x,
             3,
             Class::Car,
-            4.5,
-            1.8,
+            Body::of(Class::Car, 4.5, 1.8),
             &[step(5), step(6), step(7)],
         );
         let (initial, trajectory) = x.split_once("<trajectory>").expect("a trajectory");
@@ -340,7 +348,13 @@ mod tests {
         );
         // One step only: the initial state and no trajectory, as commonroad-io writes it.
         let mut one = String::new();
-        obstacle(&mut one, 4, Class::Pedestrian, 0.5, 0.5, &[step(9)]);
+        obstacle(
+            &mut one,
+            4,
+            Class::Pedestrian,
+            Body::of(Class::Pedestrian, 0.0, 0.0),
+            &[step(9)],
+        );
         assert!(one.contains("<dynamicObstacle id=\"100004\">"));
         assert!(one.contains("<exact>9</exact>") && !one.contains("<trajectory>"));
     }

@@ -11,7 +11,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
-use crate::dataset::{Class, Recording};
+use crate::dataset::{Body, Class, Recording};
 use crate::fsutil;
 use crate::scenario::{guard_overwrite, Scenario, ScenarioError};
 
@@ -219,18 +219,10 @@ pub fn ego_csv(s: &Scenario) -> Vec<u8> {
     w
 }
 
-/// Box size for export: rounD gives VRUs zero width and length, the formats need a shape.
+/// Box size for export: the shared body table ([`Body::of`]); rounD gives VRUs zero width
+/// and length, the formats need a shape.
 pub fn export_size(class: Class, length: f64, width: f64) -> (f64, f64) {
-    let (dl, dw) = match class {
-        Class::Pedestrian => (0.5, 0.5),
-        Class::Bicycle => (1.8, 0.6),
-        Class::Motorcycle => (2.2, 0.8),
-        _ => (4.5, 1.8),
-    };
-    (
-        if length > 0.05 { length } else { dl },
-        if width > 0.05 { width } else { dw },
-    )
+    Body::of(class, length, width).extent()
 }
 
 /// Today's date (UTC) as `YYYY-MM-DD`, for the formats' date fields.

@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 use crate::check::kinematics::Tier;
 use crate::check::{self, Actor, CheckOptions, EgoTrajectory, Safety, Verdict};
 use crate::dataset::windows::Window;
-use crate::dataset::Recording;
+use crate::dataset::{Class, Recording};
 use crate::fsutil;
 use crate::latent::{LatentSpace, Sliders};
 use crate::model::infer::{InferError, Model};
@@ -161,6 +161,9 @@ pub struct MineOptions {
     pub prior_weight: f64,
     /// Only these tracks (all vehicle tracks when empty).
     pub tracks: Vec<u32>,
+    /// Aim the target at road users of these classes only (all when empty), e.g.
+    /// pedestrians and bicycles; a candidate that touches anyone else is no hit.
+    pub against: Vec<Class>,
     pub check: CheckOptions,
 }
 
@@ -185,6 +188,7 @@ impl Default for MineOptions {
             max_displacement: MAX_DISPLACEMENT,
             min_gap: 0.1,
             tracks: Vec::new(),
+            against: Vec::new(),
             check: CheckOptions::default(),
         }
     }
@@ -278,6 +282,9 @@ pub struct Found {
     pub latent: Vec<f32>,
     pub ego: EgoTrajectory,
     pub verdict: Verdict,
+    /// With `against`: the verdict's safety part against the aimed-at classes only (what
+    /// the case was judged by); None when the target is aimed at everyone.
+    pub focus: Option<Verdict>,
     /// Lower is more critical.
     pub loss: f64,
     /// The target's measure: relative speed at first contact (m/s) for collisions,
@@ -619,7 +626,25 @@ pub fn mine(
                         (*ego, v)
                     }
                 };
-                let (l, hit) = loss(opts.target, &v, opts.min_gap);
+                // The target against the chosen classes (all when none are chosen);
+                // touching anyone else spoils a candidate.
+                let actors = &actors[group[si].recording];
+                let class_of = |id: u32| actors.iter().find(|a| a.track_id == id).map(|a| a.class);
+                let aimed = |id: u32| {
+                    opts.against.is_empty()
+                        || class_of(id).is_some_and(|c| opts.against.contains(&c))
+                };
+                let judged = if opts.against.is_empty() {
+                    None
+                } else {
+                    Some(v.restricted_to(&aimed, &class_of))
+                };
+                let (mut l, mut hit) =
+                    loss(opts.target, judged.as_ref().unwrap_or(&v), opts.min_gap);
+                if l < 1000.0 && v.contacts.iter().any(|c| !aimed(c.other_track_id)) {
+                    (l, hit) = (l + 3.0, false);
+                }
+                let measure = criticality(opts.target, judged.as_ref().unwrap_or(&v));
                 *slot = l + outside + prior;
                 if l >= 1000.0 {
                     report.infeasible += 1;
@@ -644,9 +669,10 @@ pub fn mine(
                             offsets,
                             time_shift: shift,
                             latent: z,
-                            criticality: criticality(opts.target, &v),
+                            criticality: measure,
                             ego,
                             verdict: v,
+                            focus: judged,
                             loss: l,
                         },
                         opts.dedup_radius,
@@ -721,6 +747,10 @@ pub struct ManifestEntry {
     pub min_pet: Option<f64>,
     /// Track ids the ego touches.
     pub contacts: Vec<u32>,
+    /// The road user the case is about: the closest one of the aimed-at classes (with
+    /// `against`), whose distance, TTC and PET the `min_*` fields then are.
+    #[serde(default)]
+    pub other_track_id: Option<u32>,
     /// How far the projection moved the decoded positions (m; None: raw output).
     #[serde(default)]
     pub displacement_rmse: Option<f64>,
@@ -736,6 +766,9 @@ pub struct Manifest {
     pub format: String,
     pub model: String,
     pub target: Target,
+    /// The classes the target was aimed at (empty: every road user).
+    #[serde(default)]
+    pub against: Vec<Class>,
     pub budget: usize,
     pub seed: u64,
     /// Shards this manifest covers (all of them after `pita merge`).
@@ -766,11 +799,12 @@ impl Manifest {
         let opt = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x:.4}"));
         let mut csv = String::from(
             "rank,dir,recording_id,track_id,first_frame,last_frame,time_shift,safety,feasibility,\
-             criticality,min_distance,min_ttc,min_pet,displacement_rmse,displacement_max,contacts\n",
+             criticality,min_distance,min_ttc,min_pet,displacement_rmse,displacement_max,contacts,\
+             other_track_id\n",
         );
         for e in &self.entries {
             csv.push_str(&format!(
-                "{},{},{},{},{},{},{},{:?},{:?},{:.4},{},{},{},{},{},{}\n",
+                "{},{},{},{},{},{},{},{:?},{:?},{:.4},{},{},{},{},{},{},{}\n",
                 e.rank,
                 e.dir,
                 e.recording_id,
@@ -790,7 +824,8 @@ impl Manifest {
                     .iter()
                     .map(|c| c.to_string())
                     .collect::<Vec<_>>()
-                    .join(" ")
+                    .join(" "),
+                e.other_track_id.map_or(String::new(), |id| id.to_string())
             ));
         }
         fsutil::write_bytes_atomic(&dir.join("manifest.csv"), csv.as_bytes()).map_err(io)?;
@@ -827,7 +862,8 @@ impl Manifest {
 }
 
 /// Joins shard manifests (each with the folder it lives in, relative to where the merged
-/// manifest goes) into one: same model, target, budget and seed required; entries
+/// manifest goes) into one: same model, target (and classes aimed at), budget and seed
+/// required; entries
 /// re-ranked by loss; counts summed. Duplicate shards are refused.
 pub fn merge(parts: &[(String, Manifest)]) -> Result<Manifest, String> {
     let (_, first) = parts.first().ok_or("nothing to merge")?;
@@ -847,6 +883,7 @@ pub fn merge(parts: &[(String, Manifest)]) -> Result<Manifest, String> {
             || m.target != first.target
             || m.budget != first.budget
             || m.seed != first.seed
+            || m.against != first.against
         {
             return Err(format!(
                 "{prefix}: a different job (model {}, target {}, budget {}, seed {}) than the first \

@@ -11,6 +11,7 @@
 
 pub mod relations;
 pub mod sim;
+pub mod walk;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -24,6 +25,7 @@ use crate::map::{LaneletMap, RouteOptions, Site, Turn};
 
 use relations::Relations;
 use sim::{Arrival, Driver, Trace};
+use walk::Walks;
 
 /// Settings of one synthesized recording.
 #[derive(Debug, Clone)]
@@ -34,6 +36,10 @@ pub struct SynthConfig {
     pub seed: u64,
     /// Vehicles entering per hour over all entries.
     pub flow_per_hour: f64,
+    /// Pedestrians per hour over all walks (sidewalks, crosswalks, kerb crossings).
+    pub ped_flow_per_hour: f64,
+    /// Cyclists per hour over all entries (on the road lanes: the maps have no cycle lanes).
+    pub bike_flow_per_hour: f64,
     /// Standard deviation of the tracking noise on positions (m).
     pub noise_std: f64,
     /// Correlation time of the tracking noise (s): the noise is white noise smoothed
@@ -56,6 +62,8 @@ impl Default for SynthConfig {
             minutes: 10.0,
             seed: 0,
             flow_per_hour: 1200.0,
+            ped_flow_per_hour: 0.0,
+            bike_flow_per_hour: 0.0,
             noise_std: 0.03,
             noise_corr_time: 0.4,
             warmup: 60.0,
@@ -267,6 +275,81 @@ fn make_arrivals(
     out
 }
 
+/// Shares of rounD's road users that are pedestrians and cyclists, per vehicle: rounD
+/// has 13 746 road users of which 13 509 are vehicles (Krajewski et al. 2020, as cited by
+/// the PITA paper), so 237 (1.7 %) are VRUs; the split between pedestrians and cyclists
+/// is not published per class in the paper, so it is taken as 55 : 45.
+pub const PED_PER_VEHICLE: f64 = 237.0 / 13_509.0 * 0.55;
+pub const BIKE_PER_VEHICLE: f64 = 237.0 / 13_509.0 * 0.45;
+
+/// Pedestrians (on `walks`) and cyclists (on the vehicle routes) arriving over the
+/// recording, from their own random stream so that the vehicles' arrivals stay the same.
+fn make_vru_arrivals(
+    routes: &[RouteInfo],
+    walks: &Walks,
+    cfg: &SynthConfig,
+    speed_limit: f64,
+    t_start: f64,
+    duration: f64,
+) -> Vec<Arrival> {
+    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x5652_555f_666c_6f77);
+    let mut out = Vec::new();
+    let (len, wid) = crate::dataset::body::BICYCLE_SIZE;
+    if cfg.bike_flow_per_hour > 0.0 && !routes.is_empty() {
+        let exp = Exp::new(cfg.bike_flow_per_hour / 3600.0).expect("positive rate");
+        let mut t = t_start + exp.sample(&mut rng);
+        while t < duration {
+            let route = rng.gen_range(0..routes.len());
+            let driver = Driver {
+                v_des: normal(&mut rng, 5.0, 1.0, 3.0, 7.0).min(speed_limit),
+                a_max: rng.gen_range(0.8..1.2),
+                b_comf: rng.gen_range(1.5..2.5),
+                headway: rng.gen_range(1.0..1.5),
+                s0: rng.gen_range(1.5..2.0),
+                a_lat: rng.gen_range(1.5..2.5),
+                t_gap: rng.gen_range(3.0..4.0),
+            };
+            out.push(Arrival {
+                t,
+                route,
+                class: Class::Bicycle,
+                length: len,
+                width: wid,
+                driver,
+            });
+            t += exp.sample(&mut rng);
+        }
+    }
+    if cfg.ped_flow_per_hour > 0.0 && !walks.walks.is_empty() {
+        let exp = Exp::new(cfg.ped_flow_per_hour / 3600.0).expect("positive rate");
+        let d = 2.0 * crate::dataset::body::PEDESTRIAN_RADIUS;
+        let mut t = t_start + exp.sample(&mut rng);
+        while t < duration {
+            let walk = rng.gen_range(0..walks.walks.len());
+            let v = normal(&mut rng, 1.3, 0.15, 1.0, 1.6);
+            out.push(Arrival {
+                t,
+                route: walk,
+                class: Class::Pedestrian,
+                length: d,
+                width: d,
+                driver: Driver {
+                    v_des: v,
+                    a_max: 1.0,
+                    b_comf: 2.5,
+                    headway: 1.0,
+                    s0: 0.5,
+                    a_lat: 1.0,
+                    t_gap: 0.0,
+                },
+            });
+            t += exp.sample(&mut rng);
+        }
+    }
+    out.sort_by(|a, b| a.t.total_cmp(&b.t));
+    out
+}
+
 /// Smooth tracking noise: white noise convolved with a unit-energy Gaussian kernel of
 /// `corr` seconds, so its standard deviation is `sd`.
 fn smooth_noise(n: usize, sd: f64, corr: f64, rng: &mut ChaCha8Rng) -> Vec<f64> {
@@ -313,7 +396,13 @@ fn build_track(
         .map(|(s, e)| s.state.y + e)
         .collect();
     let theta: Vec<f64> = tr.samples.iter().map(|s| s.state.theta).collect();
-    let f = TrackFrames::from_poses(tr.samples[0].frame, x, y, &theta, a.width, a.length);
+    // rounD writes VRUs without a size; their bodies come from `dataset::body`.
+    let (width, length) = if a.class.is_vru() {
+        (0.0, 0.0)
+    } else {
+        (a.width, a.length)
+    };
+    let f = TrackFrames::from_poses(tr.samples[0].frame, x, y, &theta, width, length);
     debug_assert!(tr.samples.iter().zip(&f.frame).all(|(s, f)| s.frame == *f));
     let initial = f.frame[0];
     let last = *f.frame.last().unwrap_or(&initial);
@@ -324,8 +413,8 @@ fn build_track(
             initial_frame: initial,
             final_frame: last,
             num_frames: last - initial + 1,
-            width: a.width,
-            length: a.length,
+            width,
+            length,
             class: a.class,
         },
         frames: f,
@@ -346,9 +435,14 @@ pub fn synthesize(
         )));
     }
     let ok = |x: f64, strict: bool| x.is_finite() && (x > 0.0 || (!strict && x == 0.0));
-    if !ok(cfg.flow_per_hour, true) || !ok(cfg.noise_std, false) || !ok(cfg.warmup, false) {
+    if !ok(cfg.flow_per_hour, true)
+        || !ok(cfg.noise_std, false)
+        || !ok(cfg.warmup, false)
+        || !ok(cfg.ped_flow_per_hour, false)
+        || !ok(cfg.bike_flow_per_hour, false)
+    {
         return Err(SynthError::Config(
-            "flow must be > 0, noise and warm-up ≥ 0".into(),
+            "flow must be > 0; pedestrian and cyclist flows, noise and warm-up ≥ 0".into(),
         ));
     }
     let routes = routes_for(map);
@@ -368,7 +462,22 @@ pub fn synthesize(
     let duration = cfg.minutes * 60.0;
     let t_start = -cfg.warmup;
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
-    let arrivals = make_arrivals(&routes, cfg, site.speed_limit, t_start, duration, &mut rng);
+    let mut arrivals = make_arrivals(&routes, cfg, site.speed_limit, t_start, duration, &mut rng);
+    let walks = if cfg.ped_flow_per_hour > 0.0 {
+        Walks::new(map, &routes)
+    } else {
+        Walks::none(routes.len())
+    };
+    // VRUs come after the vehicles: the vehicles keep their arrival indices (and with them
+    // their noise streams), and an overlap drops the VRU, the later index.
+    arrivals.extend(make_vru_arrivals(
+        &routes,
+        &walks,
+        cfg,
+        site.speed_limit,
+        t_start,
+        duration,
+    ));
     let png = crate::render::background_png(map, site.ortho_px_to_meter)?;
     let mut banned = vec![false; arrivals.len()];
     let mut stats = SynthStats {
@@ -383,7 +492,7 @@ pub fn synthesize(
         let mut inner = |f: f64| progress(f * 0.98);
         let simulated = banned.iter().filter(|b| !**b).count();
         let traces = sim::simulate(
-            &routes, &rel, &arrivals, &banned, t_start, duration, &mut inner,
+            &routes, &rel, &walks, &arrivals, &banned, t_start, duration, &mut inner,
         );
         let stuck: Vec<usize> = traces
             .iter()
@@ -392,6 +501,18 @@ pub fn synthesize(
             .collect();
         for &a in &stuck {
             banned[a] = true;
+        }
+        if std::env::var_os("PITA_SYNTH_DEBUG_OVERLAPS").is_some() {
+            for t in traces.iter().filter(|t| t.stuck) {
+                let last = t.samples.last().map(|s| (s.frame, s.state.x, s.state.y));
+                eprintln!(
+                    "run {} gridlock: arrival {} ({:?}, route {}) taken out at {last:?}",
+                    stats.simulation_runs,
+                    t.arrival,
+                    arrivals[t.arrival].class,
+                    arrivals[t.arrival].route
+                );
+            }
         }
         stats.removed_in_gridlock =
             banned.iter().filter(|b| **b).count() - stats.dropped_for_overlap;
@@ -475,7 +596,14 @@ fn assemble(
         .iter()
         .filter(|t| !t.stuck && t.samples.len() >= cfg.min_frames)
         .collect();
-    kept.sort_by_key(|t| (t.samples[0].frame, t.arrival));
+    // Vehicles first, then VRUs, each by first frame: adding VRUs does not renumber vehicles.
+    kept.sort_by_key(|t| {
+        (
+            arrivals[t.arrival].class.is_vru(),
+            t.samples[0].frame,
+            t.arrival,
+        )
+    });
     let tracks: Vec<(Track, usize)> = kept
         .iter()
         .enumerate()

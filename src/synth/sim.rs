@@ -8,6 +8,7 @@ use crate::geometry::{wrap_pi, Obb};
 use crate::kbm::{rk4_step, Control, State, DT};
 
 use super::relations::{Relations, ZoneKind};
+use super::walk::{WalkKind, Walks};
 use super::RouteInfo;
 
 /// One driver-vehicle unit's parameters.
@@ -29,19 +30,22 @@ pub struct Driver {
     pub t_gap: f64,
 }
 
-/// A vehicle waiting to enter: when, where and who.
+/// A road user waiting to enter: when, where and who.
 #[derive(Debug, Clone, Copy)]
 pub struct Arrival {
     /// Time of arrival (s, negative during warm-up).
     pub t: f64,
+    /// The vehicle route (cyclists too), or for a pedestrian the walk ([`Walks`]).
     pub route: usize,
     pub class: Class,
+    /// Body size in the simulation (m); VRUs are written with rounD's zero size.
     pub length: f64,
     pub width: f64,
+    /// A pedestrian uses `v_des` (walking speed) only.
     pub driver: Driver,
 }
 
-/// One recorded step of a vehicle.
+/// One recorded step of a road user.
 #[derive(Debug, Clone, Copy)]
 pub struct Sample {
     pub frame: u32,
@@ -75,6 +79,27 @@ struct Veh {
     held: f64,
     samples: Vec<Sample>,
 }
+
+/// A pedestrian on its walk.
+struct Ped {
+    arrival: usize,
+    walk: usize,
+    s: f64,
+    v: f64,
+    v_des: f64,
+    /// The walk is cleared for crossing up to here (after looking at the traffic).
+    go_until: f64,
+    st: State,
+    samples: Vec<Sample>,
+}
+
+/// Walking acceleration and deceleration (m/s²).
+const PED_ACCEL: f64 = 1.0;
+const PED_DECEL: f64 = 2.5;
+/// Where a pedestrian waits before the first zone of a crossing (m).
+const PED_KERB: f64 = 0.8;
+/// A vehicle that needs more than this to stop for a pedestrian (m/s²) is let pass.
+const PED_STOP_DECEL: f64 = 2.0;
 
 /// Maximum braking (m/s²) and the jerk limits of the actuator lag (m/s³).
 const A_MIN: f64 = -9.0;
@@ -132,9 +157,11 @@ fn travel_time(dist: f64, v: f64, a: f64) -> f64 {
 
 /// Runs the simulation from `t_start` (s, ≤ 0) to `duration` (s); frames are recorded
 /// from t = 0. Arrivals in `banned` are skipped. `progress` gets the fraction done.
+#[allow(clippy::too_many_arguments)]
 pub fn simulate(
     routes: &[RouteInfo],
     rel: &Relations,
+    walks: &Walks,
     arrivals: &[Arrival],
     banned: &[bool],
     t_start: f64,
@@ -149,6 +176,9 @@ pub fn simulate(
     let mut queues: Vec<(u64, std::collections::VecDeque<usize>)> = Vec::new();
     let mut next_arrival = 0;
     let mut active: Vec<Veh> = Vec::new();
+    let mut ped_queue: std::collections::VecDeque<usize> = Default::default();
+    let mut peds: Vec<Ped> = Vec::new();
+    let mut ped_v = Vec::new();
     let mut done: Vec<Trace> = Vec::new();
     let mut accel = Vec::new();
     let mut last_report = 0;
@@ -159,6 +189,11 @@ pub fn simulate(
         let t = step as f64 * DT;
         while next_arrival < order.len() && arrivals[order[next_arrival]].t <= t {
             let i = order[next_arrival];
+            if arrivals[i].class == Class::Pedestrian {
+                ped_queue.push_back(i);
+                next_arrival += 1;
+                continue;
+            }
             let entry = routes[arrivals[i].route].entry;
             match queues.iter_mut().find(|q| q.0 == entry) {
                 Some(q) => q.1.push_back(i),
@@ -174,6 +209,15 @@ pub fn simulate(
                 }
             }
         }
+        // Pedestrians step onto their walk where nobody stands at its start.
+        let mut waiting = std::collections::VecDeque::new();
+        while let Some(i) = ped_queue.pop_front() {
+            match spawn_ped(walks, arrivals, i, &peds, &active) {
+                Some(p) => peds.push(p),
+                None => waiting.push_back(i),
+            }
+        }
+        ped_queue = waiting;
         // Longitudinal decisions for everybody first, from the same snapshot.
         let explain = debug_at.is_some_and(|d| (t - d).abs() < DT / 2.0);
         accel.clear();
@@ -181,11 +225,15 @@ pub fn simulate(
             use rayon::prelude::*;
             (0..active.len())
                 .into_par_iter()
-                .map(|i| decide(routes, rel, &active, i, explain))
+                .map(|i| decide(routes, rel, walks, &active, &peds, i, explain))
                 .collect_into_vec(&mut accel);
         } else {
-            accel.extend((0..active.len()).map(|i| decide(routes, rel, &active, i, explain)));
+            accel.extend(
+                (0..active.len()).map(|i| decide(routes, rel, walks, &active, &peds, i, explain)),
+            );
         }
+        ped_v.clear();
+        ped_v.extend((0..peds.len()).map(|k| walk_decide(walks, &active, &peds, k)));
         if explain {
             for (v, (a, why, _)) in active.iter().zip(&accel) {
                 eprintln!(
@@ -206,7 +254,7 @@ pub fn simulate(
             if v.force <= 0.0
                 && v.wait > DEADLOCK_WAIT
                 && a_lane > a_all + 0.1
-                && room_ahead(routes, &active, k)
+                && room_ahead(routes, &active, &peds, k)
             {
                 active[k].force = DEADLOCK_FORCE;
             }
@@ -225,12 +273,34 @@ pub fn simulate(
             };
             advance(routes, v, a_cmd);
         }
+        for (p, &(v, go)) in peds.iter_mut().zip(&ped_v) {
+            walk_advance(walks, p, v, go);
+        }
         if step >= 0 {
             for v in active.iter_mut() {
                 v.samples.push(Sample {
                     frame: step as u32,
                     state: v.st,
                 });
+            }
+            for p in peds.iter_mut() {
+                p.samples.push(Sample {
+                    frame: step as u32,
+                    state: p.st,
+                });
+            }
+        }
+        let mut k = 0;
+        while k < peds.len() {
+            if peds[k].s >= walks.walks[peds[k].walk].path.length() - 0.05 {
+                let p = peds.swap_remove(k);
+                done.push(Trace {
+                    arrival: p.arrival,
+                    samples: p.samples,
+                    stuck: false,
+                });
+            } else {
+                k += 1;
             }
         }
         let mut k = 0;
@@ -260,6 +330,13 @@ pub fn simulate(
             stuck: false,
         });
     }
+    for p in peds {
+        done.push(Trace {
+            arrival: p.arrival,
+            samples: p.samples,
+            stuck: false,
+        });
+    }
     done.sort_by_key(|t| t.arrival);
     done
 }
@@ -274,8 +351,8 @@ fn obb(v: &Veh) -> Obb {
 }
 
 /// True when the lane 4 m ahead of vehicle `k` is free of boxes and nobody within
-/// 15 m is moving.
-fn room_ahead(routes: &[RouteInfo], vs: &[Veh], k: usize) -> bool {
+/// 15 m is moving, and no pedestrian is within 15 m.
+fn room_ahead(routes: &[RouteInfo], vs: &[Veh], peds: &[Ped], k: usize) -> bool {
     let me = &vs[k];
     let path = &routes[me.route].path;
     let (p, h, _) = path.sample(me.s + 4.0);
@@ -285,14 +362,18 @@ fn room_ahead(routes: &[RouteInfo], vs: &[Veh], k: usize) -> bool {
         length: me.len + 4.0,
         width: me.wid + 0.4,
     };
-    vs.iter().enumerate().all(|(j, o)| {
-        if j == k {
-            return true;
-        }
-        let d2 = (o.st.x - me.st.x).powi(2) + (o.st.y - me.st.y).powi(2);
-        let moving_near = d2 < 15.0 * 15.0 && o.st.v > 1.0;
-        !moving_near && !ahead.overlaps(&obb(o), 0.0)
-    })
+    let ped_near = peds
+        .iter()
+        .any(|p| (p.st.x - me.st.x).powi(2) + (p.st.y - me.st.y).powi(2) < 15.0 * 15.0);
+    !ped_near
+        && vs.iter().enumerate().all(|(j, o)| {
+            if j == k {
+                return true;
+            }
+            let d2 = (o.st.x - me.st.x).powi(2) + (o.st.y - me.st.y).powi(2);
+            let moving_near = d2 < 15.0 * 15.0 && o.st.v > 1.0;
+            !moving_near && !ahead.overlaps(&obb(o), 0.0)
+        })
 }
 
 fn try_spawn(
@@ -380,7 +461,9 @@ fn try_spawn(
 fn decide(
     routes: &[RouteInfo],
     rel: &Relations,
+    walks: &Walks,
     vs: &[Veh],
+    peds: &[Ped],
     i: usize,
     explain: bool,
 ) -> (f64, Option<String>, f64) {
@@ -510,7 +593,167 @@ fn decide(
             }
         }
     }
+    // Pedestrians crossing (cleared to cross, or on the zone): stop before it, unless
+    // too close to stop comfortably (the pedestrian judged that gap).
+    for z in &walks.by_route[me.route] {
+        if front > z.a0 || z.a0 - front > 60.0 {
+            continue;
+        }
+        let dist = z.a0 - front;
+        for p in peds.iter().filter(|p| p.walk == z.walk) {
+            let inside = p.s > z.b0 - 0.3 && p.s < z.b1 + 0.3;
+            // Cleared and walking towards the zone (one held back by a walker ahead is not
+            // crossing yet).
+            let cleared = p.go_until >= z.b1 && p.v > 0.3 && p.s > z.b0 - 6.0 && p.s < z.b1 + 0.3;
+            if !(inside || cleared) {
+                continue;
+            }
+            let committed = v * v / (2.0 * dist.max(0.1)) > (1.5 * me.drv.b_comf).max(3.5);
+            if committed && !inside {
+                continue;
+            }
+            let need = v * v / (2.0 * (dist - 0.5).max(0.05));
+            let az =
+                idm(&me.drv, v, v0, Some(((dist - 0.5).max(0.01), v))).max(-(1.3 * need + 0.3));
+            if az < a {
+                a = az;
+                if explain {
+                    why = Some(format!("pedestrian {} on walk {}", p.arrival, p.walk));
+                }
+            }
+        }
+    }
     (a, why, a_lane)
+}
+
+fn spawn_ped(
+    walks: &Walks,
+    arrivals: &[Arrival],
+    i: usize,
+    peds: &[Ped],
+    vs: &[Veh],
+) -> Option<Ped> {
+    let a = &arrivals[i];
+    let path = &walks.walks[a.route].path;
+    let (p, h, _) = path.sample(0.0);
+    let me = crate::dataset::Body::of(Class::Pedestrian, 0.0, 0.0).at(p, h);
+    let clear_of_peds = peds
+        .iter()
+        .all(|q| (q.st.x - p[0]).powi(2) + (q.st.y - p[1]).powi(2) > 1.2 * 1.2);
+    let clear_of_vehicles = vs
+        .iter()
+        .all(|v| !crate::dataset::body::Footprint::Rect(obb(v)).overlaps(&me, -0.3));
+    (clear_of_peds && clear_of_vehicles).then(|| Ped {
+        arrival: i,
+        walk: a.route,
+        s: 0.0,
+        v: a.driver.v_des,
+        v_des: a.driver.v_des,
+        go_until: f64::NEG_INFINITY,
+        st: State {
+            x: p[0],
+            y: p[1],
+            theta: h,
+            v: a.driver.v_des,
+        },
+        samples: Vec::new(),
+    })
+}
+
+/// A pedestrian's target speed and how far its walk is cleared for crossing: it waits at
+/// the kerb before a crossing until no vehicle is on it and every approaching vehicle
+/// arrives well after the pedestrian has crossed, or, on a zebra crossing, can stop
+/// comfortably; it keeps behind whoever walks ahead of it.
+fn walk_decide(walks: &Walks, vs: &[Veh], peds: &[Ped], k: usize) -> (f64, f64) {
+    let me = &peds[k];
+    let mut go = me.go_until;
+    let mut stop_at = f64::INFINITY;
+    let zones = &walks.by_walk[me.walk];
+    let zebra = walks.walks[me.walk].kind == WalkKind::Crosswalk;
+    if let Some(z) = zones.iter().find(|z| z.b1 > me.s && z.b0 > go) {
+        let kerb = z.b0 - PED_KERB;
+        if me.s <= kerb + 0.05 && me.s + 3.0 >= kerb {
+            // The whole crossing: this zone and those that follow within 20 m.
+            let group: Vec<_> = zones
+                .iter()
+                .filter(|y| y.b0 >= z.b0 && y.b0 <= z.b0 + 20.0)
+                .collect();
+            let clear = group.iter().all(|y| {
+                let t_ped = (y.b1 - me.s) / me.v_des.max(0.5) + 1.0;
+                vs.iter().filter(|v| v.route == y.route).all(|v| {
+                    let (front, rear) = (v.s + v.len / 2.0, v.s - v.len / 2.0);
+                    if rear > y.a1 {
+                        return true;
+                    }
+                    if front >= y.a0 {
+                        return false;
+                    }
+                    let dist = y.a0 - front;
+                    // Off a zebra, a vehicle standing close before the zone is about to go.
+                    if !zebra && v.st.v < 0.5 && dist < 10.0 {
+                        return false;
+                    }
+                    let t_veh = dist / v.st.v.max(0.1);
+                    // On a zebra crossing a vehicle that can stop comfortably must; elsewhere
+                    // pedestrians wait for a real gap.
+                    let can_stop =
+                        zebra && v.st.v * v.st.v / (2.0 * (dist - 1.0).max(0.1)) <= PED_STOP_DECEL;
+                    can_stop || t_veh > t_ped + 1.0
+                })
+            });
+            if clear {
+                go = group.iter().map(|y| y.b1).fold(go, f64::max);
+            } else {
+                stop_at = kerb;
+            }
+        } else if me.s < kerb {
+            stop_at = kerb;
+        }
+    }
+    // Keep behind whoever is ahead within reach; crossing walkers give way by arrival.
+    let (hs, hc) = me.st.theta.sin_cos();
+    let mut v_max = me.v_des;
+    for (j, q) in peds.iter().enumerate() {
+        if j == k {
+            continue;
+        }
+        let d = [q.st.x - me.st.x, q.st.y - me.st.y];
+        let r = d[0].hypot(d[1]);
+        if !(1e-9..=1.6).contains(&r) {
+            continue;
+        }
+        let ahead = (d[0] * hc + d[1] * hs) / r;
+        let same_way = (q.st.theta - me.st.theta).cos();
+        if ahead < 0.2 || same_way < -0.5 {
+            continue;
+        }
+        let q_sees_me = -(d[0] * q.st.theta.cos() + d[1] * q.st.theta.sin()) / r > 0.2;
+        if same_way > 0.5 || !q_sees_me || q.arrival < me.arrival {
+            if r < 1.1 {
+                v_max = 0.0;
+            } else {
+                v_max = v_max.min(q.v);
+            }
+        }
+    }
+    let room = stop_at - me.s - 0.05;
+    let v = v_max.min((2.0 * PED_DECEL * room.max(0.0)).sqrt());
+    (v, go)
+}
+
+fn walk_advance(walks: &Walks, p: &mut Ped, v_target: f64, go: f64) {
+    p.go_until = go;
+    let dv = (v_target - p.v).clamp(-PED_DECEL * DT, PED_ACCEL * DT);
+    p.v = (p.v + dv).max(0.0);
+    let path = &walks.walks[p.walk].path;
+    p.s = (p.s + p.v * DT).min(path.length());
+    let (q, h, _) = path.sample(p.s);
+    p.st = State {
+        x: q[0],
+        y: q[1],
+        theta: h,
+        v: p.v,
+    };
 }
 
 /// Keep-clear rule: an entering vehicle waits at its line while the lane beyond the

@@ -14,11 +14,15 @@ For every file (read with commonroad-io's CommonRoadFileReader):
   - every obstacle exists (occupancy_at_time is not None) exactly at the time steps where
     the JSON has a pose (step = frame - window.first): a road user entering late has no
     phantom at step 0, one that leaves has none after it;
-  - at each of those steps its occupancy is a rectangle whose centre, orientation, length and
-    width, and its state's velocity, match the JSON to the file's precision: the exporter
-    writes positions and velocities with 4 decimals (tolerance 5e-5 m, m/s), orientations
-    with 5 (5e-6 rad, compared modulo 2 pi) and box sizes with 3 (5e-4 m; rounD's zero VRU
-    sizes replaced as pita's export_size does);
+  - at each of those steps its occupancy has the road user's body (pita's Body::of, in
+    src/dataset/body.rs; mirrored by body() here): a pedestrian is a Circle of radius
+    0.35 m centred on its position (commonroad circles have no orientation: the state's
+    orientation is compared instead), a bicycle a 1.8 x 0.6 m Rectangle when rounD gives it
+    no size, a vehicle a Rectangle of its recorded length and width (> 0.05 m; else 2.2 x
+    0.8 m for a motorcycle, 4.5 x 1.8 m for the others); its centre, orientation and size,
+    and its state's velocity, match the JSON to the file's precision: the exporter writes
+    positions and velocities with 4 decimals (tolerance 5e-5 m, m/s), orientations with 5
+    (5e-6 rad, compared modulo 2 pi) and sizes and radii with 3 (5e-4 m);
   - in the planner's file, planning problem 900000 + ego trackId starts from the ego's first
     state at time step 0 and its goal is the ego's last position (3 m) in the last second.
 
@@ -29,13 +33,15 @@ others from the planner's file when given, else from the replay. The steps in co
 compared, per pair, with the JSON's `verdict.contacts` (frames first_frame..=last_frame):
   - a step pita counts as contact and pycrcc does not see is a disagreement (pita counts only
     overlaps deeper than min_contact_depth, 1 cm, far above the export's rounding);
-  - a step pycrcc sees and pita does not is tolerated only where the two boxes, as the JSON
+  - a step pycrcc sees and pita does not is tolerated only where the two bodies, as the JSON
     has them, overlap by at most min_contact_depth + 1 mm (penetration depth recomputed
-    here by the separating-axis theorem: the minimum translation distance, which is what
-    pita's parry contact query returns; the 1 mm covers the export's rounding, at most
-    ~0.75 mm on a pair). pycrcc counts touching boxes as colliding, pita needs 1 cm.
-  - pita checks contacts with vehicles only: pycrcc's collisions with pedestrians and
-    bicycles are listed, not compared.
+    here as pita's parry contact query returns it: for two rectangles the minimum
+    translation distance, by the separating-axis theorem; for a rectangle and a circle the
+    radius minus the signed distance from the centre to the rectangle; for two circles the
+    sum of the radii minus the centre distance; the 1 mm covers the export's rounding, at
+    most ~0.75 mm on a pair). pycrcc counts touching bodies as colliding, pita needs 1 cm.
+  - every road user is compared, vehicles, pedestrians and bicycles alike: pita checks the
+    ego's contacts with all of them.
 
 Prints a summary; exits 0 when everything agrees, 1 on a disagreement (each one printed as a
 FAIL line), 2 when the files cannot be read.
@@ -67,14 +73,28 @@ CR_TYPE = {
 }
 
 
-def export_size(cls, length, width):
-    """pita::export::export_size: rounD gives VRUs zero sizes, the formats need a shape."""
-    dl, dw = {
-        "pedestrian": (0.5, 0.5),
-        "bicycle": (1.8, 0.6),
-        "motorcycle": (2.2, 0.8),
-    }.get(cls, (4.5, 1.8))
-    return (length if length > 0.05 else dl, width if width > 0.05 else dw)
+PEDESTRIAN_RADIUS = 0.35  # pita::dataset::body::PEDESTRIAN_RADIUS
+BICYCLE_SIZE = (1.8, 0.6)  # pita::dataset::body::BICYCLE_SIZE
+
+
+def body(cls, length, width):
+    """pita::dataset::Body::of: the body of a road user of class `cls` whose recorded box is
+    `length` x `width` (rounD gives VRUs zero sizes): ("circle", radius) or
+    ("rect", length, width)."""
+    known = length > 0.05 and width > 0.05
+    if cls == "pedestrian":
+        return ("circle", PEDESTRIAN_RADIUS)
+    if cls == "bicycle" and not known:
+        return ("rect",) + BICYCLE_SIZE
+    if known:
+        return ("rect", length, width)
+    if cls == "motorcycle":
+        return ("rect", 2.2, 0.8)
+    return ("rect", 4.5, 1.8)
+
+
+def body_text(b):
+    return f"circle r {b[1]:.3f}" if b[0] == "circle" else f"{b[1]:.3f}×{b[2]:.3f}"
 
 
 def angle_diff(a, b):
@@ -91,7 +111,7 @@ def corners(x, y, th, length, width):
     ]
 
 
-def overlap_depth(a, b):
+def rect_depth(a, b):
     """Penetration depth of two oriented boxes (x, y, theta, length, width): the smallest
     projection overlap over the four face normals (the minimum translation distance); <= 0
     when they are apart or touch."""
@@ -103,6 +123,31 @@ def overlap_depth(a, b):
             qb = [p[0] * ax[0] + p[1] * ax[1] for p in pb]
             depth = min(depth, min(max(qa), max(qb)) - max(min(qa), min(qb)))
     return depth
+
+
+def signed_distance(px, py, rect):
+    """Distance from (px, py) to the oriented box (x, y, theta, length, width): positive
+    outside, minus the distance to the nearest side inside (parry's point projection)."""
+    x, y, th, length, width = rect
+    c, s = math.cos(th), math.sin(th)
+    dx, dy = px - x, py - y
+    u, v = c * dx + s * dy, -s * dx + c * dy
+    ex, ey = abs(u) - length / 2, abs(v) - width / 2
+    if ex <= 0 and ey <= 0:
+        return max(ex, ey)
+    return math.hypot(max(ex, 0.0), max(ey, 0.0))
+
+
+def overlap_depth(a, b):
+    """Penetration depth of two footprints, ("rect", x, y, theta, length, width) or
+    ("circle", x, y, radius), as parry's contact query gives it (positive = overlap; <= 0
+    when they are apart or touch)."""
+    if a[0] == "rect" and b[0] == "rect":
+        return rect_depth(a[1:], b[1:])
+    if a[0] == "circle" and b[0] == "circle":
+        return a[3] + b[3] - math.hypot(a[1] - b[1], a[2] - b[2])
+    rect, circle = (a, b) if a[0] == "rect" else (b, a)
+    return circle[3] - signed_distance(circle[1], circle[2], rect[1:])
 
 
 class Report:
@@ -118,21 +163,19 @@ class Report:
 
 
 def pita_users(s):
-    """Track id -> (class, (length, width) as exported, raw (length, width), {step: pose})."""
+    """Track id -> (class, body (as body() gives it), {step: pose})."""
     first = s["window"]["first"]
     users = {}
     ego = s["ego"]
     users[ego["track_id"]] = (
         ego["class"],
-        export_size(ego["class"], ego["length"], ego["width"]),
-        (ego["length"], ego["width"]),
+        body(ego["class"], ego["length"], ego["width"]),
         {e["frame"] - first: e for e in ego["states"]},
     )
     for o in s["others"]:
         users[o["track_id"]] = (
             o["class"],
-            export_size(o["class"], o["length"], o["width"]),
-            (o["length"], o["width"]),
+            body(o["class"], o["length"], o["width"]),
             {p["frame"] - first: p for p in o["states"]},
         )
     return users
@@ -141,7 +184,7 @@ def pita_users(s):
 def check_file(path, s, users, rep):
     """Reads one exported file; returns (kind, {track id: DynamicObstacle})."""
     from commonroad.common.file_reader import CommonRoadFileReader
-    from commonroad.geometry.shape import Rectangle
+    from commonroad.geometry.shape import Circle, Rectangle
 
     name = os.path.basename(path)
     with warnings.catch_warnings(record=True) as caught:
@@ -178,7 +221,7 @@ def check_file(path, s, users, rep):
     occupancies = late = one_step = 0
     for tid in sorted(expected & set(got)):
         ob = got[tid]
-        cls, (length, width), _, poses = users[tid]
+        cls, b, poses = users[tid]
         steps = sorted(poses)
         if steps != list(range(steps[0], steps[-1] + 1)):
             rep.fail(f"{name}: road user {tid}: frames in the JSON are not consecutive")
@@ -211,24 +254,37 @@ def check_file(path, s, users, rep):
                 continue
             p = poses[k]
             shp = occ.shape
-            if not isinstance(shp, Rectangle):
-                rep.fail(f"{name}: road user {tid} step {k}: occupancy is a {type(shp).__name__}")
+            want = Circle if b[0] == "circle" else Rectangle
+            if not isinstance(shp, want):
+                rep.fail(
+                    f"{name}: road user {tid} ({cls}) step {k}: occupancy is a "
+                    f"{type(shp).__name__}, expected a {want.__name__} ({body_text(b)})"
+                )
                 break
             occupancies += 1
             dpos = max(abs(shp.center[0] - p["x"]), abs(shp.center[1] - p["y"]))
-            dth = angle_diff(shp.orientation, p["theta"])
+            if b[0] == "circle":
+                # A circle has no orientation; the state's, where it has one, still counts.
+                got_th = getattr(st, "orientation", None)
+                dsize = abs(shp.radius - b[1])
+                shape_text = f"circle r {shp.radius:.3f}"
+            else:
+                got_th = shp.orientation
+                dsize = max(abs(shp.length - b[1]), abs(shp.width - b[2]))
+                shape_text = f"{shp.length:.3f}×{shp.width:.3f}"
+            dth = 0.0 if got_th is None else angle_diff(got_th, p["theta"])
             dv = abs(st.velocity - p["v"])
-            dsize = max(abs(shp.length - length), abs(shp.width - width))
             max_dpos, max_dth = max(max_dpos, dpos), max(max_dth, dth)
             if dpos > POS_TOL or dth > ANGLE_TOL or dv > POS_TOL or dsize > SIZE_TOL:
                 bad += 1
                 if bad <= 3:
+                    th_text = "none" if got_th is None else f"{got_th:.6f}"
                     rep.fail(
                         f"{name}: road user {tid} step {k}: occupancy centre "
-                        f"({shp.center[0]:.5f}, {shp.center[1]:.5f}) θ {shp.orientation:.6f} "
-                        f"{shp.length:.3f}×{shp.width:.3f} v {st.velocity:.5f}; pita "
+                        f"({shp.center[0]:.5f}, {shp.center[1]:.5f}) θ {th_text} "
+                        f"{shape_text} v {st.velocity:.5f}; pita "
                         f"({p['x']:.5f}, {p['y']:.5f}) θ {p['theta']:.6f} "
-                        f"{length:.3f}×{width:.3f} v {p['v']:.5f}"
+                        f"{body_text(b)} v {p['v']:.5f}"
                     )
         if bad > 3:
             rep.fail(f"{name}: road user {tid}: {bad} steps off in all")
@@ -284,18 +340,17 @@ def ego_from_json(s):
     """The ego as the exporter writes it (rounded), as a pycrcc time-variant object."""
     import commonroad_dc.pycrcc as pycrcc
 
-    length, width = export_size(s["ego"]["class"], s["ego"]["length"], s["ego"]["width"])
-    tvo = pycrcc.TimeVariantCollisionObject(0)
-    for e in s["ego"]["states"]:
-        tvo.append_obstacle(
-            pycrcc.RectOBB(
-                round(length, 3) / 2,
-                round(width, 3) / 2,
-                round(e["theta"], 5),
-                round(e["x"], 4),
-                round(e["y"], 4),
+    ego = s["ego"]
+    b = body(ego["class"], ego["length"], ego["width"])
+    tvo = pycrcc.TimeVariantCollisionObject(ego["states"][0]["frame"] - s["window"]["first"])
+    for e in ego["states"]:
+        x, y = round(e["x"], 4), round(e["y"], 4)
+        if b[0] == "circle":  # the ego is a vehicle; kept for completeness
+            tvo.append_obstacle(pycrcc.Circle(round(b[1], 3), x, y))
+        else:
+            tvo.append_obstacle(
+                pycrcc.RectOBB(round(b[1], 3) / 2, round(b[2], 3) / 2, round(e["theta"], 5), x, y)
             )
-        )
     return tvo
 
 
@@ -328,7 +383,7 @@ def compare_contacts(s, users, files, rep):
             (
                 overlap_depth(pose(users, ego_id, k), pose(users, tid, k))
                 for k in span
-                if k in users[tid][3]
+                if k in users[tid][2] and k in users[ego_id][2]
             ),
             default=-math.inf,
         )
@@ -344,7 +399,8 @@ def compare_contacts(s, users, files, rep):
     pairs = agreed = tolerated = 0
     pita_steps = sum(len(v) for v in pita.values())
     cr_steps = 0
-    vru_hits, shallow_pairs = [], []
+    vru_pairs = 0
+    shallow_pairs = []
     for tid in sorted(t for t in users if t != ego_id):
         cls = users[tid][0]
         ob = others_src.get(tid)
@@ -356,11 +412,8 @@ def compare_contacts(s, users, files, rep):
             a, b = ego_tvo.obstacle_at_time(k), tvo.obstacle_at_time(k)
             if a is not None and b is not None and a.collide(b):
                 hits.add(k)
-        if cls in VRUS and tid not in pita:
-            if hits:
-                vru_hits.append(f"{tid} ({cls}) at {len(hits)} steps from {min(hits)}")
-            continue
         pairs += 1
+        vru_pairs += cls in VRUS
         cr_steps += len(hits)
         want = pita.get(tid, set())
         agreed += len(hits & want)
@@ -378,30 +431,31 @@ def compare_contacts(s, users, files, rep):
             else:
                 rep.fail(
                     f"pair ego–{tid} ({cls}) step {k} (frame {first + k}): pycrcc collides, "
-                    f"pita has no contact though the boxes overlap by {d:.4f} m "
+                    f"pita has no contact though the bodies overlap by {d:.4f} m "
                     f"(> {min_depth} m + {ROUNDING_SLACK} m rounding)"
                 )
         if shallow:
             tolerated += len(shallow)
             shallow_pairs.append(f"{tid} ({len(shallow)} steps, deepest {max(shallow):.4f} m)")
     rep.info(
-        f"pycrcc vs pita (ego from {ego_src}): {pairs} ego–vehicle pairs; pita contacts at "
+        f"pycrcc vs pita (ego from {ego_src}): {pairs} ego–road-user pairs ({vru_pairs} with "
+        f"pedestrians or bicycles); pita contacts at "
         f"{pita_steps} pair-steps ({len(pita)} pairs), pycrcc collisions at {cr_steps}, "
         f"{agreed} in both; {tolerated} pycrcc-only steps tolerated (overlap ≤ "
         f"{min_depth} m + {ROUNDING_SLACK} m)"
     )
     if shallow_pairs:
         rep.info("  pycrcc-only, shallower than pita's contact depth: " + "; ".join(shallow_pairs))
-    if vru_hits:
-        rep.info("  pycrcc collisions with VRUs (pita checks vehicles only): " + "; ".join(vru_hits))
 
 
 def pose(users, tid, k):
-    _, _, (length, width), poses = users[tid]
+    """The footprint of road user `tid` at step k, as the JSON has it: ("rect", x, y, theta,
+    length, width) or ("circle", x, y, radius)."""
+    _, b, poses = users[tid]
     p = poses[k]
-    if length <= 0.05 or width <= 0.05:  # a VRU's zero box: use the exported one
-        length, width = users[tid][1]
-    return (p["x"], p["y"], p["theta"], length, width)
+    if b[0] == "circle":
+        return ("circle", p["x"], p["y"], b[1])
+    return ("rect", p["x"], p["y"], p["theta"], b[1], b[2])
 
 
 def main(argv):
