@@ -184,7 +184,7 @@ fn vru_near_misses_are_found_at_every_site() {
     // near-miss thresholds (1 m, TTC 1.5 s or PET 1.5 s).
     let m = model();
     let sample = Path::new(ROOT).join("assets/sample");
-    for (rec_id, tracks) in [(0, vec![12, 29]), (1, vec![18, 19]), (2, vec![4, 15])] {
+    for (rec_id, tracks) in [(0, vec![12, 29]), (1, vec![18, 19]), (2, vec![18, 19])] {
         let rec = round::read_recording(&sample, rec_id).unwrap();
         let map = MapCatalog::default().load(rec.meta.location_id).unwrap();
         let mask = DrivableMask::new(&map, 0.25, mine::DRIVABLE_TOLERANCE);

@@ -405,4 +405,44 @@ fn pedestrians_wait_for_gaps_and_vehicles_stop_for_them() {
         close >= 5,
         "{close} vehicle–pedestrian encounters within 4 m"
     );
+    // Vehicles stop for pedestrians: a vehicle standing (< 0.3 m/s) while a walking
+    // pedestrian passes 1–8 m ahead of its centre, across its lane.
+    let mut yielded = 0;
+    for (_, rec) in vru_recordings() {
+        for frame in (0..rec.num_frames()).step_by(5) {
+            for p in rec
+                .tracks
+                .iter()
+                .filter(|t| t.meta.class == Class::Pedestrian)
+            {
+                let Some(i) = p.index_of_frame(frame) else {
+                    continue;
+                };
+                let pv = p.frames.x_velocity[i].hypot(p.frames.y_velocity[i]);
+                if pv < 0.8 {
+                    continue;
+                }
+                yielded += rec
+                    .tracks
+                    .iter()
+                    .filter(|t| t.meta.class.is_vehicle())
+                    .filter_map(|t| t.index_of_frame(frame).map(|k| (t, k)))
+                    .filter(|(t, k)| {
+                        let f = &t.frames;
+                        let h = f.heading[*k].to_radians();
+                        let (dx, dy) = (p.frames.x[i] - f.x[*k], p.frames.y[i] - f.y[*k]);
+                        let ahead = dx * h.cos() + dy * h.sin();
+                        let side = -dx * h.sin() + dy * h.cos();
+                        f.x_velocity[*k].hypot(f.y_velocity[*k]) < 0.3
+                            && (1.0..8.0).contains(&ahead)
+                            && side.abs() < 2.0
+                    })
+                    .count();
+            }
+        }
+    }
+    assert!(
+        yielded >= 3,
+        "{yielded} frames of a vehicle standing for a pedestrian"
+    );
 }

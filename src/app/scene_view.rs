@@ -318,24 +318,26 @@ pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
                 }
             }
         }
-        let near_miss_at = |id: u32| {
-            let class = scene
-                .recording
-                .track(id)
-                .map_or(Class::Car, |t| t.meta.class);
-            g.verdict.thresholds.near_miss_for(class).0
-        };
-        if let Some((_, a)) = g
-            .verdict
-            .min_distance
-            .filter(|(id, a)| a.value < near_miss_at(*id) && g.verdict.contacts.is_empty())
-        {
-            if let Some(p) = ego.xy.get((a.frame - ego.first_frame) as usize) {
-                painter.circle_stroke(
-                    view.to_screen(rect, *p),
-                    7.0,
-                    Stroke::new(2.0, Color32::YELLOW),
-                );
+        // Near misses by distance: a ring at the closest approach to each road user nearer
+        // than its class's threshold (1 m for pedestrians and cyclists, 0.5 m for vehicles).
+        if g.verdict.contacts.is_empty() {
+            for p in &g.verdict.pairs {
+                let class = scene
+                    .recording
+                    .track(p.other_track_id)
+                    .map_or(Class::Car, |t| t.meta.class);
+                let a = p.min_distance;
+                if a.value >= g.verdict.thresholds.near_miss_for(class).0 {
+                    continue;
+                }
+                let k = a.frame.checked_sub(ego.first_frame);
+                if let Some(q) = k.and_then(|k| ego.xy.get(k as usize)) {
+                    painter.circle_stroke(
+                        view.to_screen(rect, *q),
+                        7.0,
+                        Stroke::new(2.0, Color32::YELLOW),
+                    );
+                }
             }
         }
         // The variant's box at this frame.

@@ -1102,7 +1102,8 @@ fn check(
     }
     let th = &v.thresholds;
     println!(
-        "safety: {} (contact deeper than {} m; near miss below {} m, TTC {} s, PET {} s)",
+        "safety: {} (contact deeper than {} m; near miss below {} m, TTC {} s, PET {} s; \
+         against pedestrians and cyclists {} m, TTC {} s, PET {} s)",
         match v.safety {
             Safety::Safe => "safe",
             Safety::NearMiss => "NEAR MISS",
@@ -1111,7 +1112,10 @@ fn check(
         th.min_contact_depth,
         th.near_miss_distance,
         th.near_miss_ttc,
-        th.near_miss_pet
+        th.near_miss_pet,
+        th.vru_near_miss_distance,
+        th.near_miss_ttc,
+        th.vru_near_miss_pet
     );
     for c in &v.contacts {
         println!(

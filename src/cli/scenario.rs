@@ -456,6 +456,8 @@ pub fn mine(args: &MineArgs, catalog: &MapCatalog) -> Result<()> {
             .iter()
             .flatten()
             .flat_map(|c| c.0.iter().copied())
+            .collect::<std::collections::BTreeSet<_>>()
+            .into_iter()
             .collect(),
         stay_on_road: !args.off_road,
         output: if args.raw {

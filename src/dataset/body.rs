@@ -4,8 +4,8 @@
 //! rounD writes width = length = 0 for pedestrians and bicycles (drone annotation gives
 //! them no box), so a body for them has to come from somewhere else:
 //! - **Pedestrian**: a circle of radius 0.35 m, the shape the CommonRoad rounD converter
-//!   (`commonroad/dataset-converters`, `inD`/`rounD` module) gives pedestrians; it also
-//!   covers the 0.5 × 0.5 m shoulder-width square used before.
+//!   (`commonroad/dataset-converters`, `inD`/`rounD` module) gives pedestrians (about the
+//!   0.5 × 0.5 m shoulder-width square used before, whose corners reach 0.354 m).
 //! - **Bicycle** (with its rider): 1.8 m × 0.6 m, an upright bicycle's length and
 //!   handlebar width (the "design cyclist" of road design guides, e.g. the German ERA 2010:
 //!   1.9 m × 0.6 m; 1.8 m is a common adult bicycle).

@@ -642,7 +642,8 @@ pub fn mine(
                 let (mut l, mut hit) =
                     loss(opts.target, judged.as_ref().unwrap_or(&v), opts.min_gap);
                 if l < 1000.0 && v.contacts.iter().any(|c| !aimed(c.other_track_id)) {
-                    (l, hit) = (l + 3.0, false);
+                    // Behind every clean candidate, whatever the impact.
+                    (l, hit) = (l.max(0.0) + 3.0, false);
                 }
                 let measure = criticality(opts.target, judged.as_ref().unwrap_or(&v));
                 *slot = l + outside + prior;
@@ -748,7 +749,7 @@ pub struct ManifestEntry {
     /// Track ids the ego touches.
     pub contacts: Vec<u32>,
     /// The road user the case is about: the closest one of the aimed-at classes (with
-    /// `against`), whose distance, TTC and PET the `min_*` fields then are.
+    /// `against`); the `min_*` fields are then the minima over the aimed-at road users.
     #[serde(default)]
     pub other_track_id: Option<u32>,
     /// How far the projection moved the decoded positions (m; None: raw output).

@@ -445,6 +445,11 @@ pub fn synthesize(
             "flow must be > 0; pedestrian and cyclist flows, noise and warm-up ≥ 0".into(),
         ));
     }
+    if cfg.class_mix.iter().any(|(c, _)| c.is_vru()) {
+        return Err(SynthError::Config(
+            "class_mix is for vehicles; pedestrians and cyclists have their own flows".into(),
+        ));
+    }
     let routes = routes_for(map);
     if routes.is_empty() {
         return Err(SynthError::NoRoutes(map.name.clone()));

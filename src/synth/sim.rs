@@ -254,7 +254,7 @@ pub fn simulate(
             if v.force <= 0.0
                 && v.wait > DEADLOCK_WAIT
                 && a_lane > a_all + 0.1
-                && room_ahead(routes, &active, &peds, k)
+                && room_ahead(routes, walks, &active, &peds, k)
             {
                 active[k].force = DEADLOCK_FORCE;
             }
@@ -351,8 +351,8 @@ fn obb(v: &Veh) -> Obb {
 }
 
 /// True when the lane 4 m ahead of vehicle `k` is free of boxes and nobody within
-/// 15 m is moving, and no pedestrian is within 15 m.
-fn room_ahead(routes: &[RouteInfo], vs: &[Veh], peds: &[Ped], k: usize) -> bool {
+/// 15 m is moving, and no pedestrian within 15 m is on (or at) a crossing of its route.
+fn room_ahead(routes: &[RouteInfo], walks: &Walks, vs: &[Veh], peds: &[Ped], k: usize) -> bool {
     let me = &vs[k];
     let path = &routes[me.route].path;
     let (p, h, _) = path.sample(me.s + 4.0);
@@ -362,9 +362,12 @@ fn room_ahead(routes: &[RouteInfo], vs: &[Veh], peds: &[Ped], k: usize) -> bool 
         length: me.len + 4.0,
         width: me.wid + 0.4,
     };
-    let ped_near = peds
-        .iter()
-        .any(|p| (p.st.x - me.st.x).powi(2) + (p.st.y - me.st.y).powi(2) < 15.0 * 15.0);
+    let ped_near = peds.iter().any(|p| {
+        (p.st.x - me.st.x).powi(2) + (p.st.y - me.st.y).powi(2) < 15.0 * 15.0
+            && walks.by_route[me.route]
+                .iter()
+                .any(|z| z.walk == p.walk && p.s > z.b0 - 3.0 && p.s < z.b1 + 0.3)
+    });
     !ped_near
         && vs.iter().enumerate().all(|(j, o)| {
             if j == k {
@@ -602,9 +605,9 @@ fn decide(
         let dist = z.a0 - front;
         for p in peds.iter().filter(|p| p.walk == z.walk) {
             let inside = p.s > z.b0 - 0.3 && p.s < z.b1 + 0.3;
-            // Cleared and walking towards the zone (one held back by a walker ahead is not
-            // crossing yet).
-            let cleared = p.go_until >= z.b1 && p.v > 0.3 && p.s > z.b0 - 6.0 && p.s < z.b1 + 0.3;
+            // Cleared and walking towards the zone (one held back by a walker ahead loses its
+            // clearance and looks again).
+            let cleared = p.go_until >= z.b1 && p.v > 0.3 && p.s < z.b1 + 0.3;
             if !(inside || cleared) {
                 continue;
             }
@@ -727,13 +730,35 @@ fn walk_decide(walks: &Walks, vs: &[Veh], peds: &[Ped], k: usize) -> (f64, f64) 
         if ahead < 0.2 || same_way < -0.5 {
             continue;
         }
+        // Whoever the other does not see gives way; two who see each other (converging
+        // walks) settle it by arrival.
         let q_sees_me = -(d[0] * q.st.theta.cos() + d[1] * q.st.theta.sin()) / r > 0.2;
-        if same_way > 0.5 || !q_sees_me || q.arrival < me.arrival {
+        if !q_sees_me || q.arrival < me.arrival {
             if r < 1.1 {
                 v_max = 0.0;
             } else {
                 v_max = v_max.min(q.v);
             }
+        }
+    }
+    // Cleared but held back before the road by a walker ahead: the clearance is stale; look
+    // again at the kerb.
+    let before_road = zones
+        .iter()
+        .filter(|z| z.b1 <= go)
+        .all(|z| me.s < z.b0 - 0.3);
+    if v_max == 0.0 && go > me.s && before_road {
+        go = f64::NEG_INFINITY;
+    }
+    // A cleared walker stops before a zone that a vehicle has entered since (a queue
+    // spilling back over the crossing).
+    for z in zones.iter().filter(|z| z.b0 > me.s && z.b1 <= go) {
+        let occupied = vs
+            .iter()
+            .filter(|v| v.route == z.route)
+            .any(|v| v.s + v.len / 2.0 >= z.a0 && v.s - v.len / 2.0 <= z.a1);
+        if occupied {
+            stop_at = stop_at.min(z.b0 - 0.3);
         }
     }
     let room = stop_at - me.s - 0.05;
