@@ -421,6 +421,21 @@ impl Scenario {
                 "ego frames are not consecutive from the window's first".into(),
             ));
         }
+        // Every other road user's poses lie in the window, in increasing frames (the
+        // exporters count time steps from the window's first frame).
+        for o in &s.others {
+            let inside = o
+                .states
+                .iter()
+                .all(|p| (s.window.first..=s.window.last).contains(&p.frame));
+            let increasing = o.states.windows(2).all(|w| w[0].frame < w[1].frame);
+            if !inside || !increasing {
+                return Err(bad(format!(
+                    "road user {} has poses outside the window {}..={} or out of order",
+                    o.track_id, s.window.first, s.window.last
+                )));
+            }
+        }
         Ok(s)
     }
 

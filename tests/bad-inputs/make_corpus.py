@@ -134,6 +134,7 @@ scen = {
     "window_backwards": json.dumps({**sc, "window": {"first": sc["window"]["last"], "last": sc["window"]["first"]}}).encode(),
     "window_overflow": json.dumps({**sc, "window": {"first": 4294967295, "last": 4294967295}}).encode(),
     "missing_ego": json.dumps({k: v for k, v in sc.items() if k != "ego"}).encode(),
+    "other_outside_window": json.dumps({**sc, "others": [{**sc["others"][0], "states": [{**sc["others"][0]["states"][0], "frame": sc["window"]["first"] - 1}] + sc["others"][0]["states"][1:]}]}).encode(),
     "non_utf8": st.replace(b"car", b"c\xffr", 1),
     "empty": b"",
 }
