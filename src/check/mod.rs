@@ -437,34 +437,57 @@ impl Verdict {
             .filter(|c| keep(c.other_track_id))
             .copied()
             .collect();
-        let min_by = |f: &dyn Fn(&PairCriticality) -> Option<AtFrame>| {
-            pairs
-                .iter()
-                .filter_map(|p| f(p).map(|a| (p.other_track_id, a)))
-                .filter(|(_, a)| a.value.is_finite())
-                .min_by(|a, b| a.1.value.total_cmp(&b.1.value))
-        };
-        let t = &self.thresholds;
-        let safety = if !contacts.is_empty() {
-            Safety::Collides
-        } else if pairs
-            .iter()
-            .any(|p| class_of(p.other_track_id).is_some_and(|c| t.is_near_miss(c, p)))
-        {
-            Safety::NearMiss
-        } else {
-            Safety::Safe
-        };
+        let (safety, min_distance, min_ttc, min_pet) =
+            safety_of(&pairs, &contacts, &self.thresholds, class_of);
         Verdict {
             safety,
-            min_distance: min_by(&|p| Some(p.min_distance)),
-            min_ttc: min_by(&|p| p.min_ttc),
-            min_pet: min_by(&|p| p.pet),
+            min_distance,
+            min_ttc,
+            min_pet,
             contacts,
             pairs,
             ..self.clone()
         }
     }
+}
+
+/// Closest approach, shortest TTC and PET over `pairs` (with whom), and the safety tier
+/// they and `contacts` give, each pair judged by its class's thresholds.
+#[allow(clippy::type_complexity)]
+fn safety_of(
+    pairs: &[PairCriticality],
+    contacts: &[ContactSpan],
+    t: &SafetyThresholds,
+    class_of: &dyn Fn(u32) -> Option<Class>,
+) -> (
+    Safety,
+    Option<(u32, AtFrame)>,
+    Option<(u32, AtFrame)>,
+    Option<(u32, AtFrame)>,
+) {
+    let min_by = |f: &dyn Fn(&PairCriticality) -> Option<AtFrame>| {
+        pairs
+            .iter()
+            .filter_map(|p| f(p).map(|a| (p.other_track_id, a)))
+            .filter(|(_, a)| a.value.is_finite())
+            .min_by(|a, b| a.1.value.total_cmp(&b.1.value))
+    };
+    let safety = if !contacts.is_empty() {
+        Safety::Collides
+    } else if pairs
+        .iter()
+        .any(|p| class_of(p.other_track_id).is_some_and(|c| t.is_near_miss(c, p)))
+    {
+        Safety::NearMiss
+    } else {
+        Safety::Safe
+    };
+    (
+        safety,
+        min_by(&|p| Some(p.min_distance)),
+        min_by(&|p| p.min_ttc),
+        min_by(&|p| p.pet),
+    )
 }
 
 /// Checks many candidate trajectories (e.g. latent-space variants of one vehicle) against
@@ -596,28 +619,9 @@ pub fn check(
     } else {
         collision::contacts(&actor, &touching, opts.thresholds.min_contact_depth)
     };
-    let min_by = |f: &dyn Fn(&PairCriticality) -> Option<AtFrame>| {
-        pairs
-            .iter()
-            .filter_map(|p| f(p).map(|a| (p.other_track_id, a)))
-            .filter(|(_, a)| a.value.is_finite())
-            .min_by(|a, b| a.1.value.total_cmp(&b.1.value))
-    };
-    let min_distance = min_by(&|p| Some(p.min_distance));
-    let min_ttc = min_by(&|p| p.min_ttc);
-    let min_pet = min_by(&|p| p.pet);
     let t = &opts.thresholds;
     let class_of = |id: u32| others.iter().find(|o| o.track_id == id).map(|o| o.class);
-    let safety = if !contacts.is_empty() {
-        Safety::Collides
-    } else if pairs
-        .iter()
-        .any(|p| class_of(p.other_track_id).is_some_and(|c| t.is_near_miss(c, p)))
-    {
-        Safety::NearMiss
-    } else {
-        Safety::Safe
-    };
+    let (safety, min_distance, min_ttc, min_pet) = safety_of(&pairs, &contacts, t, &class_of);
     let (first_frame, last_frame) = actor.frame_range();
     Ok(Verdict {
         track_id: ego.track_id,

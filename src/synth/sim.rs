@@ -147,6 +147,19 @@ fn idm_follow(d: &Driver, v: f64, v0: f64, gap: f64, v_lead: f64) -> f64 {
     a.max(-(1.3 * need + 0.3))
 }
 
+/// Deceleration to stop 0.5 m before a line `dist` metres ahead: IDM over-brakes towards a
+/// standing obstacle, drivers brake about as hard as the stop needs.
+fn stop_before(d: &Driver, v: f64, v0: f64, dist: f64) -> f64 {
+    let need = v * v / (2.0 * (dist - 0.5).max(0.05));
+    idm(d, v, v0, Some(((dist - 0.5).max(0.01), v))).max(-(1.3 * need + 0.3))
+}
+
+/// True when stopping before a line `dist` metres ahead needs more than a comfortable
+/// braking: the driver goes on.
+fn past_comfortable_stop(d: &Driver, v: f64, dist: f64) -> bool {
+    v * v / (2.0 * dist.max(0.1)) > (1.5 * d.b_comf).max(3.5)
+}
+
 fn travel_time(dist: f64, v: f64, a: f64) -> f64 {
     if dist <= 0.0 {
         return 0.0;
@@ -577,13 +590,9 @@ fn decide(
                 }
             };
             // Past the point of a comfortable stop a driver goes on unless the zone is taken.
-            let committed = !o_in && v * v / (2.0 * dist.max(0.1)) > (1.5 * me.drv.b_comf).max(3.5);
+            let committed = !o_in && past_comfortable_stop(&me.drv, v, dist);
             if yield_now && !committed {
-                // IDM over-brakes towards a standing obstacle; drivers brake about as
-                // hard as the stop needs.
-                let need = v * v / (2.0 * (dist - 0.5).max(0.05));
-                let az =
-                    idm(&me.drv, v, v0, Some(((dist - 0.5).max(0.01), v))).max(-(1.3 * need + 0.3));
+                let az = stop_before(&me.drv, v, v0, dist);
                 if az < a {
                     a = az;
                     if explain {
@@ -611,13 +620,10 @@ fn decide(
             if !(inside || cleared) {
                 continue;
             }
-            let committed = v * v / (2.0 * dist.max(0.1)) > (1.5 * me.drv.b_comf).max(3.5);
-            if committed && !inside {
+            if past_comfortable_stop(&me.drv, v, dist) && !inside {
                 continue;
             }
-            let need = v * v / (2.0 * (dist - 0.5).max(0.05));
-            let az =
-                idm(&me.drv, v, v0, Some(((dist - 0.5).max(0.01), v))).max(-(1.3 * need + 0.3));
+            let az = stop_before(&me.drv, v, v0, dist);
             if az < a {
                 a = az;
                 if explain {
