@@ -133,6 +133,111 @@ fn a_3_m_radius_at_10_mps_is_infeasible() {
     }
 }
 
+/// Smooth tracking noise like the synthesizer's (and a drone tracker's): white noise of a
+/// fixed-seed LCG smoothed by a Gaussian of 0.4 s, scaled to `sd` metres.
+fn smooth_noise(n: usize, sd: f64, seed: u64) -> Vec<f64> {
+    let mut state = seed;
+    let mut uniform = || {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let sigma = 0.4 / DT;
+    let r = (3.0 * sigma) as usize;
+    let white: Vec<f64> = (0..n + 2 * r)
+        .map(|_| (0..12).map(|_| uniform()).sum::<f64>() - 6.0)
+        .collect();
+    let k: Vec<f64> = (0..=2 * r)
+        .map(|i| (-0.5 * ((i as f64 - r as f64) / sigma).powi(2)).exp())
+        .collect();
+    let norm = k.iter().map(|x| x * x).sum::<f64>().sqrt();
+    (0..n)
+        .map(|i| sd * k.iter().zip(&white[i..]).map(|(a, b)| a * b).sum::<f64>() / norm)
+        .collect()
+}
+
+#[test]
+fn tracking_noise_on_a_slow_queue_is_not_steering() {
+    // A car creeping through a roundabout entry at 2–3 m/s on a gentle curve, with 3 cm of
+    // smooth tracking noise: κ = θ̇ / v from time derivatives made this an aggressive
+    // steering rate (noise ∝ 1/v²); the path's curvature over 3 m does not.
+    let n = 500;
+    let u: Vec<Control> = (0..n - 1)
+        .map(|k| Control {
+            kappa: 0.03,
+            a: 0.1 * (k as f64 * DT * 0.5).sin(),
+        })
+        .collect();
+    let clean = kbm_positions(2.5, &u);
+    for seed in 1..=8 {
+        let (nx, ny) = (
+            smooth_noise(n, 0.03, seed),
+            smooth_noise(n, 0.03, seed + 100),
+        );
+        let xy: Vec<[f64; 2]> = clean
+            .iter()
+            .zip(nx.iter().zip(&ny))
+            .map(|(p, (ex, ey))| [p[0] + ex, p[1] + ey])
+            .collect();
+        let v = check(&ego(xy, None), &[], &CheckOptions::default()).unwrap();
+        assert_eq!(
+            v.feasibility,
+            Tier::Feasible,
+            "seed {seed}: {:#?}",
+            v.violations
+        );
+    }
+}
+
+#[test]
+fn a_fast_turn_of_the_wheel_is_still_seen() {
+    // 12 m/s, the curvature ramped from 0 to 0.12 1/m at 0.6 1/(m·s) (a wheel turned at
+    // emergency speed) and held: the path's curvature over ±3 m and its rate over ±0.2 s
+    // read ≈ 0.26, above the car's aggressive 0.2. (Over 3 m of path the reading falls
+    // with speed: ≈ 0.18 at 6 m/s, where the turn spans a few cm of lateral offset.)
+    let u: Vec<Control> = (0..300)
+        .map(|k| Control {
+            kappa: ((k as f64 * DT - 4.0) * 0.6).clamp(0.0, 0.12),
+            a: 0.0,
+        })
+        .collect();
+    let v = check(
+        &ego(kbm_positions(12.0, &u), None),
+        &[],
+        &CheckOptions::default(),
+    )
+    .unwrap();
+    let s = v
+        .violations
+        .iter()
+        .find(|s| s.quantity == Quantity::CurvatureRate)
+        .unwrap_or_else(|| panic!("curvature rate not flagged: {:#?}", v.violations));
+    assert!(s.worst > 0.22 && s.worst < 0.31, "{s:?}");
+}
+
+#[test]
+fn path_curvature_of_a_circle_is_its_radius_at_any_speed() {
+    use pita::check::kinematics::{path_curvature, CURVATURE_CHORD};
+    for (r, v) in [(3.0, 10.0), (12.0, 1.0), (40.0, 15.0)] {
+        let xy: Vec<[f64; 2]> = (0..300)
+            .map(|k| {
+                let a = v * k as f64 * DT / r;
+                [r * a.sin(), r * (1.0 - a.cos())]
+            })
+            .collect();
+        let kappa = path_curvature(&xy, CURVATURE_CHORD);
+        for (k, q) in kappa.iter().enumerate() {
+            assert!((q - 1.0 / r).abs() < 1e-9, "r {r} v {v} step {k}: {q}");
+        }
+    }
+    // A track too short to resolve any curvature has none.
+    let short: Vec<[f64; 2]> = (0..50).map(|k| [0.05 * k as f64, 0.0]).collect();
+    assert!(path_curvature(&short, CURVATURE_CHORD)
+        .iter()
+        .all(|q| *q == 0.0));
+}
+
 #[test]
 fn states_are_checked_against_positions_by_the_one_step_defect() {
     let u = vec![

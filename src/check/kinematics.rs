@@ -3,12 +3,20 @@
 //! series' states against its positions.
 //!
 //! Every step gets every value (nothing is downsampled). From positions, velocity comes from
-//! central differences and acceleration from the three-point second difference, the
-//! tightest stencils, so that one-step spikes stay visible at 25 Hz. The third-order
-//! quantities, jerk and curvature rate, are differences over ±[`RATE_HALF_WINDOW`] steps:
-//! a one-step difference of a second difference turns centimetres of position noise into
-//! tens of m/s³, and their limits concern sustained rates (a steering wheel turning, a
-//! brake pedal pressed) anyway.
+//! central differences and acceleration (longitudinal and lateral) from the three-point
+//! second difference, the tightest stencils, so that one-step spikes and frame-to-frame
+//! zigzag stay visible at 25 Hz.
+//!
+//! Curvature is the path's, measured over [`CURVATURE_CHORD`] of travel on each side of the
+//! step (the circle through three points of the path): κ = θ̇ / v from time derivatives turns
+//! centimetres of tracking noise into a curvature noise that grows as 1/v², and a rate of
+//! that as 1/v³, so at the few m/s of a roundabout's entry queue it measured the tracker,
+//! not the steering. Over a fixed length of path the noise does not grow as the vehicle
+//! slows. Curvature rate is the difference of that curvature over ±[`RATE_HALF_WINDOW`]
+//! steps; jerk is the change of a_lon over [`JERK_SPAN`] steps (1 s), the averaging ISO
+//! 15622 prescribes for its jerk limit. Both concern sustained rates (a steering wheel
+//! turning, a brake pedal pressed); the spikes a rate of a spike would show are judged by
+//! the accelerations themselves.
 
 use serde::{Deserialize, Serialize};
 
@@ -24,6 +32,7 @@ pub struct StepMotion {
     pub a_lon: f64,
     /// Lateral acceleration v²κ (signed: positive turns left).
     pub a_lat: f64,
+    /// Path curvature over ±[`CURVATURE_CHORD`] of travel (signed; 1/m).
     pub curvature: f64,
     pub curvature_rate: f64,
     pub jerk: f64,
@@ -50,18 +59,30 @@ pub fn motion_from_positions(xy: &[P2], dt: f64) -> Vec<StepMotion> {
     let (ax, ay) = (second(&xs), second(&ys));
     let mut speed = vec![0.0; n];
     let mut a_lon = vec![0.0; n];
-    let mut kappa = vec![0.0; n];
+    let mut a_lat = vec![0.0; n];
     for k in 0..n {
         let v = vx[k].hypot(vy[k]);
         speed[k] = v;
         if v > 1e-6 {
             a_lon[k] = (ax[k] * vx[k] + ay[k] * vy[k]) / v;
-            kappa[k] = (vx[k] * ay[k] - vy[k] * ax[k]) / (v * v * v);
+            a_lat[k] = (vx[k] * ay[k] - vy[k] * ax[k]) / v;
         } else {
             a_lon[k] = ax[k].hypot(ay[k]);
         }
     }
-    assemble(&speed, &a_lon, &kappa, dt)
+    let kappa = path_curvature(xy, CURVATURE_CHORD);
+    let jerk = rate(&a_lon, JERK_SPAN / 2, JERK_SPAN - JERK_SPAN / 2, dt);
+    let kdot = rate(&kappa, RATE_HALF_WINDOW, RATE_HALF_WINDOW, dt);
+    (0..n)
+        .map(|k| StepMotion {
+            speed: speed[k],
+            a_lon: a_lon[k],
+            a_lat: a_lat[k],
+            curvature: kappa[k],
+            curvature_rate: kdot[k],
+            jerk: jerk[k],
+        })
+        .collect()
 }
 
 fn zero_motion() -> StepMotion {
@@ -75,15 +96,27 @@ fn zero_motion() -> StepMotion {
     }
 }
 
-/// Half width (steps) of the difference behind jerk and curvature rate: ±0.2 s.
+/// Length of path (m) on each side of a step over which its curvature is measured. With
+/// rounD-like tracking noise (a few cm, correlated over ~0.4 s) 3 m keeps the curvature
+/// noise near 0.01 1/m at any speed, while a 3 m radius still reads as 3 m (the circle
+/// through three points of a circle is that circle) and, at 10 m/s, a change of curvature
+/// is seen within ±0.3 s.
+pub const CURVATURE_CHORD: f64 = 3.0;
+
+/// Half width (steps) of the difference behind the curvature rate: ±0.2 s.
 pub const RATE_HALF_WINDOW: usize = 5;
 
-/// Rate of change by a central difference over ±`w` steps (fewer near the ends).
-fn rate(v: &[f64], w: usize, dt: f64) -> Vec<f64> {
+/// Steps over which jerk is averaged: 1 s at 25 Hz, as ISO 15622 averages its jerk limit
+/// ("over any 1 s period").
+pub const JERK_SPAN: usize = 25;
+
+/// Rate of change by a difference from `back` steps before to `ahead` steps after (fewer
+/// near the ends).
+fn rate(v: &[f64], back: usize, ahead: usize, dt: f64) -> Vec<f64> {
     let n = v.len();
     (0..n)
         .map(|k| {
-            let (lo, hi) = (k.saturating_sub(w), (k + w).min(n - 1));
+            let (lo, hi) = (k.saturating_sub(back), (k + ahead).min(n - 1));
             if hi == lo {
                 0.0
             } else {
@@ -93,23 +126,58 @@ fn rate(v: &[f64], w: usize, dt: f64) -> Vec<f64> {
         .collect()
 }
 
-fn assemble(speed: &[f64], a_lon: &[f64], kappa: &[f64], dt: f64) -> Vec<StepMotion> {
-    let n = speed.len();
-    if n < 2 {
-        return vec![zero_motion(); n];
+/// Signed curvature of the circle through the points `chord` of path before and after each
+/// step (at least one step away). Steps nearer a track's end than `chord` take the
+/// curvature of the nearest step that has both (so the ends add no spurious rate); a track
+/// that never travels 2 × `chord` has zero curvature throughout (nothing to resolve it).
+pub fn path_curvature(xy: &[P2], chord: f64) -> Vec<f64> {
+    let n = xy.len();
+    let mut s = vec![0.0; n];
+    for k in 1..n {
+        s[k] = s[k - 1] + (xy[k][0] - xy[k - 1][0]).hypot(xy[k][1] - xy[k - 1][1]);
     }
-    let jerk = rate(a_lon, RATE_HALF_WINDOW, dt);
-    let kdot = rate(kappa, RATE_HALF_WINDOW, dt);
-    (0..n)
-        .map(|k| StepMotion {
-            speed: speed[k],
-            a_lon: a_lon[k],
-            a_lat: speed[k] * speed[k] * kappa[k],
-            curvature: kappa[k],
-            curvature_rate: kdot[k],
-            jerk: jerk[k],
-        })
-        .collect()
+    let mut kappa = vec![0.0; n];
+    let mut ok = vec![false; n];
+    // Two pointers: `lo` is the last index at least `chord` behind k, `hi` the first at
+    // least `chord` ahead.
+    let (mut lo, mut hi) = (0usize, 0usize);
+    for k in 0..n {
+        while lo + 1 < k && s[k] - s[lo + 1] >= chord {
+            lo += 1;
+        }
+        if hi < k + 1 {
+            hi = k + 1;
+        }
+        while hi < n && s[hi] - s[k] < chord {
+            hi += 1;
+        }
+        if k == 0 || hi >= n || s[k] - s[lo] < chord {
+            continue;
+        }
+        let (a, b) = (xy[lo], xy[k]);
+        let c = xy[hi];
+        let (ux, uy) = (b[0] - a[0], b[1] - a[1]);
+        let (wx, wy) = (c[0] - b[0], c[1] - b[1]);
+        let den = ux.hypot(uy) * wx.hypot(wy) * (c[0] - a[0]).hypot(c[1] - a[1]);
+        if den > 0.0 {
+            kappa[k] = 2.0 * (ux * wy - uy * wx) / den;
+            ok[k] = true;
+        }
+    }
+    // Fill the unresolved steps from the nearest resolved one.
+    let resolved: Vec<usize> = (0..n).filter(|&k| ok[k]).collect();
+    if !resolved.is_empty() {
+        let mut j = 0;
+        for k in 0..n {
+            while j + 1 < resolved.len() && resolved[j + 1].abs_diff(k) <= resolved[j].abs_diff(k) {
+                j += 1;
+            }
+            if !ok[k] {
+                kappa[k] = kappa[resolved[j]];
+            }
+        }
+    }
+    kappa
 }
 
 /// A bounded quantity.
