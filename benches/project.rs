@@ -71,14 +71,17 @@ fn main() {
     let base = e.sliders.values.clone();
     let mut total = Vec::new();
     let (mut dec, mut proj, mut chk) = (Vec::new(), Vec::new(), Vec::new());
+    let mut refused = 0;
     for i in 0..1000 {
         let k = i % base.len();
         e.sliders
             .set(k, base[k] + 0.5 * (1 + i % 5) as f64 - 1.5)
             .unwrap();
-        let g = e
-            .generate(&model, &space, &rec, &others, &opts, &Output::default())
-            .expect("edit");
+        // An edit whose decode cannot be projected is refused (the app shows the error).
+        let Ok(g) = e.generate(&model, &space, &rec, &others, &opts, &Output::default()) else {
+            refused += 1;
+            continue;
+        };
         dec.push(g.decode_ms);
         proj.push(g.project_ms);
         chk.push(g.check_ms);
@@ -91,7 +94,8 @@ fn main() {
     let (tm, tp) = q(&mut total);
     eprintln!(
         "1000 slider edits (ms, median / p99): decode {dm:.3} / {dp:.3}, projection \
-         {pm:.3} / {pp:.3}, check {cm:.3} / {cp:.3}, edit {tm:.3} / {tp:.3}"
+         {pm:.3} / {pp:.3}, check {cm:.3} / {cp:.3}, edit {tm:.3} / {tp:.3}; {refused} \
+         refused (projection did not converge)"
     );
 
     let mut c = Criterion::default().sample_size(50).configure_from_args();

@@ -17,7 +17,10 @@
 //! iteration. The first iteration linearises about the central-difference inversion of the
 //! positions (an infeasible guess: its one-step defects enter the recursion as affine terms,
 //! as in multiple shooting) and rolls out with the feedback gains; later iterations are
-//! iLQR steps with a backtracking line search on J. Every iterate is an exact rollout.
+//! iLQR steps with a backtracking line search on J. Every iterate is a rollout; a step's
+//! four RK4 stages are evaluated once per trial and their sines and cosines reused for the
+//! accepted step's Jacobian, and the answer is rolled out once more with
+//! [`kbm::rk4_step`] itself, so it is that function's exact rollout.
 //! `tests/reference/projection.py` solves the same problem with scipy's `least_squares`.
 
 // The 6 × 6 kernels below read as the algebra they implement with explicit indices.
@@ -189,29 +192,70 @@ fn step(z: &V6, w: [f64; 2], dt: f64) -> V6 {
 }
 
 /// ∂(x, y, θ, v)[k+1] / ∂z[k]: the RK4 step differentiated stage by stage.
+#[cfg(test)]
 fn jacobian(z: &V6, dt: f64) -> [[f64; 6]; 4] {
+    step_jac(z, [0.0; 2], dt).1
+}
+
+/// The four RK4 stages' (sin θ, cos θ, v): all a step's Jacobian needs besides κ.
+type Stages = [[f64; 3]; 4];
+
+/// The RK4 step of the augmented model, with its stages kept for [`jac_from`] (the sines
+/// and cosines of the stage headings are most of a projection's time: a line search's
+/// trial steps compute them once, and the accepted one's Jacobian reuses them).
+fn step_stages(z: &V6, w: [f64; 2], dt: f64) -> (V6, Stages) {
     let (kappa, a) = (z[4], z[5]);
-    let mut acc = [[0.0; 6]; 4];
+    let mut sum = [0.0; 4];
     let mut prev_k = [0.0; 4];
+    let mut stages = [[0.0; 3]; 4];
+    for (stage, (c, wgt)) in [(0.0, 1.0), (0.5, 2.0), (0.5, 2.0), (1.0, 1.0)]
+        .into_iter()
+        .enumerate()
+    {
+        let ch = c * dt;
+        let th = z[2] + ch * prev_k[2];
+        let v = z[3] + ch * prev_k[3];
+        let (sin, cos) = th.sin_cos();
+        stages[stage] = [sin, cos, v];
+        prev_k = [v * cos, v * sin, v * kappa, a];
+        for r in 0..4 {
+            sum[r] += wgt * prev_k[r];
+        }
+    }
+    let next = [
+        z[0] + dt / 6.0 * sum[0],
+        z[1] + dt / 6.0 * sum[1],
+        z[2] + dt / 6.0 * sum[2],
+        z[3] + dt / 6.0 * sum[3],
+        z[4] + dt * w[0],
+        z[5] + dt * w[1],
+    ];
+    (next, stages)
+}
+
+/// ∂(x, y, θ, v)[k+1] / ∂z[k] of the step whose stages are `st`, differentiated stage by
+/// stage. The x, y columns are the identity's: position does not enter the dynamics.
+fn jac_from(z: &V6, st: &Stages, dt: f64) -> [[f64; 6]; 4] {
+    let kappa = z[4];
+    let mut acc = [[0.0; 6]; 4];
     let mut prev_j = [[0.0; 6]; 4];
     for (stage, (c, wgt)) in [(0.0, 1.0), (0.5, 2.0), (0.5, 2.0), (1.0, 1.0)]
         .into_iter()
         .enumerate()
     {
         let ch = c * dt;
-        // Stage state and its derivative with respect to z.
-        let th = z[2] + ch * prev_k[2];
-        let v = z[3] + ch * prev_k[3];
+        let [sin, cos, v] = st[stage];
+        // Only θ and v enter the stage derivatives, and x, y enter nothing: columns 0
+        // and 1 of every stage Jacobian are zero.
         let mut ds = [[0.0; 6]; 4];
-        for r in 0..4 {
-            for col in 0..6 {
+        for r in 2..4 {
+            for col in 2..6 {
                 let e = if r == col { 1.0 } else { 0.0 };
                 ds[r][col] = e + if stage == 0 { 0.0 } else { ch * prev_j[r][col] };
             }
         }
-        let (sin, cos) = th.sin_cos();
         let mut j = [[0.0; 6]; 4];
-        for col in 0..6 {
+        for col in 2..6 {
             j[0][col] = -v * sin * ds[2][col] + cos * ds[3][col];
             j[1][col] = v * cos * ds[2][col] + sin * ds[3][col];
             j[2][col] = kappa * ds[3][col];
@@ -219,11 +263,10 @@ fn jacobian(z: &V6, dt: f64) -> [[f64; 6]; 4] {
         j[2][4] += v;
         j[3][5] = 1.0;
         for r in 0..4 {
-            for col in 0..6 {
+            for col in 2..6 {
                 acc[r][col] += wgt * j[r][col];
             }
         }
-        prev_k = [v * cos, v * sin, v * kappa, a];
         prev_j = j;
     }
     let mut out = [[0.0; 6]; 4];
@@ -233,6 +276,22 @@ fn jacobian(z: &V6, dt: f64) -> [[f64; 6]; 4] {
         }
     }
     out
+}
+
+#[cfg(test)]
+fn step_jac(z: &V6, w: [f64; 2], dt: f64) -> (V6, [[f64; 6]; 4]) {
+    let (next, st) = step_stages(z, w, dt);
+    (next, jac_from(z, &st, dt))
+}
+
+/// Per step k < n − 1: the step from z[k] under w[k] and its stages.
+type Lin = Vec<(V6, Stages)>;
+
+fn linearise(z: &[V6], w: &[[f64; 2]], dt: f64) -> Lin {
+    z.iter()
+        .zip(w)
+        .map(|(zk, wk)| step_stages(zk, *wk, dt))
+        .collect()
 }
 
 /// The full 6 × 6 state Jacobian (the κ, a rows are the identity).
@@ -290,7 +349,7 @@ impl Problem<'_> {
     /// One Gauss–Newton step about (z, w): the initial-state change and, per step, the
     /// feed-forward and feedback of the inputs. `z` need not be a rollout of `w` (the
     /// defects are part of the linear model).
-    fn backward(&self, z: &[V6], w: &[[f64; 2]], mu: f64) -> GnStep {
+    fn backward(&self, z: &[V6], w: &[[f64; 2]], lin: &Lin, mu: f64) -> GnStep {
         let n = z.len();
         let dt = self.dt;
         let s = &self.s;
@@ -303,19 +362,20 @@ impl Problem<'_> {
         let mut kff = vec![[0.0; 2]; n - 1];
         let mut kfb = vec![[[0.0; 6]; 2]; n - 1];
         for k in (0..n - 1).rev() {
-            let next = step(&z[k], w[k], dt);
+            let (next, stages) = &lin[k];
             let mut pp = pv;
             for i in 0..6 {
                 let d: f64 = (0..6).map(|j| pm[i][j] * (next[j] - z[k + 1][j])).sum();
                 pp[i] += d;
             }
-            let a = full_a(&jacobian(&z[k], dt));
-            // P·A
+            let a = full_a(&jac_from(&z[k], stages, dt));
+            // P·A. A is upper triangular (a state only moves those before it in x, y, θ,
+            // v, κ, a), so the sums run to the diagonal.
             let mut pa = [[0.0; 6]; 6];
             for i in 0..6 {
                 for j in 0..6 {
                     let mut acc = 0.0;
-                    for l in 0..6 {
+                    for l in 0..=j {
                         acc += pm[i][l] * a[l][j];
                     }
                     pa[i][j] = acc;
@@ -327,13 +387,13 @@ impl Problem<'_> {
             let mut qzz = [[0.0; 6]; 6];
             for i in 0..6 {
                 let mut acc = 0.0;
-                for l in 0..6 {
+                for l in 0..=i {
                     acc += a[l][i] * pp[l];
                 }
                 qz[i] += acc;
                 for j in i..6 {
                     let mut acc = 0.0;
-                    for l in 0..6 {
+                    for l in 0..=i {
                         acc += a[l][i] * pa[l][j];
                     }
                     qzz[i][j] = acc;
@@ -403,9 +463,10 @@ impl Problem<'_> {
         w: &[[f64; 2]],
         gn: &GnStep,
         alpha: f64,
-    ) -> (Vec<V6>, Vec<[f64; 2]>) {
+    ) -> (Vec<V6>, Vec<[f64; 2]>, Lin) {
         let n = z.len();
         let (dz0, kff, kfb) = gn;
+        let mut lin = Vec::with_capacity(n - 1);
         let mut nz = Vec::with_capacity(n);
         let mut nw = Vec::with_capacity(n - 1);
         let mut cur = [0.0; 6];
@@ -425,11 +486,13 @@ impl Problem<'_> {
                     wk[r] += kfb[k][r][i] * dz[i];
                 }
             }
-            cur = step(&cur, wk, self.dt);
+            let (next, stages) = step_stages(&cur, wk, self.dt);
+            lin.push((next, stages));
+            cur = next;
             nz.push(cur);
             nw.push(wk);
         }
-        (nz, nw)
+        (nz, nw, lin)
     }
 }
 
@@ -544,11 +607,12 @@ fn warm_start(xy: &[P2], dt: f64) -> (Vec<V6>, Vec<[f64; 2]>) {
 /// An exact rollout that follows the smoothed path of `guide` (its positions and speeds):
 /// speed held to the guide's, curvature by pure pursuit of the point 0.4 s ahead. Stable
 /// however far the guide is from a KBM path, so it is a safe starting point.
-fn tracking_rollout(guide: &[V6], dt: f64) -> (Vec<V6>, Vec<[f64; 2]>) {
+fn tracking_rollout(guide: &[V6], dt: f64) -> (Vec<V6>, Vec<[f64; 2]>, Lin) {
     const AHEAD: usize = 10;
     let n = guide.len();
     let mut z = Vec::with_capacity(n);
     let mut w = Vec::with_capacity(n.saturating_sub(1));
+    let mut lin = Vec::with_capacity(n.saturating_sub(1));
     let mut cur = guide[0];
     cur[4] = 0.0;
     cur[5] = 0.0;
@@ -574,11 +638,13 @@ fn tracking_rollout(guide: &[V6], dt: f64) -> (Vec<V6>, Vec<[f64; 2]>) {
         };
         let a = ((target - cur[3]) / (4.0 * dt)).clamp(-10.0, 10.0);
         let wk = [(kappa - cur[4]) / dt, (a - cur[5]) / dt];
-        cur = step(&cur, wk, dt);
+        let (next, stages) = step_stages(&cur, wk, dt);
+        lin.push((next, stages));
+        cur = next;
         z.push(cur);
         w.push(wk);
     }
-    (z, w)
+    (z, w, lin)
 }
 
 /// Projects `xy` (frames consecutive from `first_frame`, which only names frames in errors
@@ -627,14 +693,14 @@ pub fn project_with(
     // Iteration 0: from the (infeasible) inversion to an exact rollout, by one Gauss–Newton
     // step with the defects; where the inversion is too far from any KBM path for its
     // linearisation to hold (a jittery decode), a path-tracking rollout is the better start.
-    let gn = problem.backward(&z_warm, &w_warm, 0.0);
-    let (z, w) = problem.forward(&z_warm, &w_warm, &gn, 1.0);
-    let (zt, wt) = tracking_rollout(&z_warm, dt);
+    let gn = problem.backward(&z_warm, &w_warm, &linearise(&z_warm, &w_warm, dt), 0.0);
+    let (z, w, lin) = problem.forward(&z_warm, &w_warm, &gn, 1.0);
+    let (zt, wt, lint) = tracking_rollout(&z_warm, dt);
     let (c_gn, c_track) = (problem.cost(&z, &w), problem.cost(&zt, &wt));
-    let (mut z, mut w, mut cost) = if c_gn.is_finite() && c_gn <= c_track {
-        (z, w, c_gn)
+    let (mut z, mut w, mut lin, mut cost) = if c_gn.is_finite() && c_gn <= c_track {
+        (z, w, lin, c_gn)
     } else {
-        (zt, wt, c_track)
+        (zt, wt, lint, c_track)
     };
     let mut iterations = 1;
     let mut change = f64::INFINITY;
@@ -647,20 +713,20 @@ pub fn project_with(
     loop {
         while iterations < limit {
             iterations += 1;
-            let gn = problem.backward(&z, &w, mu);
+            let gn = problem.backward(&z, &w, &lin, mu);
             let mut alpha = 1.0;
             let mut accepted = None;
             while alpha > 1e-4 {
-                let (nz, nw) = problem.forward(&z, &w, &gn, alpha);
+                let (nz, nw, nl) = problem.forward(&z, &w, &gn, alpha);
                 let c = problem.cost(&nz, &nw);
                 if c.is_finite() && c < cost {
-                    accepted = Some((nz, nw, c));
+                    accepted = Some((nz, nw, nl, c));
                     break;
                 }
                 alpha *= 0.5;
             }
             match accepted {
-                Some((nz, nw, c)) => {
+                Some((nz, nw, nl, c)) => {
                     // Damped steps are short by design: only an undamped one can tell
                     // that J has stopped falling.
                     let undamped = mu == 0.0;
@@ -668,6 +734,7 @@ pub fn project_with(
                     change = (cost - c) / cost.max(1e-300);
                     z = nz;
                     w = nw;
+                    lin = nl;
                     cost = c;
                     if undamped && change < settings.tolerance {
                         converged = true;
@@ -706,6 +773,12 @@ pub fn project_with(
             speed: z[k][3],
         });
     }
+    // The solver's steps and kbm::rk4_step differ by rounding only; the output is the
+    // latter's rollout of the solution's initial state and inputs, exactly.
+    for k in 0..n - 1 {
+        z[k + 1] = step(&z[k], w[k], dt);
+    }
+    let cost = problem.cost(&z, &w);
     let (rmse, max, max_i) = displacement(&z, xy);
     if !converged || !cost.is_finite() {
         return Err(ProjectionError::NotConverged {
@@ -801,6 +874,24 @@ mod tests {
                     (fd - j[r][col]).abs() < 1e-7,
                     "{r},{col}: {fd} vs {}",
                     j[r][col]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_linearised_step_is_kbms_rk4_step() {
+        for z in [
+            [1.0, 2.0, 0.3, 7.0, 0.05, -0.8],
+            [-40.0, 3.0, -2.9, 0.0, -0.3, 2.5],
+            [0.0, 0.0, 12.0, 16.0, 0.0, 0.0],
+        ] {
+            let w = [0.7, -3.0];
+            let (a, b) = (step(&z, w, DT), step_jac(&z, w, DT).0);
+            for i in 0..6 {
+                assert!(
+                    (a[i] - b[i]).abs() <= 1e-13 * (1.0 + a[i].abs()),
+                    "{i}: {a:?} {b:?}"
                 );
             }
         }
