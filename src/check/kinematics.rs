@@ -30,7 +30,8 @@ pub struct StepMotion {
     pub speed: f64,
     /// Longitudinal acceleration (signed: negative brakes).
     pub a_lon: f64,
-    /// Lateral acceleration v²κ (signed: positive turns left).
+    /// Lateral acceleration by the three-point stencil (signed: positive turns left); not
+    /// v² × `curvature`, which is the path's over several metres.
     pub a_lat: f64,
     /// Path curvature over ±[`CURVATURE_CHORD`] of travel (signed; 1/m).
     pub curvature: f64,
