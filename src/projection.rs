@@ -52,6 +52,13 @@ pub struct ProjectionSettings {
     /// cap, 100× this still counts (slow linear convergence on a decode far from any KBM
     /// path), anything more is an error.
     pub tolerance: f64,
+    /// Best effort within this many trial rollouts (None: converge or fail). Every iterate
+    /// is an exact rollout, so one that stops at the budget or the iteration cap is still a
+    /// KBM trajectory, only further from the decode than the optimum; its report says it
+    /// did not converge and its displacement how far it is. For mining, which bounds the
+    /// displacement itself and cannot afford the hard cases' hundred line-search steps.
+    #[serde(default)]
+    pub rollout_budget: Option<usize>,
 }
 
 impl Default for ProjectionSettings {
@@ -77,6 +84,7 @@ impl ProjectionSettings {
         prior: [0.0, 0.0, 1e-6, 1e-6, 1e-6, 1e-6],
         max_iterations: 200,
         tolerance: 1e-7,
+        rollout_budget: None,
     };
 }
 
@@ -132,6 +140,14 @@ pub struct ProjectionReport {
     pub cost: f64,
     /// Gauss–Newton iterations used.
     pub iterations: usize,
+    /// False for a best-effort answer that stopped at its budget before J settled
+    /// ([`ProjectionSettings::rollout_budget`]).
+    #[serde(default = "converged_default")]
+    pub converged: bool,
+}
+
+fn converged_default() -> bool {
+    true
 }
 
 /// An exact KBM rollout: `states[k + 1] = RK4(states[k], controls[k])`; the last control
@@ -208,14 +224,26 @@ fn step_stages(z: &V6, w: [f64; 2], dt: f64) -> (V6, Stages) {
     let mut sum = [0.0; 4];
     let mut prev_k = [0.0; 4];
     let mut stages = [[0.0; 3]; 4];
+    let (sin0, cos0) = z[2].sin_cos();
     for (stage, (c, wgt)) in [(0.0, 1.0), (0.5, 2.0), (0.5, 2.0), (1.0, 1.0)]
         .into_iter()
         .enumerate()
     {
         let ch = c * dt;
-        let th = z[2] + ch * prev_k[2];
         let v = z[3] + ch * prev_k[3];
-        let (sin, cos) = th.sin_cos();
+        // The later stages turn the heading by a small δ: sin and cos of θ + δ by the
+        // angle sum, with δ's own by their series (exact to rounding for |δ| < 0.1).
+        let (sin, cos) = if stage == 0 {
+            (sin0, cos0)
+        } else {
+            let d = ch * prev_k[2];
+            if d.abs() < 0.1 {
+                let (sd, cd) = small_sin_cos(d);
+                (sin0 * cd + cos0 * sd, cos0 * cd - sin0 * sd)
+            } else {
+                (z[2] + d).sin_cos()
+            }
+        };
         stages[stage] = [sin, cos, v];
         prev_k = [v * cos, v * sin, v * kappa, a];
         for r in 0..4 {
@@ -231,6 +259,16 @@ fn step_stages(z: &V6, w: [f64; 2], dt: f64) -> (V6, Stages) {
         z[5] + dt * w[1],
     ];
     (next, stages)
+}
+
+/// sin δ and cos δ by their Taylor series to δ⁹ and δ¹⁰: for |δ| < 0.1 the first term left
+/// out is below 3e-19.
+fn small_sin_cos(d: f64) -> (f64, f64) {
+    let d2 = d * d;
+    let sin = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0 * (1.0 - d2 / 72.0))));
+    let cos = 1.0
+        - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0 * (1.0 - d2 / 90.0))));
+    (sin, cos)
 }
 
 /// ∂(x, y, θ, v)[k+1] / ∂z[k] of the step whose stages are `st`, differentiated stage by
@@ -703,6 +741,9 @@ pub fn project_with(
         (zt, wt, lint, c_track)
     };
     let mut iterations = 1;
+    // Iteration 0 rolled out twice (the Gauss–Newton step and the tracking rollout).
+    let mut rollouts = 2;
+    let budget = settings.rollout_budget.unwrap_or(usize::MAX);
     let mut change = f64::INFINITY;
     let mut converged = false;
     let mut limit = settings.max_iterations;
@@ -711,12 +752,13 @@ pub fn project_with(
     // when no step along the Gauss–Newton direction lowers J.
     let mut mu = 0.0;
     loop {
-        while iterations < limit {
+        while iterations < limit && rollouts < budget {
             iterations += 1;
             let gn = problem.backward(&z, &w, &lin, mu);
             let mut alpha = 1.0;
             let mut accepted = None;
-            while alpha > 1e-4 {
+            while alpha > 1e-4 && rollouts < budget {
+                rollouts += 1;
                 let (nz, nw, nl) = problem.forward(&z, &w, &gn, alpha);
                 let c = problem.cost(&nz, &nw);
                 if c.is_finite() && c < cost {
@@ -741,6 +783,7 @@ pub fn project_with(
                         break;
                     }
                 }
+                None if rollouts >= budget => break,
                 None if mu >= 1e4 => {
                     // Not even a tiny damped step lowers J: a minimum up to rounding.
                     converged = true;
@@ -767,20 +810,42 @@ pub fn project_with(
         }
         break;
     }
-    if let Some(k) = z.iter().position(|zk| zk[3] < 0.0).filter(|_| converged) {
+    let best_effort = settings.rollout_budget.is_some();
+    if let Some(k) = z
+        .iter()
+        .position(|zk| zk[3] < 0.0)
+        .filter(|_| converged && !best_effort)
+    {
         return Err(ProjectionError::NegativeSpeed {
             frame: first_frame + k as u32,
             speed: z[k][3],
         });
     }
     // The solver's steps and kbm::rk4_step differ by rounding only; the output is the
-    // latter's rollout of the solution's initial state and inputs, exactly.
+    // latter's rollout of the solution's initial state and controls (κ, a per step),
+    // exactly. A best-effort answer stopped before the speed floor's continuation may dip
+    // a few mm/s below zero: there it brakes to a standstill in the step instead
+    // (v[k+1] = v[k] + Δt a[k] under RK4), moving the positions by millimetres.
+    if best_effort {
+        z[0][3] = z[0][3].max(0.0);
+    }
     for k in 0..n - 1 {
-        z[k + 1] = step(&z[k], w[k], dt);
+        let planned = [z[k + 1][4], z[k + 1][5]];
+        let mut next = step(&z[k], [0.0; 2], dt);
+        if best_effort && next[3] < 0.0 {
+            z[k][5] = -z[k][3] / dt * (1.0 - 1e-12);
+            next = step(&z[k], [0.0; 2], dt);
+        }
+        next[4] = planned[0];
+        next[5] = planned[1];
+        z[k + 1] = next;
+    }
+    for (k, wk) in w.iter_mut().enumerate() {
+        *wk = [(z[k + 1][4] - z[k][4]) / dt, (z[k + 1][5] - z[k][5]) / dt];
     }
     let cost = problem.cost(&z, &w);
     let (rmse, max, max_i) = displacement(&z, xy);
-    if !converged || !cost.is_finite() {
+    if (!converged && !best_effort) || !cost.is_finite() {
         return Err(ProjectionError::NotConverged {
             iterations,
             change,
@@ -799,6 +864,7 @@ pub fn project_with(
             displacement_max_frame: first_frame + max_i as u32,
             cost,
             iterations,
+            converged,
         },
     })
 }
@@ -885,6 +951,7 @@ mod tests {
             [1.0, 2.0, 0.3, 7.0, 0.05, -0.8],
             [-40.0, 3.0, -2.9, 0.0, -0.3, 2.5],
             [0.0, 0.0, 12.0, 16.0, 0.0, 0.0],
+            [5.0, -3.0, 1.2, 30.0, 0.25, -4.0],
         ] {
             let w = [0.7, -3.0];
             let (a, b) = (step(&z, w, DT), step_jac(&z, w, DT).0);
@@ -981,6 +1048,41 @@ mod tests {
         assert!(vmin >= 0.0, "v goes down to {vmin}");
         assert!(p.states.iter().all(|s| s.theta.is_finite()));
         assert!(p.report.displacement_max < 0.1, "{:?}", p.report);
+    }
+
+    #[test]
+    fn a_best_effort_answer_is_an_exact_forward_rollout() {
+        // A decode that backs up 0.5 m in the middle of a stop (a model's stop-and-go), on
+        // a budget too small to converge: the answer says so, is kbm's exact rollout of
+        // its controls, and never reverses.
+        let xy: Vec<P2> = (0..350)
+            .map(|i| {
+                let t = i as f64 * DT;
+                let s = if t < 4.0 {
+                    5.0 * t - 0.6 * t * t
+                } else if t < 6.0 {
+                    10.4 - 0.25 * (1.0 - ((t - 5.0) * std::f64::consts::PI).cos())
+                } else {
+                    10.4 + 0.8 * (t - 6.0).powi(2)
+                };
+                let j = if i % 2 == 0 { 0.02 } else { -0.02 };
+                [s + j, 0.5 * s - j]
+            })
+            .collect();
+        let settings = ProjectionSettings {
+            rollout_budget: Some(4),
+            ..ProjectionSettings::DEFAULT
+        };
+        let p = project(&xy, 0, &settings).unwrap();
+        assert!(!p.report.converged, "{:?}", p.report);
+        assert!(p.states.iter().all(|s| s.v >= 0.0));
+        let again = kbm::rollout(p.states[0], &p.controls[..349], DT);
+        for (a, b) in again.iter().zip(&p.states) {
+            assert!((a.x - b.x).hypot(a.y - b.y) < 1e-9 && (a.v - b.v).abs() < 1e-9);
+        }
+        // Without a budget the same decode converges.
+        let full = project(&xy, 0, &ProjectionSettings::DEFAULT).unwrap();
+        assert!(full.report.converged && full.report.cost <= p.report.cost);
     }
 
     #[test]

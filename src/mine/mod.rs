@@ -216,13 +216,17 @@ pub enum MineError {
     Io { path: PathBuf, message: String },
 }
 
-/// The projection settings of mining: the default weights, with a looser stop (J falling
-/// by less than 1e-5 relative, at most 30 iterations). A candidate that needs more is one
-/// the decoder made far from any KBM path, and is rejected as not projected; the kept
-/// ones are exact rollouts all the same, only less polished than `generate`'s.
+/// The projection settings of mining: the default weights, best effort within 12 trial
+/// rollouts (J falling by less than 1e-5 relative stops earlier). Every iterate is an
+/// exact KBM rollout, so a candidate stopped at the budget is a valid trajectory, judged
+/// as written; how far it is from its decode is what [`MAX_DISPLACEMENT`] bounds. The
+/// hard decodes (far from any KBM path) took 2–10 ms each to converge, most of mining's
+/// time, for about 10 % more edge cases (docs/benchmarks.md). A scenario's
+/// `provenance.projection.converged` says which answer it got.
 pub const MINING_PROJECTION: ProjectionSettings = ProjectionSettings {
     max_iterations: 30,
     tolerance: 1e-5,
+    rollout_budget: Some(12),
     ..ProjectionSettings::DEFAULT
 };
 
