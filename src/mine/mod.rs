@@ -216,7 +216,7 @@ pub enum MineError {
     Io { path: PathBuf, message: String },
 }
 
-/// The projection settings of mining: the default weights, best effort within 12 trial
+/// The projection settings of mining: the default weights, best effort within 8 trial
 /// rollouts (J falling by less than 1e-5 relative stops earlier). Every iterate is an
 /// exact KBM rollout, so a candidate stopped at the budget is a valid trajectory, judged
 /// as written; how far it is from its decode is what [`MAX_DISPLACEMENT`] bounds. The
@@ -226,7 +226,7 @@ pub enum MineError {
 pub const MINING_PROJECTION: ProjectionSettings = ProjectionSettings {
     max_iterations: 30,
     tolerance: 1e-5,
-    rollout_budget: Some(12),
+    rollout_budget: Some(8),
     ..ProjectionSettings::DEFAULT
 };
 
