@@ -144,6 +144,10 @@ pub struct ProjectionReport {
     /// ([`ProjectionSettings::rollout_budget`]).
     #[serde(default = "converged_default")]
     pub converged: bool,
+    /// The settings it was solved with (weights, stopping rule, budget): with the decode
+    /// they reproduce the answer (None in files written before they were recorded).
+    #[serde(default)]
+    pub settings: Option<ProjectionSettings>,
 }
 
 fn converged_default() -> bool {
@@ -865,6 +869,7 @@ pub fn project_with(
             cost,
             iterations,
             converged,
+            settings: Some(*settings),
         },
     })
 }

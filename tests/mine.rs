@@ -114,6 +114,7 @@ fn collisions_found_are_feasible_on_road_and_distinct() {
     for f in &r.found {
         let p = f.ego.projection.expect("projected");
         assert!(p.displacement_rmse <= mine::MAX_DISPLACEMENT, "{p:?}");
+        assert_eq!(p.settings, Some(mine::MINING_PROJECTION), "{p:?}");
         assert!(f.verdict.consistency.unwrap().position.value < 1e-9);
     }
     let rej = r.rejected;

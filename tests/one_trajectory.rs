@@ -19,7 +19,7 @@ use pita::edit::{self, Edit, Generated};
 use pita::export::{self, Format};
 use pita::kbm::{self, Control, State, DT};
 use pita::model::infer::Model;
-use pita::projection::Output;
+use pita::projection::{Output, ProjectionSettings};
 use pita::scenario::Scenario;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
@@ -119,6 +119,9 @@ fn projected_variants_of_every_model_are_exact_rollouts() {
             let vp = g.verdict.projection.expect("projection in the verdict");
             assert!((pr.displacement_rmse - vp.displacement_rmse).abs() < 1e-12);
             assert_eq!(pr.displacement_max_frame, vp.displacement_max_frame);
+            // With the settings it was solved with, read back from the file.
+            assert_eq!(pr.settings, Some(ProjectionSettings::default()));
+            assert!(pr.converged);
             assert_eq!(
                 back.provenance.output,
                 pita::projection::OutputKind::Projected
