@@ -211,12 +211,6 @@ fn step(z: &V6, w: [f64; 2], dt: f64) -> V6 {
     [n.x, n.y, n.theta, n.v, z[4] + dt * w[0], z[5] + dt * w[1]]
 }
 
-/// ∂(x, y, θ, v)[k+1] / ∂z[k]: the RK4 step differentiated stage by stage.
-#[cfg(test)]
-fn jacobian(z: &V6, dt: f64) -> [[f64; 6]; 4] {
-    step_jac(z, [0.0; 2], dt).1
-}
-
 /// The four RK4 stages' (sin θ, cos θ, v): all a step's Jacobian needs besides κ.
 type Stages = [[f64; 3]; 4];
 
@@ -320,6 +314,8 @@ fn jac_from(z: &V6, st: &Stages, dt: f64) -> [[f64; 6]; 4] {
     out
 }
 
+/// The step and its Jacobian together (tests compare them with kbm's step and with
+/// finite differences).
 #[cfg(test)]
 fn step_jac(z: &V6, w: [f64; 2], dt: f64) -> (V6, [[f64; 6]; 4]) {
     let (next, st) = step_stages(z, w, dt);
@@ -932,7 +928,7 @@ mod tests {
     #[test]
     fn jacobian_matches_finite_differences() {
         let z = [1.0, 2.0, 0.3, 7.0, 0.05, -0.8];
-        let j = jacobian(&z, DT);
+        let j = step_jac(&z, [0.0; 2], DT).1;
         for col in 0..6 {
             let h = 1e-6;
             let (mut zp, mut zm) = (z, z);
