@@ -1,6 +1,6 @@
 //! Edge-case mining throughput: candidates decoded (batched), projected onto the KBM and
-//! checked per second by `pita mine`'s search on the bundled sample with the bundled
-//! pita-phy model, for each target, with and without the drivable-area pre-filter, and the
+//! checked per second by `pita mine`'s search on the bundled sample with the default
+//! model (pita-smooth; `PITA_BENCH_MODEL=pita-phy` for another), for each target, with and without the drivable-area pre-filter, and the
 //! same searches on the raw decoder output (no projection) side by side: the projection's
 //! goal is ≥ 75 % of the raw throughput.
 //!   cargo bench --bench mine
@@ -17,7 +17,10 @@ use pita::render::DrivableMask;
 
 fn main() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let model = Model::load(&root.join("models/pita-phy")).expect("bundled model");
+    let name = std::env::var("PITA_BENCH_MODEL")
+        .unwrap_or_else(|_| pita::model::DEFAULT_MODEL.to_string());
+    eprintln!("model: {name}");
+    let model = Model::load(&root.join("models").join(&name)).expect("bundled model");
     let space = model.latent.clone().expect("bundled latent.json");
     let recs = round::read_dir(&root.join("assets/sample")).expect("bundled sample");
     let cat = MapCatalog::default();

@@ -1,8 +1,9 @@
-//! KBM projection speed: one 350-step variant (the bundled pita-phy's decode of sample
+//! KBM projection speed: one 350-step variant (the default model's decode of sample
 //! recording 00, track 14, and of random latent draws), and one whole slider edit as the
 //! app runs it — decode + projection + check — with its median and p99 over many edits.
 //! Goals: projection ≤ 0.5 ms, edit ≤ 4 ms p99 on the 2-core machine.
-//!   cargo bench --bench project
+//!   cargo bench --bench project                          (pita-smooth, the default)
+//!   PITA_BENCH_MODEL=pita-phy cargo bench --bench project (another bundled model)
 
 use std::path::Path;
 use std::time::Instant;
@@ -16,12 +17,13 @@ use pita::projection::{project, Output, ProjectionSettings};
 
 fn main() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let model = Model::load(&root.join("models/pita-phy")).expect("bundled model");
+    let name = std::env::var("PITA_BENCH_MODEL")
+        .unwrap_or_else(|_| pita::model::DEFAULT_MODEL.to_string());
+    eprintln!("model: {name}");
+    let model = Model::load(&root.join("models").join(&name)).expect("bundled model");
     let rec = round::read_recording(&root.join("assets/sample"), 0).expect("bundled sample");
-    let space = edit::space(&model, "pita-phy")
-        .expect("latent.json")
-        .clone();
-    let mut e = Edit::new(&model, "pita-phy", &rec, 14, None, 8).expect("track 14");
+    let space = edit::space(&model, &name).expect("latent.json").clone();
+    let mut e = Edit::new(&model, &name, &rec, 14, None, 8).expect("track 14");
     let others = check::others(&rec, Some(14));
     let opts = CheckOptions::default();
     let raw = e

@@ -599,7 +599,10 @@ mod tests {
     fn edit_undo_redo_and_session() {
         let mut s = studio();
         assert_eq!(s.recordings.len(), 3);
-        assert_eq!(s.model_names, ["action", "ae", "pita-phy", "pita-rec"]);
+        assert_eq!(
+            s.model_names,
+            ["action", "ae", "pita-phy", "pita-rec", "pita-smooth"]
+        );
         s.select_track(14).unwrap();
         let v0 = s.generated.as_ref().unwrap().ego.xy.clone();
         let start = s.edit.as_ref().unwrap().sliders.values[0];

@@ -83,3 +83,70 @@ fn bundled_models_load_and_reconstruct_the_sample() {
         residuals[1]
     );
 }
+
+/// The product's model (`pita-smooth`: spline head, staggered differences): on the sample,
+/// none of whose recordings it saw, it reconstructs well, its positions need about what the
+/// recorded ones need (three-point |a|, which sees step-to-step jitter), and the check
+/// passes its raw decodes as it passes recorded tracks. Limits ~1.5× what it measures
+/// (RMSE_SMOOTH_MEASURED and the others below).
+#[test]
+fn the_product_model_decodes_smooth_trajectories_the_check_accepts() {
+    use pita::check::kinematics::Tier;
+    use pita::check::{self, CheckOptions, EgoTrajectory};
+    use pita::eval::metrics::three_point_accel;
+    use pita::model::{OutputBasis, PhysDiff, DEFAULT_MODEL};
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let recs = round::read_dir(&root.join("assets/sample")).unwrap();
+    let wcfg = WindowConfig {
+        stride: 100,
+        ..Default::default()
+    };
+    let m = Model::load(&root.join("models").join(DEFAULT_MODEL)).unwrap();
+    assert_eq!(m.config().basis, OutputBasis::Spline { knot_spacing: 10 });
+    assert_eq!(m.config().phys_diff, PhysDiff::Staggered);
+    assert!(m.latent.is_some(), "the sliders need latent.json");
+    let (mut all, mut recons) = (Vec::new(), Vec::new());
+    let (mut a3_model, mut a3_truth) = (Vec::new(), Vec::new());
+    let (mut judged, mut not_infeasible) = (0usize, 0usize);
+    for r in &recs {
+        let windows = recording_windows(r, &wcfg);
+        let refs: Vec<_> = windows.iter().collect();
+        let out = m.reconstruct(&refs, 64).unwrap();
+        for (w, rec) in windows.iter().zip(&out) {
+            a3_model.extend(three_point_accel(&rec.xy, DT));
+            a3_truth.extend(three_point_accel(&w.xy, DT));
+            let track = r.track(w.track_id).unwrap();
+            let ego = EgoTrajectory::from_reconstruction(w, rec, track);
+            let v = check::check(&ego, &[], &CheckOptions::default()).unwrap();
+            judged += 1;
+            not_infeasible += usize::from(v.feasibility != Tier::Infeasible);
+        }
+        all.extend(windows);
+        recons.extend(out);
+    }
+    let refs: Vec<_> = all.iter().collect();
+    let rmse = position_rmse(&refs, &recons);
+    let med = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (a3m, a3t) = (med(a3_model), med(a3_truth));
+    let share = not_infeasible as f64 / judged as f64;
+    eprintln!(
+        "{DEFAULT_MODEL}: sample RMSE {rmse:.3} m, three-point |a| {a3m:.2} m/s² (recorded \
+         {a3t:.2}), {not_infeasible}/{judged} raw decodes not infeasible"
+    );
+    assert!(
+        rmse < RMSE_SMOOTH,
+        "sample RMSE {rmse:.3} m ≥ {RMSE_SMOOTH}"
+    );
+    assert!(
+        a3m < 2.0 * a3t,
+        "three-point |a| {a3m:.2} ≥ 2 × recorded {a3t:.2}"
+    );
+    assert!(
+        share >= 0.95,
+        "only {not_infeasible}/{judged} not infeasible"
+    );
+}
+const RMSE_SMOOTH: f64 = 1.0;

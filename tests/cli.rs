@@ -307,9 +307,12 @@ fn generate_writes_each_format_and_refuses_to_overwrite() {
 fn mine_in_shards_then_merge() {
     let dir = tempfile::tempdir().unwrap();
     let mine = |shard: &str, out: &str| {
-        pita()
-            .arg("mine")
-            .arg("--data")
+        let mut c = pita();
+        c.arg("mine");
+        if out.starts_with("raw") {
+            c.arg("--raw");
+        }
+        c.arg("--data")
             .arg(sample())
             .args([
                 "--recordings",
@@ -337,6 +340,9 @@ fn mine_in_shards_then_merge() {
     let m0: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.path().join("s0/manifest.json")).unwrap())
             .unwrap();
+    assert_eq!(m0["format"], "pita-mine/2");
+    assert_eq!(m0["output"], "projected");
+    assert_eq!(m0["max_displacement"], 0.5);
     let n0 = m0["entries"].as_array().unwrap().len();
     for e in m0["entries"].as_array().unwrap() {
         assert_eq!(e["safety"], "collides");
@@ -383,6 +389,28 @@ fn mine_in_shards_then_merge() {
         .unwrap();
     assert!(!dup.status.success());
     assert!(String::from_utf8_lossy(&dup.stderr).contains("given twice"));
+    // Raw cases do not merge with projected ones.
+    ok(&mine("1/2", "raw1"));
+    let raw: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("raw1/manifest.json")).unwrap())
+            .unwrap();
+    assert_eq!(raw["output"], "raw");
+    assert!(raw["max_displacement"].is_null());
+    let mixed = pita()
+        .arg("merge")
+        .arg(dir.path().join("s0"))
+        .arg(dir.path().join("raw1"))
+        .arg("--out")
+        .arg(dir.path().join("mixed"))
+        .output()
+        .unwrap();
+    assert!(!mixed.status.success());
+    let err = String::from_utf8_lossy(&mixed.stderr);
+    assert!(
+        err.contains("raw and projected cases do not merge"),
+        "{err}"
+    );
+    assert!(!dir.path().join("mixed").exists(), "nothing written");
 }
 
 /// `pita info … | head`: a closed pipe ends the program quietly (SIGPIPE), not in a panic.

@@ -31,7 +31,15 @@ fn run_eval(out: &Path) -> std::process::Output {
         .arg(root().join("models/pita-phy"))
         .arg("--data")
         .arg(root().join("assets/sample"))
-        .args(["--recordings", "0,1,2", "--max-windows", "12", "--out"])
+        .args([
+            "--recordings",
+            "0,1,2",
+            "--max-windows",
+            "12",
+            "--draws",
+            "16",
+        ])
+        .arg("--out")
         .arg(out)
         .output()
         .unwrap()
@@ -54,6 +62,7 @@ fn eval_writes_figures_tables_and_recomputable_csv() {
         "rmse",
         "abs_accel",
         "abs_kappa",
+        "abs_accel_3pt",
         "ukf_distance",
     ] {
         let png = std::fs::read(out.join(format!("{stem}.png"))).unwrap();
@@ -112,6 +121,47 @@ fn eval_writes_figures_tables_and_recomputable_csv() {
     ] {
         assert!(md.contains(needle), "report.md lacks {needle:?}:\n{md}");
     }
+    // The generation section: three sets per model, the draws' diversity.
+    assert!(md.contains("## What the models generate"), "{md}");
+    let g = &m["generation"];
+    let sets = g["sets"].as_array().unwrap();
+    let kinds: Vec<(&str, &str, u64)> = sets
+        .iter()
+        .map(|s| {
+            (
+                s["model"].as_str().unwrap(),
+                s["source"].as_str().unwrap(),
+                s["n"].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        kinds,
+        [
+            ("ae", "reconstruction", 12),
+            ("ae", "draw", 16),
+            ("ae", "slider_move", 16),
+            ("pita-phy", "reconstruction", 12),
+            ("pita-phy", "draw", 16),
+            ("pita-phy", "slider_move", 16),
+        ]
+    );
+    for s in sets {
+        for key in ["on_road", "not_infeasible"] {
+            let v = s[key].as_f64().unwrap();
+            assert!((0.0..=1.0).contains(&v), "{key} {v}");
+        }
+        assert!(s["projection_rmse"].as_f64().unwrap() > 0.0);
+        // The three-point stencil sees the raw heads' step-to-step jitter that the
+        // paper's central-of-central |a| misses.
+        assert!(s["abs_accel_3pt"].as_f64().unwrap() > 2.0 * s["abs_accel"].as_f64().unwrap());
+    }
+    // Reconstructions stay on the road.
+    assert!(sets[0]["on_road"].as_f64().unwrap() > 0.9);
+    assert_eq!(g["diversity"].as_array().unwrap().len(), 2);
+    let ks = g["diversity"][1]["ks_net_turn"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&ks), "{ks}");
+
     // ae jitters more than pita-phy, even on these few windows.
     let ukf = |i: usize| {
         m["series"][i]["metrics"]["ukf_distance"]["median"]

@@ -6,7 +6,8 @@ use burn::prelude::*;
 use serde_json::Value;
 
 use pita::model::loss::{decode_outputs, loss};
-use pita::model::{schedule_alpha, ModelConfig, Variant};
+use pita::model::net::cubic_bspline_basis;
+use pita::model::{schedule_alpha, ModelConfig, OutputBasis, OutputHead, PhysDiff, Variant};
 
 fn fixture() -> Value {
     let p = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/reference/golden.json");
@@ -80,6 +81,80 @@ fn losses_schedule_and_rk4_match_the_numpy_reference() {
                 assert!(
                     (v - want).abs() <= 1e-5 * want.abs().max(1.0),
                     "rollout {name} batch {b} step {k}: {v} vs {want}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn staggered_physics_terms_match_the_numpy_reference() {
+    let g = fixture();
+    let t = g["t"].as_u64().unwrap() as usize;
+    let mut cfg = ModelConfig::tiny(Variant::PitaRec, t);
+    cfg.phys.w = serde_json::from_value(g["w"].clone()).unwrap();
+    cfg.phys_diff = PhysDiff::Staggered;
+    let alpha = num(&g["alpha"]);
+    let l = loss(&cfg, &tensor(&g["pita_out"]), &tensor(&g["input"]), alpha);
+    for (i, term) in l.phy.unwrap().into_iter().enumerate() {
+        assert_rel(
+            scalar(term),
+            num(&g["terms_staggered"][i]),
+            &format!("staggered L_phy term {}", i + 1),
+        );
+    }
+    assert_rel(
+        scalar(l.total),
+        num(&g["total_staggered"]),
+        "PITA total, staggered",
+    );
+    // The two schemes differ on this input: the test could not pass by ignoring the flag.
+    assert!((num(&g["terms_staggered"][0]) / num(&g["terms"][0]) - 1.0).abs() > 0.1);
+}
+
+#[test]
+fn spline_head_matches_the_numpy_basis() {
+    let g = &fixture()["spline"];
+    let (t, h) = (
+        g["t"].as_u64().unwrap() as usize,
+        g["h"].as_u64().unwrap() as usize,
+    );
+    let coef: Vec<f32> = serde_json::from_value::<Vec<f64>>(g["coefficients"].clone())
+        .unwrap()
+        .into_iter()
+        .map(|c| c as f32)
+        .collect();
+    let want: Vec<f64> = serde_json::from_value(g["values"].clone()).unwrap();
+    let basis = cubic_bspline_basis(t, h);
+    assert_eq!(
+        basis.len(),
+        coef.len() * t,
+        "K = ceil((T-1)/h) + 3 functions"
+    );
+    // The head of an `ae` model (two series) of this length, applied to the same
+    // coefficients twice, plain and as a tensor.
+    let mut cfg = ModelConfig::tiny(Variant::Ae, t);
+    cfg.basis = OutputBasis::Spline { knot_spacing: h };
+    assert_eq!(cfg.head_dim(), 2 * coef.len());
+    let head = OutputHead::of(&cfg).unwrap();
+    let raw: Vec<f32> = coef.iter().chain(&coef).copied().collect();
+    let plain = head.expand(&raw);
+    let tens = head
+        .expand_tensor(Tensor::from_data(
+            TensorData::new(raw.clone(), [1, raw.len()]),
+            &Device::flex(),
+        ))
+        .into_data()
+        .try_into_vec::<f32>()
+        .unwrap();
+    assert_eq!(plain.len(), 2 * t);
+    for series in [&plain, &tens] {
+        for c in 0..2 {
+            for (k, w) in want.iter().enumerate() {
+                let v = series[c * t + k] as f64;
+                assert!(
+                    (v - w).abs() <= 1e-5 * w.abs().max(1.0),
+                    "step {k}: {v} vs {w}"
                 );
             }
         }

@@ -163,7 +163,10 @@ fn physics_terms_match_an_f64_computation() {
         kappa: t2(&ks),
         a: t2(&az),
     };
-    let got: Vec<f64> = physics_terms(&tr, DT).into_iter().map(scalar).collect();
+    let got: Vec<f64> = physics_terms(&tr, DT, pita::model::PhysDiff::Central)
+        .into_iter()
+        .map(scalar)
+        .collect();
     let mut want = [0.0f64; 6];
     for k in 0..b {
         let (dx, dy, dth, dv) = (
@@ -343,4 +346,149 @@ fn encode_decode_give_positions_states_and_controls_for_every_variant() {
             pita::model::infer::InferError::NonFinite { frame: 3 }
         );
     }
+}
+
+#[test]
+fn spline_head_decodes_piecewise_cubic_series_through_every_path() {
+    use pita::dataset::windows::{StartPose, Window};
+    use pita::dataset::Class;
+    use pita::model::infer::Model;
+    use pita::model::io::{self, ModelCard};
+    use pita::model::OutputBasis;
+    let (t, h) = (40, 5);
+    let w = Window {
+        recording_id: 0,
+        location_id: 0,
+        track_id: 1,
+        class: Class::Car,
+        start_frame: 0,
+        pose: StartPose {
+            x: 0.0,
+            y: 0.0,
+            theta: 0.0,
+        },
+        xy: (0..t)
+            .map(|k| [k as f64 * 0.3, 0.01 * (k as f64).powi(2)])
+            .collect(),
+    };
+    // Third differences of a cubic are constant: inside one knot interval the fourth
+    // difference of a spline series vanishes, while a raw head's outputs are arbitrary.
+    let max_fourth_inside_intervals = |q: &[f64]| {
+        let mut worst: f64 = 0.0;
+        for start in (0..t - h).step_by(h) {
+            let d3: Vec<f64> = (start..start + h - 2)
+                .map(|i| q[i + 3] - 3.0 * q[i + 2] + 3.0 * q[i + 1] - q[i])
+                .collect();
+            for p in d3.windows(2) {
+                worst = worst.max((p[1] - p[0]).abs());
+            }
+        }
+        worst
+    };
+    for v in Variant::ALL {
+        let raw_cfg = ModelConfig::tiny(v, t);
+        let mut cfg = raw_cfg.clone();
+        cfg.basis = OutputBasis::Spline { knot_spacing: h };
+        let (scalars, series) = v.output_layout();
+        assert_eq!(cfg.head_dim(), scalars + series * ((t - 1).div_ceil(h) + 3));
+        assert!(
+            cfg.num_params() < raw_cfg.num_params(),
+            "{v}: a smaller last layer"
+        );
+        let net = Autoencoder::new(&cfg, &dev());
+        assert_eq!(Module::num_params(&net), cfg.num_params(), "{v}");
+        let m = Model::from_net(&net, ModelCard::new(cfg.clone()));
+        let z = m.encode(&w).unwrap();
+        let r = m.decode(&z).unwrap();
+        assert_eq!(r.xy.len(), t);
+        let many = vec![z.clone(); pita::model::infer::DENSE_MAX_BATCH + 1];
+        let big = m.decode_batch(&many).unwrap();
+        for (a, b) in r.xy.iter().zip(&big[0].xy) {
+            let d = (a[0] - b[0]).abs() + (a[1] - b[1]).abs();
+            assert!(d < 1e-4, "{v}: dense and batched decodes differ by {d} m");
+        }
+        if v.is_pita() {
+            let xs: Vec<f64> = r.xy.iter().map(|p| p[0]).collect();
+            let vs: Vec<f64> = r.states.iter().map(|s| s.v).collect();
+            let scale = xs.iter().chain(&vs).fold(1.0f64, |m, x| m.max(x.abs()));
+            for q in [&xs, &vs] {
+                let e = max_fourth_inside_intervals(q);
+                assert!(
+                    e < 1e-4 * scale,
+                    "{v}: fourth difference {e} inside an interval"
+                );
+            }
+            let raw = Model::from_net(
+                &Autoencoder::new(&raw_cfg, &dev()),
+                ModelCard::new(raw_cfg.clone()),
+            );
+            let rr = raw.decode(&raw.encode(&w).unwrap()).unwrap();
+            let rx: Vec<f64> = rr.xy.iter().map(|p| p[0]).collect();
+            assert!(
+                max_fourth_inside_intervals(&rx) > 1e-3,
+                "the measure must see a raw head's outputs"
+            );
+        }
+        // Saved and loaded: the card keeps the basis, the head is rebuilt from it.
+        let dir = tempfile::tempdir().unwrap();
+        io::save(dir.path(), &net, &ModelCard::new(cfg.clone())).unwrap();
+        let back = Model::load(dir.path()).unwrap();
+        assert_eq!(back.config().basis, cfg.basis);
+        let rb = back.decode(&z).unwrap();
+        for (a, b) in r.xy.iter().zip(&rb.xy) {
+            assert!(
+                (a[0] - b[0]).abs() < 2e-2 * a[0].abs().max(1.0),
+                "{v}: f16 round trip"
+            );
+        }
+    }
+}
+
+#[test]
+fn cards_written_before_the_output_basis_read_as_the_paper_model() {
+    use pita::model::{OutputBasis, PhysDiff};
+    let mut v = serde_json::to_value(ModelConfig::paper(Variant::PitaPhy)).unwrap();
+    let obj = v.as_object_mut().unwrap();
+    obj.remove("basis").expect("written");
+    obj.remove("phys_diff").expect("written");
+    let c: ModelConfig = serde_json::from_value(v).unwrap();
+    assert_eq!(
+        (c.basis, c.phys_diff),
+        (OutputBasis::Raw, PhysDiff::Central)
+    );
+    let mut s = ModelConfig::paper(Variant::Ae);
+    s.basis = OutputBasis::Spline { knot_spacing: 10 };
+    let j = serde_json::to_string(&s).unwrap();
+    assert!(
+        j.contains(r#""basis":{"kind":"spline","knot_spacing":10}"#),
+        "{j}"
+    );
+    assert_eq!(serde_json::from_str::<ModelConfig>(&j).unwrap(), s);
+    s.basis = OutputBasis::Spline { knot_spacing: 0 };
+    assert!(s.validate().unwrap_err().contains("knot spacing"));
+}
+
+#[test]
+fn staggered_differences_see_the_alternating_mode_central_ones_miss() {
+    use pita::model::PhysDiff;
+    // x alternates ±1 cm around a standstill: v = 0, θ = 0 everywhere.
+    let t = 30;
+    let x: Vec<f64> = (0..t)
+        .map(|k| if k % 2 == 0 { 0.01 } else { -0.01 })
+        .collect();
+    let zero = || t2(&[vec![0.0; t]]);
+    let tr = Trajectory {
+        x: t2(&[x]),
+        y: zero(),
+        theta: zero(),
+        v: zero(),
+        kappa: zero(),
+        a: zero(),
+    };
+    let central = scalar(physics_terms(&tr, DT, PhysDiff::Central)[0].clone());
+    let stag = scalar(physics_terms(&tr, DT, PhysDiff::Staggered)[0].clone());
+    // Central: only the one-sided ends see it (2 × (0.02/0.04)² = 0.5).
+    assert!(central < 0.6, "{central}");
+    // Staggered: every one of the 29 steps, (0.02 / 0.04)² each.
+    assert!(close(stag, 29.0 * 0.25, 1e-4), "{stag}");
 }

@@ -23,7 +23,7 @@ use pita::projection::{Output, ProjectionSettings};
 use pita::scenario::Scenario;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
-const MODELS: [&str; 4] = ["ae", "action", "pita-rec", "pita-phy"];
+const MODELS: [&str; 5] = ["ae", "action", "pita-rec", "pita-phy", "pita-smooth"];
 
 fn recording() -> &'static Recording {
     static R: OnceLock<Recording> = OnceLock::new();

@@ -14,8 +14,8 @@ use crate::dataset::round;
 use crate::files::{Bytes, Files};
 use crate::studio::Scene;
 
-/// The model the browser build ships (the paper's PITA with the physics loss).
-pub const BUNDLED_MODEL: &str = "pita-phy";
+/// The model the browser build ships (the product default, `model::DEFAULT_MODEL`).
+pub const BUNDLED_MODEL: &str = crate::model::DEFAULT_MODEL;
 
 macro_rules! bundled {
     ($($dir:literal / $name:literal),* $(,)?) => {
@@ -50,13 +50,13 @@ pub fn bundled_sample() -> Files {
     )
 }
 
-/// The bundled model folder (`models/pita-phy`: card, weights, latent space) under
-/// `pita-phy/`.
+/// The bundled model folder (`models/pita-smooth`: card, weights, latent space) under
+/// `pita-smooth/`.
 pub fn bundled_models() -> Files {
     let files = bundled![
-        "models/pita-phy" / "card.json",
-        "models/pita-phy" / "model.safetensors",
-        "models/pita-phy" / "latent.json",
+        "models/pita-smooth" / "card.json",
+        "models/pita-smooth" / "model.safetensors",
+        "models/pita-smooth" / "latent.json",
     ];
     Files::memory(
         "bundled models",

@@ -138,6 +138,18 @@ enum Command {
         /// A small network of the same shape (quick checks, not the paper's size).
         #[arg(long)]
         tiny: bool,
+        /// Decoder output head: raw (the paper's, one value per step) or spline (cubic
+        /// B-spline coefficients per series, knots every --knot-spacing steps; smooth by
+        /// construction).
+        #[arg(long, default_value = "raw", value_parser = ["raw", "spline"])]
+        basis: String,
+        /// Steps between spline knots (--basis spline).
+        #[arg(long, default_value_t = 10)]
+        knot_spacing: usize,
+        /// PITA's physics-loss differences: central (the paper's) or staggered (forward
+        /// difference against the trapezoidal mean; sees step-to-step jitter).
+        #[arg(long, default_value = "central", value_parser = ["central", "staggered"])]
+        phys_diff: String,
     },
     /// Open PITA Studio (the desktop app) on a rounD folder [default: the bundled sample].
     #[cfg(feature = "gui")]
@@ -148,7 +160,7 @@ enum Command {
         #[arg(long)]
         models: Option<PathBuf>,
         /// Model selected at start (when no saved session).
-        #[arg(long, default_value = "pita-phy")]
+        #[arg(long, default_value = pita::model::DEFAULT_MODEL)]
         model: String,
         /// Open this recording at start (instead of the saved session).
         #[arg(long)]
@@ -261,6 +273,10 @@ struct EvalArgs {
     /// Also write steps.csv: every step's |a| and |κ| (large: 350 rows per window and series).
     #[arg(long)]
     per_step: bool,
+    /// Random latent draws (and about as many slider moves) per model for the generation
+    /// section; 0 leaves it out.
+    #[arg(long, default_value_t = 200)]
+    draws: usize,
 }
 
 /// Entry point of the binary: errors are printed with their context chain, exit code 1.
@@ -340,7 +356,7 @@ fn run(cli: Cli) -> Result<()> {
                     "opening PITA Studio on the bundled sample {} (`pita --help` lists the commands)",
                     dir.display()
                 );
-                match gui(&dir, None, "pita-phy", None) {
+                match gui(&dir, None, pita::model::DEFAULT_MODEL, None) {
                     Ok(()) => return Ok(()),
                     Err(e) => {
                         eprintln!("the app could not open ({e:#}); summarising the sample instead")
@@ -367,7 +383,7 @@ fn run(cli: Cli) -> Result<()> {
             &model,
             recording.map(|r| (r, track)),
         ),
-        Some(Command::Eval(args)) => eval(&args),
+        Some(Command::Eval(args)) => eval(&args, &cat),
         Some(Command::Latent(args)) => scenario::latent(&args),
         Some(Command::Generate(args)) => scenario::generate(&args, &cat),
         Some(Command::Mine(args)) => scenario::mine(&args, &cat),
@@ -486,17 +502,28 @@ fn run(cli: Cli) -> Result<()> {
             stop_after,
             resume,
             tiny,
+            basis,
+            knot_spacing,
+            phys_diff,
         }) => {
             let v = Variant::parse(&variant).with_context(|| {
                 format!("unknown variant '{variant}' (use ae, action, pita-rec, pita-phy)")
             })?;
             let recs = round::read_dir(&data)
                 .with_context(|| format!("reading recordings in {}", data.display()))?;
-            let config = if tiny {
+            let mut config = if tiny {
                 ModelConfig::tiny(v, 350)
             } else {
                 ModelConfig::paper(v)
             };
+            if basis == "spline" {
+                config.basis = pita::model::OutputBasis::Spline { knot_spacing };
+            }
+            config.phys_diff = pita::model::PhysDiff::parse(&phys_diff)
+                .with_context(|| format!("unknown --phys-diff '{phys_diff}'"))?;
+            config
+                .validate()
+                .map_err(|e| anyhow::anyhow!("model configuration: {e}"))?;
             let mut opts = TrainOptions::new(config, out.clone());
             opts.epochs = epochs;
             opts.batch_size = batch;
@@ -848,12 +875,14 @@ fn model_dirs(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
     Ok(dirs)
 }
 
-fn eval(args: &EvalArgs) -> Result<()> {
+fn eval(args: &EvalArgs, catalog: &MapCatalog) -> Result<()> {
     use pita::dataset::windows::recording_windows;
+    use pita::eval::generation::{evaluate_generation, GenerationOptions};
     use pita::eval::metrics::SmootherSettings;
     use pita::eval::report::{write_report, RunInfo};
     use pita::eval::suite::{evaluate, Entry, Metric};
     use pita::model::infer::Model;
+    use pita::render::DrivableMask;
 
     let mut entries = Vec::new();
     for dir in model_dirs(&args.models)? {
@@ -875,6 +904,10 @@ fn eval(args: &EvalArgs) -> Result<()> {
     });
     let data_of = |e: &Entry| e.model.card.data.clone();
     let first = data_of(&entries[0].1);
+    let train_recordings = first
+        .as_ref()
+        .map(|f| f.train_recordings.clone())
+        .unwrap_or_default();
     let recordings = match (&args.recordings, &first) {
         (Some(r), _) => r.clone(),
         (None, None) => bail!(
@@ -961,6 +994,44 @@ fn eval(args: &EvalArgs) -> Result<()> {
         &SmootherSettings::default(),
         &progress,
     )?;
+    let generation = if args.draws > 0 {
+        let train_windows: Vec<_> = recs
+            .iter()
+            .filter(|r| train_recordings.contains(&r.meta.recording_id))
+            .flat_map(|r| recording_windows(r, &wcfg))
+            .collect();
+        let train_refs: Vec<_> = train_windows.iter().collect();
+        let mut locations: Vec<u32> = refs.iter().map(|w| w.location_id).collect();
+        locations.sort_unstable();
+        locations.dedup();
+        let masks = locations
+            .into_iter()
+            .map(|l| {
+                let map = catalog
+                    .load(l)
+                    .with_context(|| format!("loading the map of location {l}"))?;
+                Ok((
+                    l,
+                    DrivableMask::new(&map, 0.25, pita::mine::DRIVABLE_TOLERANCE),
+                ))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let opts = GenerationOptions {
+            draws: args.draws,
+            ..Default::default()
+        };
+        Some(evaluate_generation(
+            &models,
+            &refs,
+            &train_refs,
+            &masks,
+            &opts,
+            &SmootherSettings::default(),
+            &progress,
+        )?)
+    } else {
+        None
+    };
     let seconds = t0.elapsed().as_secs_f64();
     pb.finish_and_clear();
     let run = RunInfo {
@@ -974,7 +1045,7 @@ fn eval(args: &EvalArgs) -> Result<()> {
         model_dirs: dirs.iter().map(|d| d.display().to_string()).collect(),
         seconds,
     };
-    let (checks, files) = write_report(&ev, &run, &args.out, args.per_step)
+    let (checks, files) = write_report(&ev, generation.as_ref(), &run, &args.out, args.per_step)
         .with_context(|| format!("writing the report into {}", args.out.display()))?;
     println!(
         "{} windows × {} models in {seconds:.1} s; medians:",
@@ -982,13 +1053,13 @@ fn eval(args: &EvalArgs) -> Result<()> {
         models.len()
     );
     println!(
-        "{:<14} {:>9} {:>12} {:>12} {:>14}",
-        "series", "RMSE m", "|a| m/s²", "|κ| 1/m", "UKF dist. m"
+        "{:<14} {:>9} {:>12} {:>14} {:>12} {:>14}",
+        "series", "RMSE m", "|a| m/s²", "|a| 3-pt m/s²", "|κ| 1/m", "UKF dist. m"
     );
     for s in &ev.series {
         let m = |x: Metric| pita::eval::suite::sig(s.summary(x).median);
         println!(
-            "{:<14} {:>9} {:>12} {:>12} {:>14}",
+            "{:<14} {:>9} {:>12} {:>14} {:>12} {:>14}",
             s.name,
             if s.is_truth() {
                 "—".into()
@@ -996,9 +1067,50 @@ fn eval(args: &EvalArgs) -> Result<()> {
                 m(Metric::Rmse)
             },
             m(Metric::AbsAccel),
+            m(Metric::AbsAccel3pt),
             m(Metric::AbsKappa),
             m(Metric::UkfDistance)
         );
+    }
+    if let Some(g) = &generation {
+        use pita::eval::suite::sig;
+        println!("\nwhat the models generate (medians; shares of trajectories or frames):");
+        println!(
+            "{:<14} {:<16} {:>10} {:>14} {:>11} {:>8} {:>15} {:>14}",
+            "model",
+            "trajectories",
+            "|a| m/s²",
+            "|a| 3-pt m/s²",
+            "UKF dist. m",
+            "on road",
+            "not infeasible",
+            "proj. RMSE m"
+        );
+        for s in &g.sets {
+            println!(
+                "{:<14} {:<16} {:>10} {:>14} {:>11} {:>7.1}% {:>14.1}% {:>14}",
+                s.model,
+                s.source.label(),
+                sig(s.abs_accel),
+                sig(s.abs_accel_3pt),
+                sig(s.ukf_distance),
+                100.0 * s.on_road,
+                100.0 * s.not_infeasible,
+                sig(s.projection_rmse)
+            );
+        }
+        for d in &g.diversity {
+            println!(
+                "{}: draws' KS distance to the validation windows: speed {}, |κ| {}, turn {}; nearest training window {} m (median), {:.1} % ≥ {} m",
+                d.model,
+                sig(d.ks_mean_speed),
+                sig(d.ks_mean_abs_kappa),
+                sig(d.ks_net_turn),
+                sig(d.nearest_training_rmse.median),
+                100.0 * d.share_novel,
+                g.options.novelty_rmse
+            );
+        }
     }
     println!("\nthe paper's findings:");
     for c in &checks {

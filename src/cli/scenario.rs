@@ -39,8 +39,8 @@ pub struct GenerateArgs {
     /// trackId of the vehicle to edit (it is replaced by the variant).
     #[arg(long)]
     pub track: u32,
-    /// Model name under models/ (ae, action, pita-rec, pita-phy) or a model folder.
-    #[arg(long, default_value = "pita-phy")]
+    /// Model name under models/ (pita-smooth, ae, action, pita-rec, pita-phy) or a model folder.
+    #[arg(long, default_value = pita::model::DEFAULT_MODEL)]
     pub model: String,
     /// Slider K (1-based PCA component) set to VALUE σ; repeatable.
     #[arg(long = "slider", value_name = "K=VALUE")]
@@ -97,7 +97,7 @@ pub struct MineArgs {
     #[arg(long, value_delimiter = ',')]
     pub tracks: Option<Vec<u32>>,
     /// Model name under models/ or a model folder.
-    #[arg(long, default_value = "pita-phy")]
+    #[arg(long, default_value = pita::model::DEFAULT_MODEL)]
     pub model: String,
     /// collision, near-miss or ttc:SECONDS.
     #[arg(long, default_value = "collision")]
@@ -186,7 +186,7 @@ pub fn resolve_model(name: &str) -> Result<(PathBuf, String)> {
         }
     }
     bail!(
-        "no model {name:?}: not a folder with card.json, nor under models/ (bundled: ae, \
+        "no model {name:?}: not a folder with card.json, nor under models/ (bundled: pita-smooth, ae, \
          action, pita-rec, pita-phy)"
     )
 }
@@ -594,6 +594,11 @@ pub fn mine(args: &MineArgs, catalog: &MapCatalog) -> Result<()> {
         against: opts.against.clone(),
         budget: opts.budget,
         seed: opts.seed,
+        output: Some(opts.output.kind()),
+        max_displacement: match opts.output {
+            pita::projection::Output::Projected(_) => Some(opts.max_displacement),
+            pita::projection::Output::Raw => None,
+        },
         shards: vec![opts.shard],
         tasks: report.tasks,
         candidates: report.candidates,

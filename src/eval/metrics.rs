@@ -29,6 +29,19 @@ pub fn control_effort(xy: &[[f64; 2]], dt: f64) -> (Vec<f64>, Vec<f64>) {
     )
 }
 
+/// |a| (m/s²) per interior step from the three-point stencil ‖p[t+1] − 2p[t] + p[t−1]‖ / Δt²
+/// of the positions. Unlike a central difference of central differences, it sees a series
+/// that alternates every step at full strength (±1 cm → 25 m/s² at 25 Hz).
+pub fn three_point_accel(xy: &[[f64; 2]], dt: f64) -> Vec<f64> {
+    xy.windows(3)
+        .map(|w| {
+            let ax = w[2][0] - 2.0 * w[1][0] + w[0][0];
+            let ay = w[2][1] - 2.0 * w[1][1] + w[0][1];
+            ax.hypot(ay) / (dt * dt)
+        })
+        .collect()
+}
+
 /// Settings of the smoothness metric's filter. State [x, y, θ, v, κ, a]; κ and a are
 /// random walks, so the reference path is a KBM path with slowly varying controls.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -128,4 +141,31 @@ pub fn mean_distance_to_path(xy: &[[f64; 2]], path: &[[f64; 2]], window: usize) 
 pub fn smoothness(xy: &[[f64; 2]], dt: f64, set: &SmootherSettings) -> Result<f64, UkfError> {
     let path = smoothed_path(xy, dt, set)?;
     Ok(mean_distance_to_path(xy, &path, 5))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn three_point_stencil_sees_the_alternating_mode_central_differences_miss() {
+        let dt = 0.04;
+        // Constant speed along x plus ±1 cm alternating across: the central-of-central
+        // |a| of the interior is zero, the three-point one 4 cm / Δt² = 25 m/s².
+        let xy: Vec<[f64; 2]> = (0..40)
+            .map(|k| [k as f64 * 0.4, if k % 2 == 0 { 0.01 } else { -0.01 }])
+            .collect();
+        let three = three_point_accel(&xy, dt);
+        assert_eq!(three.len(), 38);
+        assert!(three.iter().all(|a| (a - 25.0).abs() < 1e-9), "{three:?}");
+        let (central, _) = control_effort(&xy, dt);
+        assert!(central[5..35].iter().all(|a| a.abs() < 1e-6), "{central:?}");
+        // A parabola: both read its true acceleration.
+        let xy: Vec<[f64; 2]> = (0..40)
+            .map(|k| [0.5 * 2.0 * (k as f64 * dt).powi(2), 0.0])
+            .collect();
+        assert!(three_point_accel(&xy, dt)
+            .iter()
+            .all(|a| (a - 2.0).abs() < 1e-6));
+    }
 }

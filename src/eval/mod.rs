@@ -1,7 +1,8 @@
 //! The paper's evaluation: reconstruction error, control effort and smoothness of decoded
 //! trajectories (`metrics`, with the UKF and smoother in `ukf`), run over many windows and
-//! models (`suite`), drawn (`plots`) and written as a report (`report`).
+//! models (`suite`), what the models generate (`generation`: draws, slider moves), drawn (`plots`) and written as a report (`report`).
 
+pub mod generation;
 pub mod metrics;
 pub mod plots;
 pub mod report;

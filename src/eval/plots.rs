@@ -110,6 +110,9 @@ pub fn write_figures(ev: &Evaluation, dir: &Path) -> Result<Vec<PathBuf>, PlotEr
                 Metric::Rmse => "Reconstruction RMSE on the validation windows",
                 Metric::AbsAccel => "Absolute acceleration a KBM needs to follow the positions",
                 Metric::AbsKappa => "Absolute curvature a KBM needs to follow the positions",
+                Metric::AbsAccel3pt => {
+                    "Absolute acceleration of the positions, three-point stencil"
+                }
                 Metric::UkfDistance => "Distance of the positions to their UKF-smoothed path",
             },
             y_label: metric.label(),

@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
+use super::generation::Generation;
 use super::metrics::SmootherSettings;
 use super::plots::{write_figures, PlotError};
 use super::suite::{paper_checks, sig, Check, Evaluation, Metric, Summary, WindowId};
@@ -61,12 +62,17 @@ struct MetricsJson<'a> {
     smoother: SmootherSettings,
     series: Vec<SeriesJson<'a>>,
     checks: &'a [Check],
+    /// What the models generate (draws, slider moves); absent when not run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    generation: Option<&'a Generation>,
 }
 
 /// Writes figures, report.md, metrics.json and trajectories.csv (and steps.csv when
-/// `per_step`) into `dir` (created if missing); returns the checks and the files written.
+/// `per_step`) into `dir` (created if missing), with the generation section when given;
+/// returns the checks and the files written.
 pub fn write_report(
     ev: &Evaluation,
+    generation: Option<&Generation>,
     run: &RunInfo,
     dir: &Path,
     per_step: bool,
@@ -104,6 +110,7 @@ pub fn write_report(
             })
             .collect(),
         checks: &checks,
+        generation,
     };
     let p = dir.join("metrics.json");
     let text = serde_json::to_string_pretty(&json).expect("metrics serialise") + "\n";
@@ -120,7 +127,11 @@ pub fn write_report(
     }
 
     let p = dir.join("report.md");
-    write_bytes_atomic(&p, markdown(ev, run, &checks).as_bytes())?;
+    let mut md = markdown(ev, run, &checks);
+    if let Some(g) = generation {
+        md.push_str(&generation_markdown(g));
+    }
+    write_bytes_atomic(&p, md.as_bytes())?;
     files.push(p);
     Ok((checks, files))
 }
@@ -185,7 +196,9 @@ pub fn markdown(ev: &Evaluation, run: &RunInfo, checks: &[Check]) -> String {
         md,
         "Quartiles are numpy's (linear interpolation). RMSE and UKF distance are per \
          trajectory; |a| and |κ| are per step, pooled over all trajectories (as in the paper's \
-         box plots), from central finite differences of the positions alone. \
+         box plots), from the positions alone: central differences of central differences \
+         (the paper's metric) and the three-point stencil p[t+1] − 2p[t] + p[t−1] (which also \
+         sees step-to-step jitter). \
          `trajectories.csv` has every trajectory's values.\n"
     );
     for m in Metric::ALL {
@@ -255,5 +268,81 @@ pub fn markdown(ev: &Evaluation, run: &RunInfo, checks: &[Check]) -> String {
         s.sigma_position,
         s.sigma_state
     );
+    md
+}
+
+/// The generation section of report.md.
+pub fn generation_markdown(g: &Generation) -> String {
+    let mut md = String::new();
+    let o = &g.options;
+    let _ = writeln!(
+        md,
+        "\n## What the models generate\n\nPer model: its reconstructions of the validation \
+         windows, {} random draws of its latent distribution, and slider moves of validation \
+         windows' codes to {:?} σ along each of the first {} components (one slider at a \
+         time). Medians from the positions as above; the check and the projection as \
+         `pita generate --raw` and `pita generate` would judge them (no other road users); \
+         a draw is placed where its nearest validation window starts, for the drivable area.\n",
+        o.draws, o.sigmas, o.components
+    );
+    let _ = writeln!(
+        md,
+        "| model | trajectories | n | \\|a\\| m/s² | \\|a\\| 3-point m/s² | \\|κ\\| 1/m | \
+         UKF dist. m | on road | not infeasible (raw) | projection RMSE / max m |"
+    );
+    let _ = writeln!(md, "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for s in &g.sets {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} | {:.1} % | {:.1} % | {} / {}{} |",
+            s.model,
+            s.source.label(),
+            s.n,
+            sig(s.abs_accel),
+            sig(s.abs_accel_3pt),
+            sig(s.abs_kappa),
+            sig(s.ukf_distance),
+            100.0 * s.on_road,
+            100.0 * s.not_infeasible,
+            sig(s.projection_rmse),
+            sig(s.projection_max),
+            if s.projection_failures > 0 {
+                format!(" ({} not projected)", s.projection_failures)
+            } else {
+                String::new()
+            }
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\nDiversity of the draws: Kolmogorov–Smirnov distance to the validation windows' \
+         distributions, and the RMSE of each draw to its nearest training window.\n"
+    );
+    let _ = writeln!(
+        md,
+        "| model | KS mean speed | KS mean \\|κ\\| | KS net turn | nearest training window: median RMSE m | ≥ {} m from every training window | training windows |",
+        o.novelty_rmse
+    );
+    let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|---:|");
+    for d in &g.diversity {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {:.1} % | {} |",
+            d.model,
+            sig(d.ks_mean_speed),
+            sig(d.ks_mean_abs_kappa),
+            sig(d.ks_net_turn),
+            sig(d.nearest_training_rmse.median),
+            100.0 * d.share_novel,
+            d.training_windows
+        );
+    }
+    if !g.skipped.is_empty() {
+        let _ = writeln!(
+            md,
+            "\nWithout a latent space (no draws or moves): {}.",
+            g.skipped.join(", ")
+        );
+    }
     md
 }

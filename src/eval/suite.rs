@@ -5,7 +5,7 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::metrics::{control_effort, rmse, smoothness, SmootherSettings};
+use super::metrics::{control_effort, rmse, smoothness, three_point_accel, SmootherSettings};
 use crate::dataset::windows::Window;
 use crate::kbm::DT;
 use crate::model::infer::{InferError, Model};
@@ -46,6 +46,17 @@ pub struct TrajectoryMetrics {
     pub ukf_distance: f64,
 }
 
+/// The per-step values of a series, pooled over its trajectories.
+#[derive(Debug, Clone, Default)]
+pub struct PooledSteps {
+    /// |a| (m/s²), central of central differences.
+    pub abs_accel: Vec<f32>,
+    /// |κ| (1/m).
+    pub abs_kappa: Vec<f32>,
+    /// |a| (m/s²), three-point stencil (interior steps).
+    pub abs_accel_3pt: Vec<f32>,
+}
+
 /// One model's (or the ground truth's) results over all windows.
 #[derive(Debug, Clone)]
 pub struct Series {
@@ -58,13 +69,18 @@ pub struct Series {
     /// plots).
     pub abs_accel: Vec<f32>,
     pub abs_kappa: Vec<f32>,
+    /// |a| (m/s²) of every interior step from the three-point stencil, pooled.
+    pub abs_accel_3pt: Vec<f32>,
     /// Trajectories whose smoother failed (non-finite or non-positive-definite covariance).
     pub ukf_failures: usize,
     /// Positions of the example window (window frame, m).
     pub example: Vec<[f64; 2]>,
+    /// Whether the model is one of the paper's (raw output head, central differences):
+    /// only those enter the paper's findings.
+    pub paper: bool,
     /// The distribution of each metric, in [`Metric::ALL`] order, computed once by
     /// [`Series::new`] (sorting 10⁶ pooled steps per call is not free).
-    summaries: [Summary; 4],
+    summaries: [Summary; 5],
 }
 
 impl Series {
@@ -73,16 +89,21 @@ impl Series {
         name: String,
         variant: Option<Variant>,
         trajectories: Vec<TrajectoryMetrics>,
-        abs_accel: Vec<f32>,
-        abs_kappa: Vec<f32>,
+        steps: PooledSteps,
         ukf_failures: usize,
         example: Vec<[f64; 2]>,
     ) -> Series {
+        let PooledSteps {
+            abs_accel,
+            abs_kappa,
+            abs_accel_3pt,
+        } = steps;
         let summaries = Metric::ALL.map(|m| {
             Summary::of(match m {
                 Metric::Rmse => trajectories.iter().map(|t| t.rmse).collect(),
                 Metric::AbsAccel => abs_accel.iter().map(|&x| x as f64).collect(),
                 Metric::AbsKappa => abs_kappa.iter().map(|&x| x as f64).collect(),
+                Metric::AbsAccel3pt => abs_accel_3pt.iter().map(|&x| x as f64).collect(),
                 Metric::UkfDistance => trajectories.iter().map(|t| t.ukf_distance).collect(),
             })
         });
@@ -92,8 +113,10 @@ impl Series {
             trajectories,
             abs_accel,
             abs_kappa,
+            abs_accel_3pt,
             ukf_failures,
             example,
+            paper: true,
             summaries,
         }
     }
@@ -119,19 +142,22 @@ impl Series {
 pub enum Metric {
     /// Position RMSE per trajectory (m).
     Rmse,
-    /// |a| per step (m/s²).
+    /// |a| per step (m/s²), central of central differences (the paper's).
     AbsAccel,
     /// |κ| per step (1/m).
     AbsKappa,
+    /// |a| per step (m/s²), three-point stencil (sees step-to-step jitter).
+    AbsAccel3pt,
     /// UKF distance per trajectory (m).
     UkfDistance,
 }
 
 impl Metric {
-    pub const ALL: [Metric; 4] = [
+    pub const ALL: [Metric; 5] = [
         Metric::Rmse,
         Metric::AbsAccel,
         Metric::AbsKappa,
+        Metric::AbsAccel3pt,
         Metric::UkfDistance,
     ];
 
@@ -141,6 +167,7 @@ impl Metric {
             Metric::Rmse => "rmse",
             Metric::AbsAccel => "abs_accel",
             Metric::AbsKappa => "abs_kappa",
+            Metric::AbsAccel3pt => "abs_accel_3pt",
             Metric::UkfDistance => "ukf_distance",
         }
     }
@@ -151,6 +178,7 @@ impl Metric {
             Metric::Rmse => "reconstruction RMSE per trajectory (m)",
             Metric::AbsAccel => "|a| per step (m/s²)",
             Metric::AbsKappa => "|κ| per step (1/m)",
+            Metric::AbsAccel3pt => "|a| per step, three-point stencil (m/s²)",
             Metric::UkfDistance => "distance to UKF-smoothed path per trajectory (m)",
         }
     }
@@ -225,9 +253,10 @@ pub struct Evaluation {
 }
 
 impl Evaluation {
-    /// The series of a variant (the first, if several models share it).
+    /// The series of a paper model of variant `v` (the first, if several share it; models
+    /// with our extensions, such as a spline head, are not the paper's).
     pub fn variant(&self, v: Variant) -> Option<&Series> {
-        self.series.iter().find(|s| s.variant == Some(v))
+        self.series.iter().find(|s| s.variant == Some(v) && s.paper)
     }
 }
 
@@ -237,26 +266,7 @@ pub type ProgressFn<'a> = &'a (dyn Fn(&str, u64, u64) + Sync);
 /// The example window: the one whose heading turns most between its ends (a roundabout
 /// passage shows the differences between the models best).
 pub fn pick_example(windows: &[&Window]) -> usize {
-    // Net heading change along the path, from chords of 10 steps (long enough to average
-    // out position noise), skipping chords shorter than 0.5 m (standing still).
-    let turn = |w: &Window| {
-        let pts: Vec<[f64; 2]> = w.xy.iter().step_by(10).copied().collect();
-        let mut last: Option<f64> = None;
-        let mut total = 0.0;
-        for p in pts.windows(2) {
-            let (dx, dy) = (p[1][0] - p[0][0], p[1][1] - p[0][1]);
-            if dx.hypot(dy) < 0.5 {
-                continue;
-            }
-            let h = dy.atan2(dx);
-            if let Some(l) = last {
-                let d = h - l;
-                total += d.sin().atan2(d.cos());
-            }
-            last = Some(h);
-        }
-        f64::abs(total)
-    };
+    let turn = |w: &Window| super::generation::net_turn(&w.xy).abs();
     windows
         .iter()
         .enumerate()
@@ -277,7 +287,8 @@ fn series(
     let done = std::sync::atomic::AtomicU64::new(0);
     let total = preds.len() as u64;
     let stage = format!("metrics {name}");
-    let per: Vec<(TrajectoryMetrics, Vec<f64>, Vec<f64>, bool)> = preds
+    type PerTrajectory = (TrajectoryMetrics, Vec<f64>, Vec<f64>, Vec<f64>, bool);
+    let per: Vec<PerTrajectory> = preds
         .par_iter()
         .zip(windows.par_iter())
         .map(|(p, w)| {
@@ -295,24 +306,24 @@ fn series(
             if d.is_multiple_of(64) || d == total {
                 progress(&stage, d, total);
             }
-            (m, a, k, ukf.is_err())
+            (m, a, k, three_point_accel(p, DT), ukf.is_err())
         })
         .collect();
-    let (mut trajectories, mut abs_accel, mut abs_kappa) =
-        (Vec::with_capacity(per.len()), Vec::new(), Vec::new());
+    let mut trajectories = Vec::with_capacity(per.len());
+    let mut steps = PooledSteps::default();
     let mut ukf_failures = 0;
-    for (m, a, k, failed) in per {
+    for (m, a, k, a3, failed) in per {
         trajectories.push(m);
-        abs_accel.extend(a.iter().map(|&x| x as f32));
-        abs_kappa.extend(k.iter().map(|&x| x as f32));
+        steps.abs_accel.extend(a.iter().map(|&x| x as f32));
+        steps.abs_kappa.extend(k.iter().map(|&x| x as f32));
+        steps.abs_accel_3pt.extend(a3.iter().map(|&x| x as f32));
         ukf_failures += failed as usize;
     }
     Series::new(
         name.to_string(),
         variant,
         trajectories,
-        abs_accel,
-        abs_kappa,
+        steps,
         ukf_failures,
         preds[example].clone(),
     )
@@ -360,7 +371,7 @@ pub fn evaluate(
             preds.extend(recs.into_iter().map(|r| r.xy));
             progress(&stage, preds.len() as u64, windows.len() as u64);
         }
-        out.push(series(
+        let mut s = series(
             &e.name,
             Some(e.model.config().variant),
             &preds,
@@ -368,7 +379,11 @@ pub fn evaluate(
             example,
             settings,
             progress,
-        ));
+        );
+        let cfg = e.model.config();
+        s.paper = cfg.basis == crate::model::OutputBasis::Raw
+            && cfg.phys_diff == crate::model::PhysDiff::Central;
+        out.push(s);
     }
     Ok(Evaluation {
         windows: windows
@@ -522,8 +537,11 @@ mod tests {
             variant.map_or("ground truth", |v| v.as_str()).into(),
             variant,
             vec![t],
-            vec![effort; 3],
-            vec![effort / 10.0; 3],
+            PooledSteps {
+                abs_accel: vec![effort; 3],
+                abs_kappa: vec![effort / 10.0; 3],
+                abs_accel_3pt: vec![effort * 2.0; 3],
+            },
             0,
             vec![[0.0, 0.0]],
         )

@@ -36,7 +36,10 @@ use cmaes::Cmaes;
 pub const DRIVABLE_TOLERANCE: f64 = 0.5;
 
 /// Format tag of mining manifests.
-pub const MANIFEST_FORMAT: &str = "pita-mine/1";
+pub const MANIFEST_FORMAT: &str = "pita-mine/2";
+/// The manifest format before the output kind and displacement bound were recorded (read,
+/// never written).
+pub const MANIFEST_FORMAT_V1: &str = "pita-mine/1";
 
 /// What the search looks for.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -776,6 +779,14 @@ pub struct Manifest {
     pub against: Vec<Class>,
     pub budget: usize,
     pub seed: u64,
+    /// What the candidates were: projected onto the KBM or the raw decoder output (None in
+    /// manifests written before it was recorded).
+    #[serde(default)]
+    pub output: Option<crate::projection::OutputKind>,
+    /// The bound on a candidate's projection displacement (RMSE, m) the run used (None:
+    /// raw output, or not recorded).
+    #[serde(default)]
+    pub max_displacement: Option<f64>,
     /// Shards this manifest covers (all of them after `pita merge`).
     pub shards: Vec<Shard>,
     pub tasks: usize,
@@ -854,7 +865,7 @@ impl Manifest {
             column: e.column(),
             message: e.to_string(),
         })?;
-        if m.format != MANIFEST_FORMAT {
+        if m.format != MANIFEST_FORMAT && m.format != MANIFEST_FORMAT_V1 {
             return Err(MineError::Manifest {
                 path: file,
                 line: 1,
@@ -873,6 +884,7 @@ impl Manifest {
 pub fn merge(parts: &[(String, Manifest)]) -> Result<Manifest, String> {
     let (_, first) = parts.first().ok_or("nothing to merge")?;
     let mut out = Manifest {
+        format: MANIFEST_FORMAT.into(),
         entries: Vec::new(),
         shards: Vec::new(),
         tasks: 0,
@@ -884,6 +896,18 @@ pub fn merge(parts: &[(String, Manifest)]) -> Result<Manifest, String> {
         ..first.clone()
     };
     for (prefix, m) in parts {
+        if m.output != first.output || m.max_displacement != first.max_displacement {
+            let show = |m: &Manifest| match (m.output, m.max_displacement) {
+                (Some(o), Some(d)) => format!("{o:?} output, displacement ≤ {d} m"),
+                (Some(o), None) => format!("{o:?} output"),
+                (None, _) => "output not recorded".to_string(),
+            };
+            return Err(format!(
+                "{prefix}: {} but the first part has {}; raw and projected cases do not merge",
+                show(m),
+                show(first)
+            ));
+        }
         if m.model != first.model
             || m.target != first.target
             || m.budget != first.budget

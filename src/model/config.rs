@@ -47,7 +47,17 @@ impl Variant {
         matches!(self, Variant::PitaRec | Variant::PitaPhy)
     }
 
-    /// Decoder output size for windows of `t` steps.
+    /// The output layout: scalars first (the action model's initial state), then time
+    /// series of T steps each.
+    pub fn output_layout(self) -> (usize, usize) {
+        match self {
+            Variant::Ae => (0, 2),
+            Variant::Action => (4, 2),
+            Variant::PitaRec | Variant::PitaPhy => (0, 6),
+        }
+    }
+
+    /// Decoder output size for windows of `t` steps (after the output head).
     pub fn output_dim(self, t: usize) -> usize {
         match self {
             Variant::Ae => t.saturating_mul(2),
@@ -151,6 +161,75 @@ pub fn schedule_alpha(step: u64, max_steps: u64, gamma: f64, m: f64) -> f64 {
     (m * (step as f64 / denom - 1.0)).exp().min(1.0)
 }
 
+/// How the decoder's last layer describes each output series over the T steps.
+///
+/// `Raw` is the paper's: one output per step and channel. `Spline` is our extension: the
+/// last layer emits cubic B-spline coefficients per channel (uniform knots every
+/// `knot_spacing` steps) and a fixed basis matrix maps them to the T steps. Every decoded
+/// series is then twice continuously differentiable, so the frame-to-frame jitter that a
+/// raw head can produce (and that central-difference physics losses cannot see) is
+/// impossible by construction, and the last layer is ~9× smaller.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum OutputBasis {
+    /// One value per step (the paper).
+    #[default]
+    Raw,
+    /// Cubic B-spline coefficients, knots every `knot_spacing` steps.
+    Spline { knot_spacing: usize },
+}
+
+impl OutputBasis {
+    /// Values the decoder emits for one series of `t` steps: `t`, or the number of
+    /// B-spline coefficients covering steps 0..t−1 (⌈(t−1)/h⌉ + 3).
+    pub fn coefficients(self, t: usize) -> usize {
+        match self {
+            OutputBasis::Raw => t,
+            OutputBasis::Spline { knot_spacing } => {
+                t.saturating_sub(1).div_ceil(knot_spacing.max(1)) + 3
+            }
+        }
+    }
+
+    /// Command-line form: `raw` or `spline:H`.
+    pub fn label(self) -> String {
+        match self {
+            OutputBasis::Raw => "raw".into(),
+            OutputBasis::Spline { knot_spacing } => format!("spline:{knot_spacing}"),
+        }
+    }
+}
+
+/// Which finite differences the physics loss compares with the KBM's right-hand side.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PhysDiff {
+    /// The paper's: central differences (one-sided at the ends) against f at the step.
+    /// Blind to a series that alternates ±ε every step.
+    #[default]
+    Central,
+    /// Forward difference (q[t+1] − q[t]) / Δt against the mean of f at t and t+1 (the
+    /// trapezoidal rule): sees the alternating mode at full strength.
+    Staggered,
+}
+
+impl PhysDiff {
+    /// Command-line name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PhysDiff::Central => "central",
+            PhysDiff::Staggered => "staggered",
+        }
+    }
+
+    /// Parses a command-line name.
+    pub fn parse(s: &str) -> Option<PhysDiff> {
+        [PhysDiff::Central, PhysDiff::Staggered]
+            .into_iter()
+            .find(|d| d.as_str() == s)
+    }
+}
+
 /// Everything that defines a model: variant, architecture, window, normalisation, loss.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ModelConfig {
@@ -167,6 +246,12 @@ pub struct ModelConfig {
     pub phys: PhysWeights,
     /// PITA presets only.
     pub preset: Option<Preset>,
+    /// The decoder's output head (absent in cards before it existed: raw).
+    #[serde(default)]
+    pub basis: OutputBasis,
+    /// The physics loss's differences (absent in older cards: central).
+    #[serde(default)]
+    pub phys_diff: PhysDiff,
 }
 
 impl ModelConfig {
@@ -181,6 +266,8 @@ impl ModelConfig {
             norm: Normalization::default(),
             phys: PhysWeights::default(),
             preset: Preset::of(variant),
+            basis: OutputBasis::Raw,
+            phys_diff: PhysDiff::Central,
         }
     }
 
@@ -206,8 +293,15 @@ impl ModelConfig {
     pub fn decoder_dims(&self) -> Vec<usize> {
         let mut d = vec![self.latent];
         d.extend(self.encoder_widths.iter().rev());
-        d.push(self.variant.output_dim(self.t));
+        d.push(self.head_dim());
         d
+    }
+
+    /// Width of the decoder's last layer: the variant's scalars plus, per time series,
+    /// one value per step (raw) or its spline coefficients.
+    pub fn head_dim(&self) -> usize {
+        let (scalars, series) = self.variant.output_layout();
+        scalars.saturating_add(series.saturating_mul(self.basis.coefficients(self.t)))
     }
 
     /// Why this configuration cannot be built (a card from elsewhere may say anything):
@@ -222,6 +316,14 @@ impl ModelConfig {
         }
         if self.latent == 0 || self.latent > Self::MAX_DIM {
             return Err(format!("latent = {} (1..={})", self.latent, Self::MAX_DIM));
+        }
+        if let OutputBasis::Spline { knot_spacing } = self.basis {
+            if knot_spacing == 0 || knot_spacing >= self.t {
+                return Err(format!(
+                    "spline knot spacing {knot_spacing} (1..{} steps)",
+                    self.t
+                ));
+            }
         }
         if let Some(w) = self
             .encoder_widths

@@ -160,7 +160,16 @@ impl Model {
     pub fn decode_raw(&self, latents: &[Vec<f32>]) -> Result<Vec<f32>, InferError> {
         let n = latents.len();
         if let Some(dense) = self.dense.as_ref().filter(|_| n <= DENSE_MAX_BATCH) {
-            return Ok(latents.iter().flat_map(|z| dense.forward(z)).collect());
+            return Ok(latents
+                .iter()
+                .flat_map(|z| {
+                    let out = dense.forward(z);
+                    match &self.net.head {
+                        Some(h) => h.expand(&out),
+                        None => out,
+                    }
+                })
+                .collect());
         }
         let z = Tensor::<2>::from_data(
             TensorData::new(latents.concat(), [n, self.config().latent]),

@@ -9,7 +9,7 @@
 
 use burn::prelude::*;
 
-use super::{ModelConfig, Variant};
+use super::{ModelConfig, PhysDiff, Variant};
 
 /// Columns `a..b` of a [batch, n] tensor.
 fn cols(t: &Tensor<2>, a: usize, b: usize) -> Tensor<2> {
@@ -152,17 +152,32 @@ pub fn reconstruction_loss(
 }
 
 /// The six unweighted terms of L_phy (batch means of sums over steps): the ODE
-/// residuals ẋ − v cos θ, ẏ − v sin θ, θ̇ − vκ, v̇ − a by central differences, then ‖κ‖², ‖a‖².
-pub fn physics_terms(tr: &Trajectory, dt: f64) -> [Tensor<1>; 6] {
-    let r1 = time_gradient(&tr.x, dt) - tr.v.clone() * tr.theta.clone().cos();
-    let r2 = time_gradient(&tr.y, dt) - tr.v.clone() * tr.theta.clone().sin();
-    let r3 = time_gradient(&tr.theta, dt) - tr.v.clone() * tr.kappa.clone();
-    let r4 = time_gradient(&tr.v, dt) - tr.a.clone();
+/// residuals ẋ − v cos θ, ẏ − v sin θ, θ̇ − vκ, v̇ − a, then ‖κ‖², ‖a‖². With
+/// [`PhysDiff::Central`] (the paper's) the derivative is the central difference at each
+/// step, against f at that step (T residuals); with [`PhysDiff::Staggered`] it is the
+/// forward difference between steps, against the mean of f at both ends (T − 1
+/// residuals), which also sees a series that alternates every step.
+pub fn physics_terms(tr: &Trajectory, dt: f64, diff: PhysDiff) -> [Tensor<1>; 6] {
+    let fx = tr.v.clone() * tr.theta.clone().cos();
+    let fy = tr.v.clone() * tr.theta.clone().sin();
+    let fth = tr.v.clone() * tr.kappa.clone();
+    let fv = tr.a.clone();
+    let residual = |q: &Tensor<2>, f: Tensor<2>| match diff {
+        PhysDiff::Central => time_gradient(q, dt) - f,
+        PhysDiff::Staggered => {
+            let [_, t] = q.dims();
+            if t < 2 {
+                return q.clone().mul_scalar(0.0);
+            }
+            let fd = (cols(q, 1, t) - cols(q, 0, t - 1)).div_scalar(dt);
+            fd - (cols(&f, 1, t) + cols(&f, 0, t - 1)).mul_scalar(0.5)
+        }
+    };
     [
-        sum_mean(r1.powi_scalar(2)),
-        sum_mean(r2.powi_scalar(2)),
-        sum_mean(r3.powi_scalar(2)),
-        sum_mean(r4.powi_scalar(2)),
+        sum_mean(residual(&tr.x, fx).powi_scalar(2)),
+        sum_mean(residual(&tr.y, fy).powi_scalar(2)),
+        sum_mean(residual(&tr.theta, fth).powi_scalar(2)),
+        sum_mean(residual(&tr.v, fv).powi_scalar(2)),
         sum_mean(tr.kappa.clone().powi_scalar(2)),
         sum_mean(tr.a.clone().powi_scalar(2)),
     ]
@@ -187,7 +202,7 @@ pub fn loss(cfg: &ModelConfig, out: &Tensor<2>, input: &Tensor<2>, alpha: f64) -
     let rec = reconstruction_loss(cfg, &x, &y, input);
     match (cfg.variant.is_pita(), tr, cfg.preset) {
         (true, Some(tr), Some(p)) => {
-            let terms = physics_terms(&tr, cfg.dt);
+            let terms = physics_terms(&tr, cfg.dt, cfg.phys_diff);
             let w = cfg.phys.w;
             let mut phy = terms[0].clone().mul_scalar(w[0]);
             for k in 1..6 {

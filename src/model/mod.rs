@@ -10,5 +10,12 @@ pub mod loss;
 pub mod net;
 pub mod train;
 
-pub use config::{schedule_alpha, ModelConfig, Normalization, PhysWeights, Preset, Variant};
-pub use net::{Autoencoder, Mlp};
+pub use config::{
+    schedule_alpha, ModelConfig, Normalization, OutputBasis, PhysDiff, PhysWeights, Preset, Variant,
+};
+pub use net::{Autoencoder, Mlp, OutputHead};
+
+/// The product's model: what the app, `pita generate` and `pita mine` use unless told
+/// otherwise, and the one the browser build bundles. PITA with the spline output head and
+/// staggered differences (models/README.md says why).
+pub const DEFAULT_MODEL: &str = "pita-smooth";

@@ -150,11 +150,123 @@ impl DenseMlp {
     }
 }
 
+/// The fixed map from the decoder's last layer to the variant's output layout (see
+/// [`super::OutputBasis`]): scalars pass through, each series' spline coefficients are
+/// multiplied by the cubic B-spline basis. Not trained and not stored: it follows from
+/// the model card.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OutputHead {
+    scalars: usize,
+    series: usize,
+    coefficients: usize,
+    t: usize,
+    /// Row-major [coefficients × t].
+    basis: Vec<f32>,
+    /// Per basis function, the steps where it is not zero.
+    support: Vec<std::ops::Range<usize>>,
+}
+
+impl OutputHead {
+    /// The head a configuration needs; `None` for the raw basis (identity).
+    pub fn of(cfg: &super::ModelConfig) -> Option<OutputHead> {
+        let super::OutputBasis::Spline { knot_spacing } = cfg.basis else {
+            return None;
+        };
+        let (scalars, series) = cfg.variant.output_layout();
+        let t = cfg.t;
+        let basis = cubic_bspline_basis(t, knot_spacing);
+        let coefficients = basis.len() / t.max(1);
+        let support = (0..coefficients)
+            .map(|j| {
+                let row = &basis[j * t..(j + 1) * t];
+                let lo = row.iter().position(|&b| b != 0.0).unwrap_or(0);
+                let hi = row.iter().rposition(|&b| b != 0.0).map_or(lo, |i| i + 1);
+                lo..hi
+            })
+            .collect();
+        Some(OutputHead {
+            scalars,
+            series,
+            coefficients,
+            t,
+            basis,
+            support,
+        })
+    }
+
+    /// One sample's decoder output (scalars, then coefficients per series) in the
+    /// variant's layout (scalars, then T values per series).
+    pub fn expand(&self, raw: &[f32]) -> Vec<f32> {
+        let (k, t) = (self.coefficients, self.t);
+        let mut out = Vec::with_capacity(self.scalars + self.series * t);
+        out.extend_from_slice(&raw[..self.scalars]);
+        for c in 0..self.series {
+            let coef = &raw[self.scalars + c * k..self.scalars + (c + 1) * k];
+            let mut y = vec![0.0f32; t];
+            for (j, &cj) in coef.iter().enumerate() {
+                // Each basis function covers four knot intervals: skip its zeros.
+                let r = self.support[j].clone();
+                let row = &self.basis[j * t + r.start..j * t + r.end];
+                for (yi, bi) in y[r].iter_mut().zip(row) {
+                    *yi += cj * bi;
+                }
+            }
+            out.extend(y);
+        }
+        out
+    }
+
+    /// [`OutputHead::expand`] on a batch [n, head_dim] → [n, output_dim], inside autodiff.
+    pub fn expand_tensor(&self, raw: Tensor<2>) -> Tensor<2> {
+        let [n, _] = raw.dims();
+        let (k, t) = (self.coefficients, self.t);
+        let device = raw.device();
+        let basis = Tensor::<2>::from_data(TensorData::new(self.basis.clone(), [k, t]), &device);
+        let coef = raw
+            .clone()
+            .slice(s![.., self.scalars..self.scalars + self.series * k])
+            .reshape([n * self.series, k]);
+        let series = coef.matmul(basis).reshape([n, self.series * t]);
+        if self.scalars == 0 {
+            series
+        } else {
+            Tensor::cat(vec![raw.slice(s![.., 0..self.scalars]), series], 1)
+        }
+    }
+}
+
+/// The uniform cubic B-spline basis on steps 0..t−1 with knots every `h` steps, row-major
+/// [K × t] with K = ⌈(t−1)/h⌉ + 3 functions centred at −h, 0, h, …: the rows sum to 1 at
+/// every step (a constant series is one coefficient value), and each is zero outside ±2h.
+pub fn cubic_bspline_basis(t: usize, h: usize) -> Vec<f32> {
+    let h = h.max(1);
+    let k = t.saturating_sub(1).div_ceil(h) + 3;
+    let mut b = vec![0.0f32; k * t];
+    for j in 0..k {
+        let centre = (j as f64 - 1.0) * h as f64;
+        for i in 0..t {
+            let u = ((i as f64 - centre) / h as f64).abs();
+            let v = if u < 1.0 {
+                2.0 / 3.0 - u * u + u * u * u / 2.0
+            } else if u < 2.0 {
+                (2.0 - u).powi(3) / 6.0
+            } else {
+                0.0
+            };
+            b[j * t + i] = v as f32;
+        }
+    }
+    b
+}
+
 /// Encoder and decoder of one variant.
 #[derive(Module, Debug)]
 pub struct Autoencoder {
     pub encoder: Mlp,
     pub decoder: Mlp,
+    /// The fixed output head of a spline-basis model (none: raw outputs).
+    #[module(skip)]
+    pub head: Option<OutputHead>,
 }
 
 impl Autoencoder {
@@ -163,6 +275,7 @@ impl Autoencoder {
         Autoencoder {
             encoder: Mlp::new(&cfg.encoder_dims(), device),
             decoder: Mlp::new(&cfg.decoder_dims(), device),
+            head: OutputHead::of(cfg),
         }
     }
 
@@ -171,8 +284,13 @@ impl Autoencoder {
         self.encoder.forward(x)
     }
 
-    /// Latent [batch, latent] → raw (normalised) outputs [batch, output_dim].
+    /// Latent [batch, latent] → raw (normalised) outputs [batch, output_dim], in the
+    /// variant's layout whatever the output basis.
     pub fn decode(&self, z: Tensor<2>) -> Tensor<2> {
-        self.decoder.forward(z)
+        let out = self.decoder.forward(z);
+        match &self.head {
+            Some(h) => h.expand_tensor(out),
+            None => out,
+        }
     }
 }

@@ -55,6 +55,30 @@ al = alpha(STEP, MAX_STEPS, GAMMA, M)
 total = LAMBDA1 * rec + al * LAMBDA2 * sum(w * t for w, t in zip(W, terms))
 
 
+def stag(q, f):
+    """Forward difference between steps against the mean of f at both ends."""
+    return (q[:, 1:] - q[:, :-1]) / DT - 0.5 * (f[:, 1:] + f[:, :-1])
+
+
+terms_staggered = [
+    np.mean(np.sum(stag(x, v * np.cos(th)) ** 2, axis=1)),
+    np.mean(np.sum(stag(y, v * np.sin(th)) ** 2, axis=1)),
+    np.mean(np.sum(stag(th, v * k) ** 2, axis=1)),
+    np.mean(np.sum(stag(v, a) ** 2, axis=1)),
+    terms[4],
+    terms[5],
+]
+total_staggered = LAMBDA1 * rec + al * LAMBDA2 * sum(w * t for w, t in zip(W, terms_staggered))
+
+# The spline output head: uniform cubic B-splines, knots every H steps, centred at -H, 0, H, ...
+SPLINE_T, SPLINE_H = 23, 5
+SPLINE_K = math.ceil((SPLINE_T - 1) / SPLINE_H) + 3
+u = np.abs((np.arange(SPLINE_T)[None, :] - (np.arange(SPLINE_K)[:, None] - 1) * SPLINE_H) / SPLINE_H)
+basis = np.where(u < 1, 2 / 3 - u ** 2 + u ** 3 / 2, np.where(u < 2, (2 - u) ** 3 / 6, 0.0))
+spline_coef = rng.uniform(-1, 1, size=SPLINE_K).astype(np.float32).astype(np.float64)
+spline_values = spline_coef @ basis
+
+
 def f(s, kap, acc):
     return np.array([s[3] * math.cos(s[2]), s[3] * math.sin(s[2]), s[3] * kap, acc])
 
@@ -78,6 +102,9 @@ out = {
     "t": T, "dt": DT, "w": W, "step": STEP, "max_steps": MAX_STEPS,
     "input": inp.tolist(), "pita_out": pita_out.tolist(), "action_out": act_out.tolist(),
     "alpha": al, "rec": rec, "terms": terms, "total": total, "rollout": rollout,
+    "terms_staggered": terms_staggered, "total_staggered": total_staggered,
+    "spline": {"t": SPLINE_T, "h": SPLINE_H, "coefficients": spline_coef.tolist(),
+               "values": spline_values.tolist()},
     "generator": "tests/reference/golden.py (numpy %s)" % np.__version__,
 }
 with open("tests/reference/golden.json", "w") as fh:
