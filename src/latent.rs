@@ -88,6 +88,24 @@ pub struct LatentSpace {
     /// Fraction of the total variance each stored component explains.
     pub explained: Vec<f64>,
     pub fit: FitInfo,
+    /// Coordinates (σ units, all stored components) of training codes spread evenly over
+    /// the training windows: what [`LatentSpace::sample`] draws around. Empty in files
+    /// written before them: sampling then draws the fitted Gaussian.
+    #[serde(default)]
+    pub anchors: Vec<Vec<f32>>,
+    /// Kernel width (σ units, per component) of the draws around an anchor.
+    #[serde(default = "default_bandwidth")]
+    pub anchor_bandwidth: f64,
+}
+
+/// Training codes kept as sampling anchors.
+pub const ANCHORS: usize = 1000;
+
+/// The default kernel width of [`LatentSpace::sample`] (σ units).
+pub const ANCHOR_BANDWIDTH: f64 = 0.2;
+
+fn default_bandwidth() -> f64 {
+    ANCHOR_BANDWIDTH
 }
 
 impl LatentSpace {
@@ -148,6 +166,26 @@ impl LatentSpace {
         }
         let rest = dim.saturating_sub(keep).max(1) as f64;
         let residual_sigma = ((total - kept_var).max(0.0) / rest).sqrt();
+        let coord = |z: &[f32]| -> Vec<f32> {
+            components
+                .iter()
+                .zip(&sigma)
+                .map(|(c, s): (&Vec<f64>, &f64)| {
+                    let dot: f64 = c
+                        .iter()
+                        .zip(z.iter().zip(&mean))
+                        .map(|(ci, (zi, mi))| ci * (*zi as f64 - mi))
+                        .sum();
+                    if *s > 0.0 {
+                        (dot / s) as f32
+                    } else {
+                        0.0
+                    }
+                })
+                .collect()
+        };
+        let m = n.min(ANCHORS);
+        let anchors = (0..m).map(|i| coord(&codes[i * n / m])).collect();
         Ok(LatentSpace {
             format: LATENT_FORMAT.to_string(),
             dim,
@@ -157,6 +195,8 @@ impl LatentSpace {
             residual_sigma,
             explained,
             fit,
+            anchors,
+            anchor_bandwidth: ANCHOR_BANDWIDTH,
         })
     }
 
@@ -200,9 +240,29 @@ impl LatentSpace {
         z.into_iter().map(|v| v as f32).collect()
     }
 
+    /// A code drawn from the codes' distribution. With anchors (files from this version
+    /// on): a kernel density estimate over the training codes — a random anchor, moved by
+    /// N(0, bandwidth²) σ along every stored component — so draws stay where the decoder
+    /// has seen codes (the fitted Gaussian puts many where it has not, and those decode
+    /// 3× rougher: models/README.md). Without: the fitted Gaussian, the stored components
+    /// at their σ and the rest isotropic at the residual σ.
+    pub fn sample(&self, rng: &mut impl Rng) -> Vec<f32> {
+        if !self.anchors.is_empty() {
+            let a = &self.anchors[rng.gen_range(0..self.anchors.len())];
+            let mut z = self.mean.clone();
+            for ((c, s), ak) in self.components.iter().zip(&self.sigma).zip(a) {
+                let e: f64 = rng.sample(StandardNormal);
+                let t = (*ak as f64 + self.anchor_bandwidth * e) * s;
+                z.iter_mut().zip(c).for_each(|(zi, ci)| *zi += t * ci);
+            }
+            return z.into_iter().map(|v| v as f32).collect();
+        }
+        self.sample_gaussian(rng)
+    }
+
     /// A code drawn from the fitted Gaussian: the stored components at their σ, the rest
     /// isotropic at the residual σ (projected off the stored components).
-    pub fn sample(&self, rng: &mut impl Rng) -> Vec<f32> {
+    pub fn sample_gaussian(&self, rng: &mut impl Rng) -> Vec<f32> {
         let mut noise: Vec<f64> = (0..self.dim)
             .map(|_| rng.sample::<f64, _>(StandardNormal) * self.residual_sigma)
             .collect();
@@ -284,7 +344,25 @@ impl LatentSpace {
         if let Some(i) = self.components.iter().position(|c| c.len() != self.dim) {
             return Err(bad(format!("component {i} is not of length {}", self.dim)));
         }
+        if let Some(i) = self
+            .anchors
+            .iter()
+            .position(|a| a.len() != self.components.len())
+        {
+            return Err(bad(format!(
+                "anchor {i} has {} coordinates for {} components",
+                self.anchors[i].len(),
+                self.components.len()
+            )));
+        }
+        if !(self.anchor_bandwidth.is_finite() && self.anchor_bandwidth >= 0.0) {
+            return Err(bad(format!(
+                "anchor_bandwidth {} (a width ≥ 0 in σ units)",
+                self.anchor_bandwidth
+            )));
+        }
         let finite = self.mean.iter().chain(&self.sigma).all(|v| v.is_finite())
+            && self.anchors.iter().flatten().all(|v| v.is_finite())
             && self.components.iter().flatten().all(|v| v.is_finite())
             && self.residual_sigma.is_finite();
         if !finite {
@@ -466,7 +544,8 @@ mod tests {
 
     #[test]
     fn samples_follow_the_fit() {
-        let space = LatentSpace::fit(&codes(), 1, info()).unwrap();
+        let mut space = LatentSpace::fit(&codes(), 1, info()).unwrap();
+        space.anchors.clear(); // the fitted Gaussian
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         let samples: Vec<Vec<f32>> = (0..4000).map(|_| space.sample(&mut rng)).collect();
         let refit = LatentSpace::fit(&samples, 2, info()).unwrap();
@@ -478,6 +557,46 @@ mod tests {
             refit.sigma
         );
         assert_eq!(interpolate(&[0.0, 2.0], &[2.0, 4.0], 0.5), vec![1.0, 3.0]);
+    }
+
+    #[test]
+    fn draws_stay_near_the_training_codes() {
+        // Codes in two clusters along the first axis, ±3 apart: the Gaussian fitted to
+        // them puts most draws in the empty middle, the anchored draws stay in the
+        // clusters, as often in one as in the other.
+        let codes: Vec<Vec<f32>> = (0..400)
+            .map(|i| {
+                let side = if i % 2 == 0 { 3.0 } else { -3.0 };
+                let j = (i / 2) as f32 / 200.0 - 0.5;
+                vec![side + 0.2 * j, 0.3 * j, 0.0]
+            })
+            .collect();
+        let space = LatentSpace::fit(&codes, 2, info()).unwrap();
+        assert_eq!(space.anchors.len(), 400.min(ANCHORS));
+        assert_eq!(space.anchors[0].len(), 2);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        // Kernel width 0.2 σ ≈ 0.6 along the first axis (σ ≈ 3).
+        let near = |z: &[f32]| (z[0].abs() - 3.0).abs() < 1.5;
+        let anchored: Vec<Vec<f32>> = (0..2000).map(|_| space.sample(&mut rng)).collect();
+        let share = anchored.iter().filter(|z| near(z)).count() as f64 / 2000.0;
+        assert!(share > 0.97, "{share}");
+        let right = anchored.iter().filter(|z| z[0] > 0.0).count() as f64 / 2000.0;
+        assert!((right - 0.5).abs() < 0.05, "{right}");
+        let gauss = (0..2000)
+            .filter(|_| near(&space.sample_gaussian(&mut rng)))
+            .count() as f64
+            / 2000.0;
+        assert!(gauss < 0.6, "the fitted Gaussian: {gauss}");
+        // Saved and read back with its anchors; a wrong anchor length is named.
+        let dir = tempfile::tempdir().unwrap();
+        space.save(dir.path()).unwrap();
+        let back = LatentSpace::load(dir.path()).unwrap().unwrap();
+        assert_eq!(back.anchors, space.anchors);
+        let mut bad = space.clone();
+        bad.anchors[3].pop();
+        bad.save(dir.path()).unwrap();
+        let e = LatentSpace::load(dir.path()).unwrap_err().to_string();
+        assert!(e.contains("anchor 3 has 1 coordinates"), "{e}");
     }
 
     #[test]

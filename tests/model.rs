@@ -492,3 +492,24 @@ fn staggered_differences_see_the_alternating_mode_central_ones_miss() {
     // Staggered: every one of the 29 steps, (0.02 / 0.04)² each.
     assert!(close(stag, 29.0 * 0.25, 1e-4), "{stag}");
 }
+
+#[test]
+fn mixed_codes_lie_between_and_a_little_beyond_the_batch_codes() {
+    use pita::model::train::mixed_codes;
+    // Four codes on a line: every mix lies on it, within a quarter beyond its ends.
+    let z = t2(&[
+        vec![0.0, 0.0],
+        vec![1.0, 2.0],
+        vec![2.0, 4.0],
+        vec![3.0, 6.0],
+    ]);
+    let m = to_vec(mixed_codes(&z, 5, 17));
+    assert_eq!(m.len(), 8);
+    for p in m.chunks(2) {
+        assert!((p[1] - 2.0 * p[0]).abs() < 1e-5, "{p:?} off the line");
+        assert!((-0.75..=3.75).contains(&p[0]), "{p:?} too far out");
+    }
+    // Deterministic in (seed, step), different across steps.
+    assert_eq!(m, to_vec(mixed_codes(&z, 5, 17)));
+    assert_ne!(m, to_vec(mixed_codes(&z, 5, 18)));
+}

@@ -129,6 +129,11 @@ enum Command {
         /// instead of the calibration on the first batch.
         #[arg(long, value_delimiter = ',')]
         phys_weights: Option<Vec<f64>>,
+        /// PITA: also apply the physics loss, times W, to decodes of codes mixed from the
+        /// batch's (between two codes and a quarter beyond), keeping the decoder physical
+        /// where sliders and random draws go.
+        #[arg(long, value_name = "W")]
+        mix_physics: Option<f64>,
         /// Stop after this epoch of the planned --epochs (continue later with --resume).
         #[arg(long)]
         stop_after: Option<usize>,
@@ -499,6 +504,7 @@ fn run(cli: Cli) -> Result<()> {
             validation,
             stride,
             phys_weights,
+            mix_physics,
             stop_after,
             resume,
             tiny,
@@ -534,6 +540,7 @@ fn run(cli: Cli) -> Result<()> {
             opts.window_stride = stride;
             opts.resume = resume;
             opts.stop_after = stop_after;
+            opts.mix_physics = mix_physics;
             opts.phys_weights = match phys_weights.as_deref() {
                 None => None,
                 Some(&[a, b, c, d, e, f]) => Some([a, b, c, d, e, f]),
@@ -1088,7 +1095,7 @@ fn eval(args: &EvalArgs, catalog: &MapCatalog) -> Result<()> {
         );
         for s in &g.sets {
             println!(
-                "{:<14} {:<16} {:>10} {:>14} {:>11} {:>7.1}% {:>14.1}% {:>14}",
+                "{:<14} {:<16} {:>10} {:>14} {:>11} {:>7.1}% {:>14.1}% {:>10.1}% {:>14}",
                 s.model,
                 s.source.label(),
                 sig(s.abs_accel),
@@ -1096,13 +1103,15 @@ fn eval(args: &EvalArgs, catalog: &MapCatalog) -> Result<()> {
                 sig(s.ukf_distance),
                 100.0 * s.on_road,
                 100.0 * s.not_infeasible,
+                100.0 * s.not_infeasible_positions,
                 sig(s.projection_rmse)
             );
         }
         for d in &g.diversity {
             println!(
-                "{}: draws' KS distance to the validation windows: speed {}, |κ| {}, turn {}; nearest training window {} m (median), {:.1} % ≥ {} m",
+                "{} ({}): draws' KS distance to the validation windows: speed {}, |κ| {}, turn {}; nearest training window {} m (median), {:.1} % ≥ {} m",
                 d.model,
+                d.sampler,
                 sig(d.ks_mean_speed),
                 sig(d.ks_mean_abs_kappa),
                 sig(d.ks_net_turn),

@@ -90,6 +90,8 @@ pub struct SetMetrics {
     /// Share of trajectories the physics check does not call infeasible, judged on the
     /// raw decode (positions, and states against positions), as `--raw` would export it.
     pub not_infeasible: f64,
+    /// The same for the decoded positions alone (their kinematics; the states left out).
+    pub not_infeasible_positions: f64,
     /// KBM projection: median RMSE and median max displacement from the decoded
     /// positions (m); trajectories it could not project.
     pub projection_rmse: f64,
@@ -101,6 +103,9 @@ pub struct SetMetrics {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Diversity {
     pub model: String,
+    /// How the draws were made: around the stored training codes (`anchors`, with the
+    /// kernel width in σ) or from the fitted Gaussian (latent.json without anchors).
+    pub sampler: String,
     /// Two-sample Kolmogorov–Smirnov distances between the draws and the validation
     /// windows: mean speed, mean |κ| (steps above 1 m/s), net heading change.
     pub ks_mean_speed: f64,
@@ -260,6 +265,7 @@ struct One {
     on: usize,
     off: usize,
     not_infeasible: bool,
+    not_infeasible_positions: bool,
     projection: Option<(f64, f64)>,
 }
 
@@ -278,9 +284,18 @@ fn measure(
         }
         None => (0, 0),
     };
-    let not_infeasible = check::check(&ego, &[], &CheckOptions::default())
-        .map(|v| v.feasibility != Tier::Infeasible)
-        .unwrap_or(false);
+    let opts = CheckOptions::default();
+    let passes = |e: &EgoTrajectory| {
+        check::check(e, &[], &opts)
+            .map(|v| v.feasibility != Tier::Infeasible)
+            .unwrap_or(false)
+    };
+    let not_infeasible = passes(&ego);
+    let not_infeasible_positions = passes(&EgoTrajectory {
+        heading: None,
+        states_controls: None,
+        ..ego.clone()
+    });
     let projection = ego
         .projected(&ProjectionSettings::default())
         .ok()
@@ -294,6 +309,7 @@ fn measure(
         on,
         off,
         not_infeasible,
+        not_infeasible_positions,
         projection,
     }
 }
@@ -318,6 +334,8 @@ fn summarise(model: &str, source: Source, ones: &[One]) -> SetMetrics {
             on as f64 / (on + off) as f64
         },
         not_infeasible: ones.iter().filter(|o| o.not_infeasible).count() as f64
+            / ones.len().max(1) as f64,
+        not_infeasible_positions: ones.iter().filter(|o| o.not_infeasible_positions).count() as f64
             / ones.len().max(1) as f64,
         projection_rmse: Summary::of(proj.iter().map(|p| p.0).collect()).median,
         projection_max: Summary::of(proj.iter().map(|p| p.1).collect()).median,
@@ -447,6 +465,15 @@ pub fn evaluate_generation(
             / nearest.len().max(1) as f64;
         out.diversity.push(Diversity {
             model: e.name.clone(),
+            sampler: if space.anchors.is_empty() {
+                "fitted Gaussian".into()
+            } else {
+                format!(
+                    "{} anchors, kernel {} σ",
+                    space.anchors.len(),
+                    space.anchor_bandwidth
+                )
+            },
             ks_mean_speed: ks(0),
             ks_mean_abs_kappa: ks(1),
             ks_net_turn: ks(2),

@@ -288,13 +288,13 @@ pub fn generation_markdown(g: &Generation) -> String {
     let _ = writeln!(
         md,
         "| model | trajectories | n | \\|a\\| m/s² | \\|a\\| 3-point m/s² | \\|κ\\| 1/m | \
-         UKF dist. m | on road | not infeasible (raw) | projection RMSE / max m |"
+         UKF dist. m | on road | not infeasible (raw decode) | not infeasible (its positions) | projection RMSE / max m |"
     );
-    let _ = writeln!(md, "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(md, "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for s in &g.sets {
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} | {} | {:.1} % | {:.1} % | {} / {}{} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {:.1} % | {:.1} % | {:.1} % | {} / {}{} |",
             s.model,
             s.source.label(),
             s.n,
@@ -304,6 +304,7 @@ pub fn generation_markdown(g: &Generation) -> String {
             sig(s.ukf_distance),
             100.0 * s.on_road,
             100.0 * s.not_infeasible,
+            100.0 * s.not_infeasible_positions,
             sig(s.projection_rmse),
             sig(s.projection_max),
             if s.projection_failures > 0 {
@@ -320,15 +321,16 @@ pub fn generation_markdown(g: &Generation) -> String {
     );
     let _ = writeln!(
         md,
-        "| model | KS mean speed | KS mean \\|κ\\| | KS net turn | nearest training window: median RMSE m | ≥ {} m from every training window | training windows |",
+        "| model | sampler | KS mean speed | KS mean \\|κ\\| | KS net turn | nearest training window: median RMSE m | ≥ {} m from every training window | training windows |",
         o.novelty_rmse
     );
-    let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(md, "|---|---|---:|---:|---:|---:|---:|---:|");
     for d in &g.diversity {
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {:.1} % | {} |",
+            "| {} | {} | {} | {} | {} | {} | {:.1} % | {} |",
             d.model,
+            d.sampler,
             sig(d.ks_mean_speed),
             sig(d.ks_mean_abs_kappa),
             sig(d.ks_net_turn),

@@ -56,6 +56,9 @@ pub struct TrainSettings {
     pub seed: u64,
     /// Optimiser steps taken (τ_max of the PITA schedule is epochs × steps per epoch).
     pub steps: u64,
+    /// Weight of the physics loss on mixed codes (`pita train --mix-physics`; None: off).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mix_physics: Option<f64>,
 }
 
 fn one() -> f64 {

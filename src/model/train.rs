@@ -39,6 +39,11 @@ pub struct TrainOptions {
     pub stop_after: Option<usize>,
     /// PITA's w1..w6; `None` calibrates them on the first batch ([`calibrate`]).
     pub phys_weights: Option<[f64; 6]>,
+    /// PITA only: also apply the physics loss, times this weight, to decodes of mixed
+    /// codes ([`mixed_codes`]), so that the decoder stays physical between and a little
+    /// beyond the codes it is trained on (where the sliders and random draws go). The
+    /// physics loss needs no ground truth, so it can judge codes no window has. `None`: off.
+    pub mix_physics: Option<f64>,
     /// Model folder: checkpoints and the final model are written here.
     pub out: PathBuf,
     /// Continue from the checkpoint in `out/checkpoint` (f32 weights, AdamW moments, epoch
@@ -60,6 +65,7 @@ impl TrainOptions {
             validation_ratio: 0.2,
             window_stride: 25,
             phys_weights: None,
+            mix_physics: None,
             stop_after: None,
             out,
             resume: false,
@@ -136,6 +142,26 @@ fn batch(rows: &[f32], idx: &[usize], width: usize, device: &Device) -> Tensor<2
 
 fn value(t: &Tensor<1>) -> f64 {
     t.clone().into_scalar::<f32>() as f64
+}
+
+/// Codes mixed from a batch's codes (detached: the term trains the decoder only): each
+/// z_i + λ_i (z_π(i) − z_i) for a random partner π(i) in the batch and λ_i uniform in
+/// [−0.25, 1.25], so between two codes and a quarter beyond either. Deterministic in
+/// (seed, step).
+pub fn mixed_codes(z: &Tensor<2>, seed: u64, step: u64) -> Tensor<2> {
+    use rand::Rng;
+    let [n, _] = z.dims();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ step.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let partner: Vec<i64> = (0..n).map(|_| rng.gen_range(0..n) as i64).collect();
+    let lambda: Vec<f32> = (0..n).map(|_| rng.gen_range(-0.25f32..1.25)).collect();
+    let device = z.device();
+    let z = z.clone().detach();
+    let other = z.clone().select(
+        0,
+        Tensor::<1, Int>::from_data(TensorData::new(partner, [n]), &device),
+    );
+    let lambda = Tensor::<2>::from_data(TensorData::new(lambda, [n, 1]), &device);
+    z.clone() + (other - z) * lambda
 }
 
 /// Weights of the control regularisers ‖κ‖² and ‖a‖² (see [`calibrate`]).
@@ -318,8 +344,21 @@ pub fn train(
         for chunk in order.chunks(bs) {
             let alpha = cfg.preset.map_or(1.0, |p| p.alpha(step, max_steps));
             let input = batch(&train_rows, chunk, width, &device);
-            let out = net.decode(net.encode(input.clone()));
-            let l = loss(&cfg, &out, &input, alpha);
+            let z = net.encode(input.clone());
+            let out = net.decode(z.clone());
+            let mut l = loss(&cfg, &out, &input, alpha);
+            if let (Some(mw), Some(p)) = (opts.mix_physics, cfg.preset) {
+                let mixed = net.decode(mixed_codes(&z, opts.seed, step));
+                let (_, _, tr) = super::loss::decode_outputs(&cfg, &mixed);
+                if let Some(tr) = tr {
+                    let terms = super::loss::physics_terms(&tr, cfg.dt, cfg.phys_diff);
+                    let mut phy = terms[0].clone().mul_scalar(cfg.phys.w[0]);
+                    for (t, w) in terms.iter().zip(cfg.phys.w).skip(1) {
+                        phy = phy + t.clone().mul_scalar(w);
+                    }
+                    l.total = l.total + phy.mul_scalar(mw * alpha * p.lambda2);
+                }
+            }
             check(&l, step, epoch + 1)?;
             let k = chunk.len() as f64;
             sum_total += value(&l.total) * k;
@@ -387,6 +426,7 @@ pub fn train(
             adam_epsilon: 1e-8,
             seed: opts.seed,
             steps: step,
+            mix_physics: opts.mix_physics,
         });
         card.data = Some(DataInfo {
             dir: data_dir.display().to_string(),
