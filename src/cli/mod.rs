@@ -282,6 +282,10 @@ struct EvalArgs {
     /// section; 0 leaves it out.
     #[arg(long, default_value_t = 200)]
     draws: usize,
+    /// Folder with the models' training recordings (the draws' nearest training window)
+    /// [default: --data].
+    #[arg(long)]
+    train_data: Option<PathBuf>,
 }
 
 /// Entry point of the binary: errors are printed with their context chain, exit code 1.
@@ -1002,11 +1006,28 @@ fn eval(args: &EvalArgs, catalog: &MapCatalog) -> Result<()> {
         &progress,
     )?;
     let generation = if args.draws > 0 {
-        let train_windows: Vec<_> = recs
+        let train_recs = match &args.train_data {
+            Some(d) if d != &args.data => round::read_dir(d)
+                .with_context(|| format!("reading training recordings in {}", d.display()))?,
+            _ => Vec::new(),
+        };
+        let pool = if args.train_data.as_ref().is_some_and(|d| d != &args.data) {
+            &train_recs
+        } else {
+            &recs
+        };
+        let train_windows: Vec<_> = pool
             .iter()
             .filter(|r| train_recordings.contains(&r.meta.recording_id))
             .flat_map(|r| recording_windows(r, &wcfg))
             .collect();
+        if train_windows.is_empty() {
+            eprintln!(
+                "note: none of the training recordings {train_recordings:?} is in {}: the draws' \
+                 novelty is not measured (give --train-data)",
+                args.train_data.as_ref().unwrap_or(&args.data).display()
+            );
+        }
         let train_refs: Vec<_> = train_windows.iter().collect();
         let mut locations: Vec<u32> = refs.iter().map(|w| w.location_id).collect();
         locations.sort_unstable();

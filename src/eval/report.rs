@@ -334,7 +334,11 @@ pub fn generation_markdown(g: &Generation) -> String {
             sig(d.ks_mean_speed),
             sig(d.ks_mean_abs_kappa),
             sig(d.ks_net_turn),
-            sig(d.nearest_training_rmse.median),
+            if d.training_windows == 0 {
+                "— (no training windows given)".to_string()
+            } else {
+                sig(d.nearest_training_rmse.median)
+            },
             100.0 * d.share_novel,
             d.training_windows
         );
