@@ -69,36 +69,47 @@ fn main() {
         );
     }
 
-    // Whole slider edits, as the app makes them.
-    let base = e.sliders.values.clone();
-    let mut total = Vec::new();
-    let (mut dec, mut proj, mut chk) = (Vec::new(), Vec::new(), Vec::new());
-    let mut refused = 0;
-    for i in 0..1000 {
-        let k = i % base.len();
-        e.sliders
-            .set(k, base[k] + 0.5 * (1 + i % 5) as f64 - 1.5)
-            .unwrap();
-        // An edit whose decode cannot be projected is refused (the app shows the error).
-        let Ok(g) = e.generate(&model, &space, &rec, &others, &opts, &Output::default()) else {
-            refused += 1;
-            continue;
-        };
-        dec.push(g.decode_ms);
-        proj.push(g.project_ms);
-        chk.push(g.check_ms);
-        total.push(g.decode_ms + g.project_ms + g.check_ms);
+    // Whole slider edits: converged (a click, a typed value, a drag's first frame), and on
+    // the app's drag budget (the frames of a drag after its first; `Studio::settle`
+    // converges the last one when the drag ends).
+    let drag = Output::Projected(ProjectionSettings {
+        rollout_budget: Some(pita::studio::DRAG_ROLLOUTS),
+        ..settings
+    });
+    for (label, output) in [("converged", Output::default()), ("drag budget", drag)] {
+        let base = e.sliders.values.clone();
+        let mut total = Vec::new();
+        let (mut dec, mut proj, mut chk) = (Vec::new(), Vec::new(), Vec::new());
+        let mut refused = 0;
+        for i in 0..1000 {
+            let k = i % base.len();
+            e.sliders
+                .set(k, base[k] + 0.5 * (1 + i % 5) as f64 - 1.5)
+                .unwrap();
+            // An edit whose decode cannot be projected is refused (the app shows the error).
+            let Ok(g) = e.generate(&model, &space, &rec, &others, &opts, &output) else {
+                refused += 1;
+                continue;
+            };
+            dec.push(g.decode_ms);
+            proj.push(g.project_ms);
+            chk.push(g.check_ms);
+            total.push(g.decode_ms + g.project_ms + g.check_ms);
+        }
+        for (k, v) in base.iter().enumerate() {
+            e.sliders.set(k, *v).unwrap();
+        }
+        let q = |v: &mut Vec<f64>| quantiles(v);
+        let (dm, dp) = q(&mut dec);
+        let (pm, pp) = q(&mut proj);
+        let (cm, cp) = q(&mut chk);
+        let (tm, tp) = q(&mut total);
+        eprintln!(
+            "1000 slider edits, {label} (ms, median / p99): decode {dm:.3} / {dp:.3}, \
+             projection {pm:.3} / {pp:.3}, check {cm:.3} / {cp:.3}, edit {tm:.3} / {tp:.3}; \
+             {refused} refused (projection did not converge)"
+        );
     }
-    let q = |v: &mut Vec<f64>| quantiles(v);
-    let (dm, dp) = q(&mut dec);
-    let (pm, pp) = q(&mut proj);
-    let (cm, cp) = q(&mut chk);
-    let (tm, tp) = q(&mut total);
-    eprintln!(
-        "1000 slider edits (ms, median / p99): decode {dm:.3} / {dp:.3}, projection \
-         {pm:.3} / {pp:.3}, check {cm:.3} / {cp:.3}, edit {tm:.3} / {tp:.3}; {refused} \
-         refused (projection did not converge)"
-    );
 
     let mut c = Criterion::default().sample_size(50).configure_from_args();
     c.bench_function("project one 350-step decode (track 14)", |b| {

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Rebuilds the bundled models from scratch.
-#   bash models/train.sh               data + all five models
+#   bash models/train.sh               data + all six models
 #   bash models/train.sh --data-only   only the data (e.g. for `pita eval`)
 #   bash models/train.sh pita-smooth   data + the one model named
 # Data: 24 recordings, 8 × 15 min per rounD location (ids 1–8 Neuweiler, 11–18
@@ -38,4 +38,12 @@ if want "$@"; then
     --phys-weights 1e-3,1e-3,1e-3,1e-3,1e-3,1e-3 --lr 3e-4 \
     --data data/train --stride 50 --epochs 90 --out models/pita-smooth
   rm -rf models/pita-smooth/checkpoint
+fi
+NAME=pita-smooth-mix
+if want "$@"; then
+  # Its ablation: w1..w4 = 1e-2 and the physics loss on mixed codes (smoother slider moves).
+  "$PITA" train --variant pita-phy --basis spline --knot-spacing 10 --phys-diff staggered \
+    --phys-weights 1e-2,1e-2,1e-2,1e-2,1e-3,1e-3 --mix-physics 1 --lr 3e-4 \
+    --data data/train --stride 50 --epochs 60 --out models/pita-smooth-mix
+  rm -rf models/pita-smooth-mix/checkpoint
 fi

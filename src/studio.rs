@@ -168,11 +168,22 @@ pub struct Studio {
     pub check_options: CheckOptions,
     /// Projected (the default) or raw decoder output.
     pub output: crate::projection::Output,
+    /// Trial rollouts the projection may take while a control is being dragged (the
+    /// frames after a drag's first): the variant shown is then the best iterate so far, an
+    /// exact KBM rollout marked not converged, checked as it is; [`Studio::settle`]
+    /// finishes the projection when the drag ends. None: every frame converges.
+    pub drag_budget: Option<usize>,
+    /// The variant shown was projected on the drag budget.
+    unsettled: bool,
     undo: Vec<EditState>,
     redo: Vec<EditState>,
     /// Playback position (absolute frame).
     pub frame: u32,
 }
+
+/// The drag budget of [`Studio::drag_budget`]: 12 trial rollouts bound a projection to
+/// ~1.5 ms on the 2-core machine (`cargo bench --bench project`).
+pub const DRAG_ROLLOUTS: usize = 12;
 
 impl Studio {
     /// A studio on the rounD folder `data` with the model folders of `models` (nothing
@@ -198,6 +209,8 @@ impl Studio {
             original: None,
             check_options: CheckOptions::default(),
             output: Default::default(),
+            drag_budget: Some(DRAG_ROLLOUTS),
+            unsettled: false,
             undo: Vec::new(),
             redo: Vec::new(),
             frame: 0,
@@ -303,19 +316,43 @@ impl Studio {
         Ok(())
     }
 
-    /// Decodes and checks the current edit.
+    /// Decodes and checks the current edit (the projection converged).
     pub fn regenerate(&mut self) -> Result<(), StudioError> {
+        self.generate_with(self.output)
+    }
+
+    /// Finishes a projection that a drag left on its budget (call when no control is being
+    /// dragged); true when it regenerated.
+    pub fn settle(&mut self) -> Result<bool, StudioError> {
+        if !self.unsettled {
+            return Ok(false);
+        }
+        self.regenerate()?;
+        Ok(true)
+    }
+
+    /// Whether the variant shown still waits for [`Studio::settle`].
+    pub fn is_unsettled(&self) -> bool {
+        self.unsettled
+    }
+
+    fn generate_with(&mut self, output: crate::projection::Output) -> Result<(), StudioError> {
+        use crate::projection::Output;
+        self.unsettled = false;
         let (Some(e), Some((name, m)), Some(scene)) = (&self.edit, &self.model, &self.scene) else {
             return Ok(());
         };
         let space = edit::space(m, name)?;
+        if let Output::Projected(s) = output {
+            self.unsettled = s.rollout_budget.is_some() && s.rollout_budget != self.output_budget();
+        }
         match e.generate(
             m,
             space,
             &scene.recording,
             &scene.actors,
             &self.check_options,
-            &self.output,
+            &output,
         ) {
             Ok(g) => {
                 self.generated = Some(g);
@@ -353,7 +390,24 @@ impl Studio {
             self.undo.push(before);
         }
         self.redo.clear();
-        self.regenerate()
+        match (coalesce, self.output, self.drag_budget) {
+            // A drag in progress: a bounded projection, finished by `settle`.
+            (true, crate::projection::Output::Projected(s), Some(n)) => self.generate_with(
+                crate::projection::Output::Projected(crate::projection::ProjectionSettings {
+                    rollout_budget: Some(n),
+                    ..s
+                }),
+            ),
+            _ => self.regenerate(),
+        }
+    }
+
+    /// The rollout budget of the configured output (None: converge).
+    fn output_budget(&self) -> Option<usize> {
+        match self.output {
+            crate::projection::Output::Projected(s) => s.rollout_budget,
+            crate::projection::Output::Raw => None,
+        }
     }
 
     /// Sets slider `i` (0-based) to `value` σ.
@@ -596,12 +650,49 @@ mod tests {
     }
 
     #[test]
+    fn a_drag_projects_on_a_budget_and_settles_when_it_ends() {
+        let mut s = studio();
+        s.select_track(14).unwrap();
+        let start = s.edit.as_ref().unwrap().sliders.values[0];
+        let report = |s: &Studio| s.generated.as_ref().unwrap().ego.projection.unwrap();
+        // The drag's first frame converges; the frames after it are bounded.
+        s.set_slider(0, start + 1.0, false).unwrap();
+        assert!(report(&s).converged && !s.is_unsettled());
+        let full = s.generated.clone().unwrap();
+        s.set_slider(0, start + 2.5, true).unwrap();
+        let r = report(&s);
+        assert_eq!(r.settings.unwrap().rollout_budget, Some(DRAG_ROLLOUTS));
+        assert!(s.is_unsettled());
+        // What is shown is checked as it is: the verdict is about exactly that series.
+        let g = s.generated.as_ref().unwrap();
+        let again = check::check(&g.ego, &s.scene.as_ref().unwrap().actors, &s.check_options);
+        assert_eq!(again.unwrap(), g.verdict);
+        // Settling finishes it: the same result as a converged edit of that value.
+        assert!(s.settle().unwrap());
+        assert!(!s.is_unsettled() && report(&s).converged);
+        assert_eq!(report(&s).settings.unwrap().rollout_budget, None);
+        assert!(!s.settle().unwrap(), "nothing left to settle");
+        let settled = s.generated.clone().unwrap();
+        s.set_slider(0, start + 1.0, false).unwrap();
+        assert_eq!(s.generated.as_ref().unwrap().ego, full.ego);
+        s.set_slider(0, start + 2.5, false).unwrap();
+        assert_eq!(s.generated.as_ref().unwrap().ego, settled.ego);
+    }
+
+    #[test]
     fn edit_undo_redo_and_session() {
         let mut s = studio();
         assert_eq!(s.recordings.len(), 3);
         assert_eq!(
             s.model_names,
-            ["action", "ae", "pita-phy", "pita-rec", "pita-smooth"]
+            [
+                "action",
+                "ae",
+                "pita-phy",
+                "pita-rec",
+                "pita-smooth",
+                "pita-smooth-mix"
+            ]
         );
         s.select_track(14).unwrap();
         let v0 = s.generated.as_ref().unwrap().ego.xy.clone();

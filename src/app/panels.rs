@@ -355,6 +355,14 @@ fn latent_section(app: &mut StudioApp, ui: &mut egui::Ui) {
     let changed = change.is_some() || shift_changed.is_some() || reset || randomize || interp;
     if changed {
         app.result(r);
+    } else if !ui.input(|i| i.pointer.any_down()) {
+        // The drag is over: finish a projection it left on its budget.
+        let settled = app.studio.as_mut().map(|st| st.settle());
+        match settled {
+            Some(Ok(true)) => app.result(Ok(())),
+            Some(Err(e)) => app.result(Err(e)),
+            _ => {}
+        }
     }
     if app.view.overlay_all_models && app.overlay_key != window_key(app) {
         overlays(app);
@@ -475,8 +483,14 @@ fn check_section(app: &mut StudioApp, ui: &mut egui::Ui) {
         Some(p) => {
             ui.horizontal(|ui| {
                 ui.small(format!(
-                    "projected onto the KBM: moved {:.2} m RMS, {:.2} m at most",
-                    p.displacement_rmse, p.displacement_max
+                    "projected onto the KBM{}: moved {:.2} m RMS, {:.2} m at most",
+                    if p.converged {
+                        ""
+                    } else {
+                        " (best so far, while dragging)"
+                    },
+                    p.displacement_rmse,
+                    p.displacement_max
                 ));
                 if ui
                     .small_button(format!("frame {}", p.displacement_max_frame))
