@@ -317,6 +317,7 @@ fn catalog(cli: &Cli) -> Result<MapCatalog> {
 }
 
 /// The bundled models: `models/` under the working directory, else under the crate.
+#[cfg(feature = "gui")]
 fn models_dir() -> PathBuf {
     let local = PathBuf::from("models");
     if local.is_dir() {

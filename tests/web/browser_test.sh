@@ -50,7 +50,7 @@ if grep -aqi 'panicked\|RuntimeError\|could not start' "$OUT/chromium.log"; then
     grep -ai -m5 'panicked\|RuntimeError\|could not start' "$OUT/chromium.log"
     fail=1
 fi
-if ! grep -aq 'PITA Studio ready: bundled sample, recording 00 (.* tracks), model pita-phy, track 14 decoded' "$OUT/chromium.log"; then
+if ! grep -aq 'PITA Studio ready: bundled sample, recording 00 (.* tracks), model pita-smooth, track 14 decoded' "$OUT/chromium.log"; then
     echo "FAIL: the console never said the app was ready with track 14 decoded"
     fail=1
 fi
