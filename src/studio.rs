@@ -168,11 +168,14 @@ pub struct Studio {
     pub check_options: CheckOptions,
     /// Projected (the default) or raw decoder output.
     pub output: crate::projection::Output,
-    /// Trial rollouts the projection may take while a control is being dragged (the
-    /// frames after a drag's first): the variant shown is then the best iterate so far, an
-    /// exact KBM rollout marked not converged, checked as it is; [`Studio::settle`]
-    /// finishes the projection when the drag ends. None: every frame converges.
+    /// Trial rollouts the projection may take while a control is being dragged: the
+    /// variant shown is then the best iterate so far, an exact KBM rollout marked not
+    /// converged, checked as it is; [`Studio::settle`] finishes the projection when the
+    /// drag ends. None: every change converges.
     pub drag_budget: Option<usize>,
+    /// Set by the view while the pointer drags a control (typed values and clicks are
+    /// not drags: they converge at once).
+    pub dragging: bool,
     /// The variant shown was projected on the drag budget.
     unsettled: bool,
     undo: Vec<EditState>,
@@ -210,6 +213,7 @@ impl Studio {
             check_options: CheckOptions::default(),
             output: Default::default(),
             drag_budget: Some(DRAG_ROLLOUTS),
+            dragging: false,
             unsettled: false,
             undo: Vec::new(),
             redo: Vec::new(),
@@ -655,10 +659,12 @@ mod tests {
         s.select_track(14).unwrap();
         let start = s.edit.as_ref().unwrap().sliders.values[0];
         let report = |s: &Studio| s.generated.as_ref().unwrap().ego.projection.unwrap();
-        // The drag's first frame converges; the frames after it are bounded.
+        // A typed value converges; the frames of a drag are bounded.
         s.set_slider(0, start + 1.0, false).unwrap();
         assert!(report(&s).converged && !s.is_unsettled());
         let full = s.generated.clone().unwrap();
+        s.dragging = true;
+        s.set_slider(0, start + 2.0, false).unwrap();
         s.set_slider(0, start + 2.5, true).unwrap();
         let r = report(&s);
         assert_eq!(r.settings.unwrap().rollout_budget, Some(DRAG_ROLLOUTS));
@@ -668,6 +674,7 @@ mod tests {
         let again = check::check(&g.ego, &s.scene.as_ref().unwrap().actors, &s.check_options);
         assert_eq!(again.unwrap(), g.verdict);
         // Settling finishes it: the same result as a converged edit of that value.
+        s.dragging = false;
         assert!(s.settle().unwrap());
         assert!(!s.is_unsettled() && report(&s).converged);
         assert_eq!(report(&s).settings.unwrap().rollout_budget, None);

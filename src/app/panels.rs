@@ -267,6 +267,7 @@ fn latent_section(app: &mut StudioApp, ui: &mut egui::Ui) {
     let start = e.sliders.start.clone();
     let mut shift = e.time_shift;
     let mut change: Option<(usize, f64, bool)> = None;
+    let mut dragging = false;
     for (i, v) in values.iter_mut().enumerate() {
         let explained = space.explained.get(i).copied().unwrap_or(0.0) * 100.0;
         let r = ui
@@ -286,9 +287,11 @@ fn latent_section(app: &mut StudioApp, ui: &mut egui::Ui) {
         if r.changed() {
             change = Some((i, *v, false));
         }
+        dragging |= r.dragged();
     }
     let r = ui.add(egui::Slider::new(&mut shift, -100..=100).text("time shift (frames)"));
     let shift_changed = r.changed().then_some(false);
+    dragging |= r.dragged();
     // Changes to one control in quick succession (a drag, or a typed value settling) are
     // one undo step.
     let now = ui.input(|i| i.time);
@@ -327,6 +330,7 @@ fn latent_section(app: &mut StudioApp, ui: &mut egui::Ui) {
     let Some(st) = app.studio.as_mut() else {
         return;
     };
+    st.dragging = dragging;
     let mut raw = matches!(st.output, crate::projection::Output::Raw);
     let raw_toggled = ui
         .checkbox(&mut raw, "raw decoder output (no KBM projection)")
@@ -355,7 +359,7 @@ fn latent_section(app: &mut StudioApp, ui: &mut egui::Ui) {
     let changed = change.is_some() || shift_changed.is_some() || reset || randomize || interp;
     if changed {
         app.result(r);
-    } else if !ui.input(|i| i.pointer.any_down()) {
+    } else if !dragging {
         // The drag is over: finish a projection it left on its budget.
         let settled = app.studio.as_mut().map(|st| st.settle());
         match settled {
