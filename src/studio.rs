@@ -350,14 +350,34 @@ impl Studio {
         if let Output::Projected(s) = output {
             self.unsettled = s.rollout_budget.is_some() && s.rollout_budget != self.output_budget();
         }
-        match e.generate(
-            m,
-            space,
-            &scene.recording,
-            &scene.actors,
-            &self.check_options,
-            &output,
-        ) {
+        let run = |o: &Output| {
+            e.generate(
+                m,
+                space,
+                &scene.recording,
+                &scene.actors,
+                &self.check_options,
+                o,
+            )
+        };
+        let result = match (run(&output), output) {
+            // A decode the projection does not converge on in its iterations: the best
+            // rollout it reached (an exact KBM trajectory, checked as it is, its report
+            // saying it did not converge) rather than no variant at all.
+            (
+                Err(edit::EditError::Scenario(crate::scenario::ScenarioError::Projection {
+                    ..
+                })),
+                Output::Projected(s),
+            ) if s.rollout_budget.is_none() => {
+                run(&Output::Projected(crate::projection::ProjectionSettings {
+                    rollout_budget: Some(usize::MAX),
+                    ..s
+                }))
+            }
+            (r, _) => r,
+        };
+        match result {
             Ok(g) => {
                 self.generated = Some(g);
                 Ok(())
@@ -651,6 +671,33 @@ mod tests {
         s.select_model("pita-phy").unwrap();
         s.open_recording(0).unwrap();
         s
+    }
+
+    #[test]
+    fn an_edit_the_projection_does_not_converge_on_shows_its_best_rollout() {
+        // A projection stopped by its iteration cap before converging (the browser bench
+        // met 16 such edits of track 14 in 200, refused there until now): the studio shows
+        // the best rollout it reached, marked not converged and checked as it is, instead
+        // of no variant. Two iterations stand in for the hard decode.
+        let mut s = studio();
+        s.output = crate::projection::Output::Projected(crate::projection::ProjectionSettings {
+            max_iterations: 2,
+            tolerance: 1e-15,
+            ..Default::default()
+        });
+        s.select_track(14).unwrap();
+        let g = s.generated.as_ref().expect("a variant despite the cap");
+        let r = g.ego.projection.unwrap();
+        assert!(!r.converged && r.iterations <= 2, "{r:?}");
+        assert!(!s.is_unsettled(), "nothing for settle to improve");
+        let again = check::check(&g.ego, &s.scene.as_ref().unwrap().actors, &s.check_options);
+        assert_eq!(again.unwrap(), g.verdict);
+        // It is an exact rollout of its own controls.
+        let (states, controls) = g.ego.states_controls.as_ref().unwrap();
+        let rolled = crate::kbm::rollout(states[0], &controls[..states.len() - 1], crate::kbm::DT);
+        for (a, b) in rolled.iter().zip(states) {
+            assert!((a.x - b.x).abs() < 1e-6 && (a.y - b.y).abs() < 1e-6);
+        }
     }
 
     #[test]

@@ -416,6 +416,7 @@ fn check_section(app: &mut StudioApp, ui: &mut egui::Ui) {
         return;
     };
     let v = &g.verdict;
+    let unsettled = st.is_unsettled();
     ui.horizontal(|ui| {
         light(ui, tier_color(v.feasibility));
         ui.label(format!("{:?}", v.feasibility).to_lowercase());
@@ -490,8 +491,10 @@ fn check_section(app: &mut StudioApp, ui: &mut egui::Ui) {
                     "projected onto the KBM{}: moved {:.2} m RMS, {:.2} m at most",
                     if p.converged {
                         ""
-                    } else {
+                    } else if unsettled {
                         " (best so far, while dragging)"
+                    } else {
+                        " (did not converge: the best rollout it reached)"
                     },
                     p.displacement_rmse,
                     p.displacement_max

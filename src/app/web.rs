@@ -405,35 +405,47 @@ fn bench_edits(app: &mut StudioApp, n: usize) {
         log::error!("bench: no vehicle selected (add &recording=R&track=T)");
         return;
     };
-    let (mut decode, mut project, mut check, mut total) =
-        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    for i in 0..n {
-        let k = i % base.len();
-        if let Err(e) = st.set_slider(k, base[k] + 0.5 * (1 + i % 3) as f64, false) {
-            log::error!("bench: edit {i}: {e}");
-            return;
-        }
-        if let Some(g) = &st.generated {
-            decode.push(g.decode_ms);
-            project.push(g.project_ms);
-            check.push(g.check_ms);
-            total.push(g.decode_ms + g.project_ms + g.check_ms);
-        }
-    }
     let quantile = |v: &mut Vec<f64>, q: f64| {
         v.sort_by(f64::total_cmp);
         v.get(((v.len() as f64 - 1.0) * q).round() as usize)
             .copied()
             .unwrap_or(f64::NAN)
     };
-    log::info!(
-        "bench: {n} slider edits, median decode {:.2} ms, median projection {:.2} ms, median \
-         check {:.2} ms; edit total median {:.2} ms, p99 {:.2} ms",
-        quantile(&mut decode, 0.5),
-        quantile(&mut project, 0.5),
-        quantile(&mut check, 0.5),
-        quantile(&mut total, 0.5),
-        quantile(&mut total, 0.99)
-    );
+    // Converged edits (a click or a typed value), then the frames of a drag (the
+    // projection on the drag budget).
+    for (label, dragging) in [("converged", false), ("drag budget", true)] {
+        st.dragging = dragging;
+        let (mut decode, mut project, mut check, mut total) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut refused = 0;
+        for i in 0..n {
+            let k = i % base.len();
+            // An edit whose decode cannot be projected is refused (the app shows why).
+            if st
+                .set_slider(k, base[k] + 0.5 * (1 + i % 3) as f64, dragging)
+                .is_err()
+            {
+                refused += 1;
+                continue;
+            }
+            if let Some(g) = &st.generated {
+                decode.push(g.decode_ms);
+                project.push(g.project_ms);
+                check.push(g.check_ms);
+                total.push(g.decode_ms + g.project_ms + g.check_ms);
+            }
+        }
+        log::info!(
+            "bench: {n} slider edits, {label}: median decode {:.2} ms, median projection {:.2} \
+             ms, median check {:.2} ms; edit total median {:.2} ms, p99 {:.2} ms; {refused} \
+             refused (projection did not converge)",
+            quantile(&mut decode, 0.5),
+            quantile(&mut project, 0.5),
+            quantile(&mut check, 0.5),
+            quantile(&mut total, 0.5),
+            quantile(&mut total, 0.99)
+        );
+    }
+    st.dragging = false;
     let _ = st.reset();
 }

@@ -22,7 +22,7 @@ chromium --headless --no-sandbox --use-angle=swiftshader --enable-unsafe-swiftsh
     >"$LOG" 2>&1 &
 CHROME=$!
 for _ in $(seq 240); do
-    grep -aq 'bench: \|panicked' "$LOG" && break
+    grep -aq 'bench: .*drag budget\|bench: no vehicle\|panicked' "$LOG" && break
     sleep 0.5
 done
 kill "$CHROME" 2>/dev/null || true
