@@ -414,7 +414,7 @@ impl Studio {
             self.undo.push(before);
         }
         self.redo.clear();
-        match (coalesce, self.output, self.drag_budget) {
+        match (self.dragging, self.output, self.drag_budget) {
             // A drag in progress: a bounded projection, finished by `settle`.
             (true, crate::projection::Output::Projected(s), Some(n)) => self.generate_with(
                 crate::projection::Output::Projected(crate::projection::ProjectionSettings {
