@@ -166,27 +166,8 @@ impl LatentSpace {
         }
         let rest = dim.saturating_sub(keep).max(1) as f64;
         let residual_sigma = ((total - kept_var).max(0.0) / rest).sqrt();
-        let coord = |z: &[f32]| -> Vec<f32> {
-            components
-                .iter()
-                .zip(&sigma)
-                .map(|(c, s): (&Vec<f64>, &f64)| {
-                    let dot: f64 = c
-                        .iter()
-                        .zip(z.iter().zip(&mean))
-                        .map(|(ci, (zi, mi))| ci * (*zi as f64 - mi))
-                        .sum();
-                    if *s > 0.0 {
-                        (dot / s) as f32
-                    } else {
-                        0.0
-                    }
-                })
-                .collect()
-        };
-        let m = n.min(ANCHORS);
-        let anchors = (0..m).map(|i| coord(&codes[i * n / m])).collect();
-        Ok(LatentSpace {
+
+        let mut space = LatentSpace {
             format: LATENT_FORMAT.to_string(),
             dim,
             mean,
@@ -195,9 +176,18 @@ impl LatentSpace {
             residual_sigma,
             explained,
             fit,
-            anchors,
+            anchors: Vec::new(),
             anchor_bandwidth: ANCHOR_BANDWIDTH,
-        })
+        };
+        let m = n.min(ANCHORS);
+        let k = space.k();
+        space.anchors = (0..m)
+            .map(|i| {
+                let c = space.coords(&codes[i * n / m], k);
+                c.into_iter().map(|v| v as f32).collect()
+            })
+            .collect();
+        Ok(space)
     }
 
     /// Number of stored components.

@@ -322,7 +322,7 @@ impl Studio {
 
     /// Decodes and checks the current edit (the projection converged).
     pub fn regenerate(&mut self) -> Result<(), StudioError> {
-        self.generate_with(self.output)
+        self.generate_with(self.output, false)
     }
 
     /// Finishes a projection that a drag left on its budget (call when no control is being
@@ -340,16 +340,19 @@ impl Studio {
         self.unsettled
     }
 
-    fn generate_with(&mut self, output: crate::projection::Output) -> Result<(), StudioError> {
+    /// Generates with `output`; `bounded`: its projection is on the drag budget (then
+    /// [`Studio::settle`] finishes it).
+    fn generate_with(
+        &mut self,
+        output: crate::projection::Output,
+        bounded: bool,
+    ) -> Result<(), StudioError> {
         use crate::projection::Output;
-        self.unsettled = false;
+        self.unsettled = bounded;
         let (Some(e), Some((name, m)), Some(scene)) = (&self.edit, &self.model, &self.scene) else {
             return Ok(());
         };
         let space = edit::space(m, name)?;
-        if let Output::Projected(s) = output {
-            self.unsettled = s.rollout_budget.is_some() && s.rollout_budget != self.output_budget();
-        }
         let run = |o: &Output| {
             e.generate(
                 m,
@@ -421,16 +424,9 @@ impl Studio {
                     rollout_budget: Some(n),
                     ..s
                 }),
+                true,
             ),
             _ => self.regenerate(),
-        }
-    }
-
-    /// The rollout budget of the configured output (None: converge).
-    fn output_budget(&self) -> Option<usize> {
-        match self.output {
-            crate::projection::Output::Projected(s) => s.rollout_budget,
-            crate::projection::Output::Raw => None,
         }
     }
 

@@ -43,6 +43,24 @@ fn noise(n: usize, seed: u64) -> Vec<f64> {
         .collect()
 }
 
+/// A car's window at the origin with positions `xy`.
+fn car_window(xy: Vec<[f64; 2]>) -> pita::dataset::windows::Window {
+    use pita::dataset::windows::{StartPose, Window};
+    Window {
+        recording_id: 0,
+        location_id: 0,
+        track_id: 1,
+        class: pita::dataset::Class::Car,
+        start_frame: 0,
+        pose: StartPose {
+            x: 0.0,
+            y: 0.0,
+            theta: 0.0,
+        },
+        xy,
+    }
+}
+
 /// Relative closeness with an absolute floor at f32 resolution of values near zero.
 fn close(a: f64, b: f64, rel: f64) -> bool {
     (a - b).abs() <= rel * b.abs().max(1.0)
@@ -292,24 +310,11 @@ fn save_load_round_trip_and_clear_errors() {
 
 #[test]
 fn encode_decode_give_positions_states_and_controls_for_every_variant() {
-    use pita::dataset::windows::{StartPose, Window};
-    use pita::dataset::Class;
+    use pita::dataset::windows::Window;
     use pita::model::infer::Model;
     use pita::model::io::ModelCard;
     let t = 20;
-    let w = Window {
-        recording_id: 0,
-        location_id: 0,
-        track_id: 1,
-        class: Class::Car,
-        start_frame: 0,
-        pose: StartPose {
-            x: 0.0,
-            y: 0.0,
-            theta: 0.0,
-        },
-        xy: (0..t).map(|k| [k as f64 * 0.3, 0.0]).collect(),
-    };
+    let w = car_window((0..t).map(|k| [k as f64 * 0.3, 0.0]).collect());
     for v in Variant::ALL {
         let cfg = ModelConfig::tiny(v, t);
         let m = Model::from_net(&Autoencoder::new(&cfg, &dev()), ModelCard::new(cfg.clone()));
@@ -350,27 +355,15 @@ fn encode_decode_give_positions_states_and_controls_for_every_variant() {
 
 #[test]
 fn spline_head_decodes_piecewise_cubic_series_through_every_path() {
-    use pita::dataset::windows::{StartPose, Window};
-    use pita::dataset::Class;
     use pita::model::infer::Model;
     use pita::model::io::{self, ModelCard};
     use pita::model::OutputBasis;
     let (t, h) = (40, 5);
-    let w = Window {
-        recording_id: 0,
-        location_id: 0,
-        track_id: 1,
-        class: Class::Car,
-        start_frame: 0,
-        pose: StartPose {
-            x: 0.0,
-            y: 0.0,
-            theta: 0.0,
-        },
-        xy: (0..t)
+    let w = car_window(
+        (0..t)
             .map(|k| [k as f64 * 0.3, 0.01 * (k as f64).powi(2)])
             .collect(),
-    };
+    );
     // Third differences of a cubic are constant: inside one knot interval the fourth
     // difference of a spline series vanishes, while a raw head's outputs are arbitrary.
     let max_fourth_inside_intervals = |q: &[f64]| {

@@ -181,6 +181,19 @@ impl EgoTrajectory {
     /// action model's states and controls are checked as given; `ae` gives them from
     /// finite differences, which [`check`] recomputes the same way.
     pub fn from_reconstruction(window: &Window, rec: &Reconstruction, track: &Track) -> Self {
+        EgoTrajectory {
+            track_id: track.meta.track_id,
+            length: track.meta.length,
+            width: track.meta.width,
+            replaces: Some(track.meta.track_id),
+            ..EgoTrajectory::from_decode(window, rec, track.meta.class)
+        }
+    }
+
+    /// A decode (window frame) placed in the scene at `window`'s start pose and frame, as
+    /// a road user of `class` with that class's default body, standing in for no track
+    /// (track id 0): what an evaluation checks when no recorded track is replaced.
+    pub fn from_decode(window: &Window, rec: &Reconstruction, class: Class) -> Self {
         let pose = window.pose;
         let states: Vec<State> = rec
             .states
@@ -195,16 +208,17 @@ impl EgoTrajectory {
                 }
             })
             .collect();
+        let (length, width) = crate::dataset::body::Body::of(class, 0.0, 0.0).extent();
         EgoTrajectory {
-            track_id: track.meta.track_id,
-            class: track.meta.class,
-            length: track.meta.length,
-            width: track.meta.width,
+            track_id: 0,
+            class,
+            length,
+            width,
             first_frame: window.start_frame,
             xy: rec.xy.iter().map(|p| pose.denormalize(*p)).collect(),
             heading: Some(states.iter().map(|s| s.theta).collect()),
             states_controls: Some((states, rec.controls.clone())),
-            replaces: Some(track.meta.track_id),
+            replaces: None,
             raw_xy: None,
             projection: None,
         }

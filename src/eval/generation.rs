@@ -14,9 +14,8 @@ use super::metrics::{control_effort, smoothness, three_point_accel, SmootherSett
 use super::suite::{Entry, EvalError, Summary};
 use crate::check::kinematics::Tier;
 use crate::check::{self, CheckOptions, EgoTrajectory};
-use crate::dataset::windows::{StartPose, Window};
-use crate::dataset::Class;
-use crate::kbm::{State, DT};
+use crate::dataset::windows::Window;
+use crate::kbm::DT;
 use crate::model::infer::Reconstruction;
 use crate::projection::ProjectionSettings;
 use crate::render::DrivableMask;
@@ -224,38 +223,6 @@ fn nearest_rmse(xy: &[[f64; 2]], pool: &[&Window]) -> f64 {
     nearest(xy, pool).map_or(f64::INFINITY, |(_, r)| r)
 }
 
-/// A decode as the product would check it with `--raw`: placed at `pose`, states and
-/// controls as decoded.
-fn raw_ego(rec: &Reconstruction, pose: StartPose, class: Class, first_frame: u32) -> EgoTrajectory {
-    let states: Vec<State> = rec
-        .states
-        .iter()
-        .map(|s| {
-            let p = pose.denormalize([s.x, s.y]);
-            State {
-                x: p[0],
-                y: p[1],
-                theta: s.theta + pose.theta,
-                v: s.v,
-            }
-        })
-        .collect();
-    let (length, width) = crate::dataset::body::Body::of(class, 0.0, 0.0).extent();
-    EgoTrajectory {
-        track_id: 0,
-        class,
-        length,
-        width,
-        first_frame,
-        xy: rec.xy.iter().map(|p| pose.denormalize(*p)).collect(),
-        heading: Some(states.iter().map(|s| s.theta).collect()),
-        states_controls: Some((states, rec.controls.clone())),
-        replaces: None,
-        raw_xy: None,
-        projection: None,
-    }
-}
-
 /// Per-trajectory numbers of one set, before summarising.
 struct One {
     accel: Vec<f64>,
@@ -276,7 +243,8 @@ fn measure(
     settings: &SmootherSettings,
 ) -> One {
     let (accel, kappa) = control_effort(&rec.xy, DT);
-    let ego = raw_ego(rec, w.pose, w.class, w.start_frame);
+    // As `--raw` would check it: placed at the window's pose, states as decoded.
+    let ego = EgoTrajectory::from_decode(w, rec, w.class);
     let (on, off) = match masks.iter().find(|(l, _)| *l == w.location_id) {
         Some((_, m)) => {
             let off = m.count_off(&ego.xy);
@@ -490,6 +458,8 @@ type InferErr = crate::model::infer::InferError;
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dataset::windows::StartPose;
+    use crate::dataset::Class;
 
     #[test]
     fn ks_distance_is_scipys_two_sample_statistic() {

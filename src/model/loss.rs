@@ -183,6 +183,15 @@ pub fn physics_terms(tr: &Trajectory, dt: f64, diff: PhysDiff) -> [Tensor<1>; 6]
     ]
 }
 
+/// L_phy = Σ w_i term_i.
+pub fn weighted_physics(terms: &[Tensor<1>; 6], w: &[f64; 6]) -> Tensor<1> {
+    let mut phy = terms[0].clone().mul_scalar(w[0]);
+    for (t, wi) in terms.iter().zip(w).skip(1) {
+        phy = phy + t.clone().mul_scalar(*wi);
+    }
+    phy
+}
+
 /// One batch's loss and its parts.
 #[derive(Debug, Clone)]
 pub struct Loss {
@@ -203,11 +212,7 @@ pub fn loss(cfg: &ModelConfig, out: &Tensor<2>, input: &Tensor<2>, alpha: f64) -
     match (cfg.variant.is_pita(), tr, cfg.preset) {
         (true, Some(tr), Some(p)) => {
             let terms = physics_terms(&tr, cfg.dt, cfg.phys_diff);
-            let w = cfg.phys.w;
-            let mut phy = terms[0].clone().mul_scalar(w[0]);
-            for k in 1..6 {
-                phy = phy + terms[k].clone().mul_scalar(w[k]);
-            }
+            let phy = weighted_physics(&terms, &cfg.phys.w);
             let total = rec.clone().mul_scalar(p.lambda1) + phy.mul_scalar(alpha * p.lambda2);
             Loss {
                 total,

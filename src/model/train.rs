@@ -352,10 +352,7 @@ pub fn train(
                 let (_, _, tr) = super::loss::decode_outputs(&cfg, &mixed);
                 if let Some(tr) = tr {
                     let terms = super::loss::physics_terms(&tr, cfg.dt, cfg.phys_diff);
-                    let mut phy = terms[0].clone().mul_scalar(cfg.phys.w[0]);
-                    for (t, w) in terms.iter().zip(cfg.phys.w).skip(1) {
-                        phy = phy + t.clone().mul_scalar(w);
-                    }
+                    let phy = super::loss::weighted_physics(&terms, &cfg.phys.w);
                     l.total = l.total + phy.mul_scalar(mw * alpha * p.lambda2);
                 }
             }
