@@ -17,7 +17,9 @@
 //! iteration. The first iteration linearises about the central-difference inversion of the
 //! positions (an infeasible guess: its one-step defects enter the recursion as affine terms,
 //! as in multiple shooting) and rolls out with the feedback gains; later iterations are
-//! iLQR steps with a backtracking line search on J. Every iterate is a rollout; a step's
+//! iLQR steps with a backtracking line search on J. The speed floor's weight rises to the
+//! settings' in stages (a stiff floor from the start traps a standing vehicle at it).
+//! Every iterate is a rollout; a step's
 //! four RK4 stages are evaluated once per trial and their sines and cosines reused for the
 //! accepted step's Jacobian, and the answer is rolled out once more with
 //! [`kbm::rk4_step`] itself, so it is that function's exact rollout.
@@ -685,6 +687,16 @@ fn tracking_rollout(guide: &[V6], dt: f64) -> (Vec<V6>, Vec<[f64; 2]>, Lin) {
     (z, w, lin)
 }
 
+/// The speed floor's penalty weight the solve starts from: a stiff one-sided penalty traps
+/// the iterates of a vehicle at standstill at the floor (the Gauss–Newton model flips
+/// between its two sides every step), so the weight is raised in stages of
+/// [`FLOOR_STEP`] to the settings' from a solution with a soft floor.
+const FLOOR_START: f64 = 1e2;
+/// Factor between the stages of the speed floor's weight.
+const FLOOR_STEP: f64 = 100.0;
+/// Relative change of J that ends a stage below the settings' weight (a warm start only).
+const STAGE_TOLERANCE: f64 = 1e-4;
+
 /// Projects `xy` (frames consecutive from `first_frame`, which only names frames in errors
 /// and the report) onto the KBM.
 pub fn project(
@@ -722,9 +734,13 @@ pub fn project_with(
     }
     let dt = DT;
     let (z_warm, w_warm) = warm_start(xy, dt);
+    let final_floor = settings.w_speed_floor;
     let problem = Problem {
         target: xy,
-        s: *settings,
+        s: ProjectionSettings {
+            w_speed_floor: final_floor.min(FLOOR_START),
+            ..*settings
+        },
         reference: reference.unwrap_or(z_warm[0]),
         dt,
     };
@@ -748,6 +764,9 @@ pub fn project_with(
     let mut converged = false;
     let mut limit = settings.max_iterations;
     let mut problem = problem;
+    if z.iter().all(|zk| zk[3] >= problem.s.v_floor) {
+        problem.s.w_speed_floor = final_floor;
+    }
     // Levenberg–Marquardt damping of the input and initial-state Hessians (relative), raised
     // when no step along the Gauss–Newton direction lowers J.
     let mut mu = 0.0;
@@ -774,11 +793,23 @@ pub fn project_with(
                     let undamped = mu == 0.0;
                     mu = if mu > 1e-3 { mu / 10.0 } else { 0.0 };
                     change = (cost - c) / cost.max(1e-300);
+                    // Where no frame is below the floor its weight does not enter J: the
+                    // settings' weight holds from here on.
+                    if problem.s.w_speed_floor < final_floor
+                        && nz.iter().all(|zk| zk[3] >= problem.s.v_floor)
+                    {
+                        problem.s.w_speed_floor = final_floor;
+                    }
                     z = nz;
                     w = nw;
                     lin = nl;
                     cost = c;
-                    if undamped && change < settings.tolerance {
+                    let tolerance = if problem.s.w_speed_floor < final_floor {
+                        STAGE_TOLERANCE.max(settings.tolerance)
+                    } else {
+                        settings.tolerance
+                    };
+                    if undamped && change < tolerance {
                         converged = true;
                         break;
                     }
@@ -792,6 +823,15 @@ pub fn project_with(
                 }
                 None => mu = (mu * 10.0).max(1e-2),
             }
+        }
+        if converged && problem.s.w_speed_floor < final_floor {
+            problem.s.w_speed_floor = (problem.s.w_speed_floor * FLOOR_STEP).min(final_floor);
+            mu = 0.0;
+            cost = problem.cost(&z, &w);
+            converged = false;
+            change = f64::INFINITY;
+            limit += settings.max_iterations;
+            continue;
         }
         // A decode that pulls hard backwards can hold the speed a little below the floor:
         // stiffen the penalty (continuation) until v ≥ 0.
@@ -1022,6 +1062,41 @@ mod tests {
             "{:?}",
             p.report
         );
+    }
+
+    #[test]
+    fn a_vehicle_creeping_backwards_at_a_stop_converges_quickly() {
+        // A decode of a vehicle waiting at a yield line that drifts 4 cm backwards while
+        // it stands (a KBM vehicle cannot): the optimum rests on the speed floor. A stiff
+        // floor from the first iteration trapped such solves for 60+ iterations.
+        let mut xy = Vec::new();
+        let mut s = 0.0;
+        let mut v: f64 = 5.0;
+        for i in 0..350 {
+            let t = i as f64 * DT;
+            let a = if t < 2.5 {
+                -2.0
+            } else if t < 7.0 {
+                0.0
+            } else {
+                1.2
+            };
+            v = (v + a * DT).max(0.0);
+            s += v * DT;
+            let creep = if (2.5..7.0).contains(&t) {
+                -0.04 * (t - 2.5) / 4.5
+            } else if t >= 7.0 {
+                -0.04
+            } else {
+                0.0
+            };
+            let wobble = 0.02 * (t * 3.1).sin();
+            let d = s + creep;
+            xy.push([d * 0.8 - wobble * 0.6, d * 0.6 + wobble * 0.8]);
+        }
+        let p = project(&xy, 0, &ProjectionSettings::default()).unwrap();
+        assert!(p.states.iter().all(|s| s.v >= 0.0));
+        assert!(p.report.iterations <= 20, "{:?}", p.report);
     }
 
     #[test]

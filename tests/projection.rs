@@ -53,7 +53,7 @@ fn same_cost_as_scipy_least_squares() {
         "the fixture is made with the default weights"
     );
     let cases = f["cases"].as_array().unwrap();
-    assert!(cases.len() >= 7);
+    assert!(cases.len() >= 8);
     for c in cases {
         let name = c["name"].as_str().unwrap();
         let xy = points(&c["xy"]);
@@ -112,4 +112,23 @@ fn same_cost_as_scipy_least_squares() {
             p.report.iterations
         );
     }
+}
+
+/// A vehicle that stands at a yield line while its decoded positions creep backwards
+/// (pita-smooth, slider edit 31 of `benches/project.rs`, also in the scipy fixture): the
+/// speed floor's weight rises in stages, so the solve is not trapped at the floor (a stiff
+/// floor from the first iteration took 65 iterations and 35 ms here).
+#[test]
+fn standing_decode_converges_in_few_iterations() {
+    let f = fixture();
+    let c = f["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"].as_str().unwrap().contains("creeping back"))
+        .expect("the standing case is in the fixture");
+    let p = project_with(&points(&c["xy"]), 0, &ProjectionSettings::default(), None).unwrap();
+    assert!(p.report.converged);
+    assert!(p.states.iter().all(|s| s.v >= 0.0));
+    assert!(p.report.iterations <= 25, "{:?}", p.report);
 }

@@ -105,6 +105,10 @@ pub struct DenseLayer {
 #[derive(Debug, Clone)]
 pub struct DenseMlp {
     layers: Vec<DenseLayer>,
+    /// The weights again as f16 bits, where every weight is exactly an f16 (a shipped
+    /// model) and the CPU converts f16 in hardware (x86-64 F16C): a decode reads its 4 M
+    /// weights from memory, and half the bytes is half the time. None otherwise.
+    half: Option<Vec<Vec<u16>>>,
 }
 
 impl DenseMlp {
@@ -116,7 +120,8 @@ impl DenseMlp {
                 return Err(format!("layer {i}: inconsistent weight shapes"));
             }
         }
-        Ok(DenseMlp { layers })
+        let half = half_weights(&layers);
+        Ok(DenseMlp { layers, half })
     }
 
     /// Input width.
@@ -126,6 +131,63 @@ impl DenseMlp {
 
     /// ReLU between layers, none after the last, as [`Mlp::forward`].
     pub fn forward(&self, x: &[f32]) -> Vec<f32> {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(half) = &self.half {
+            // SAFETY: `half` is only built where the CPU has AVX and F16C
+            // (`half_weights`).
+            return unsafe { self.forward_f16c(half, x) };
+        }
+        self.forward_f32(x)
+    }
+
+    /// [`DenseMlp::forward`] reading f16 weights: 8 at a time converted to f32 in
+    /// registers, then the same multiply and add per element as the f32 path (no FMA), so
+    /// the same bits.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx,f16c")]
+    unsafe fn forward_f16c(&self, half: &[Vec<u16>], x: &[f32]) -> Vec<f32> {
+        use std::arch::x86_64::{
+            __m128i, _mm256_add_ps, _mm256_cvtph_ps, _mm256_loadu_ps, _mm256_mul_ps,
+            _mm256_set1_ps, _mm256_storeu_ps, _mm_loadu_si128,
+        };
+        let n = self.layers.len();
+        let mut cur = x.to_vec();
+        for (i, (l, w)) in self.layers.iter().zip(half).enumerate() {
+            let mut y = l.bias.clone();
+            let lanes = l.n_out / 8 * 8;
+            for (k, &xk) in cur.iter().enumerate().take(l.n_in) {
+                if xk == 0.0 {
+                    continue;
+                }
+                let row = &w[k * l.n_out..(k + 1) * l.n_out];
+                let xv = _mm256_set1_ps(xk);
+                for j in (0..lanes).step_by(8) {
+                    // SAFETY: j + 8 ≤ lanes ≤ n_out = row.len() = y.len().
+                    unsafe {
+                        let h = _mm_loadu_si128(row.as_ptr().add(j) as *const __m128i);
+                        let p = y.as_mut_ptr().add(j);
+                        let sum = _mm256_add_ps(
+                            _mm256_loadu_ps(p),
+                            _mm256_mul_ps(xv, _mm256_cvtph_ps(h)),
+                        );
+                        _mm256_storeu_ps(p, sum);
+                    }
+                }
+                for j in lanes..l.n_out {
+                    y[j] += xk * half::f16::from_bits(row[j]).to_f32();
+                }
+            }
+            if i + 1 < n {
+                for v in &mut y {
+                    *v = v.max(0.0);
+                }
+            }
+            cur = y;
+        }
+        cur
+    }
+
+    fn forward_f32(&self, x: &[f32]) -> Vec<f32> {
         let n = self.layers.len();
         let mut cur = x.to_vec();
         for (i, l) in self.layers.iter().enumerate() {
@@ -148,6 +210,27 @@ impl DenseMlp {
         }
         cur
     }
+}
+
+/// The layers' weights as f16 bits, if every one is exactly an f16 and the CPU has F16C.
+fn half_weights(layers: &[DenseLayer]) -> Option<Vec<Vec<u16>>> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") && std::arch::is_x86_feature_detected!("f16c") {
+        return layers
+            .iter()
+            .map(|l| {
+                l.weights
+                    .iter()
+                    .map(|&w| {
+                        let h = half::f16::from_f32(w);
+                        (h.to_f32().to_bits() == w.to_bits()).then_some(h.to_bits())
+                    })
+                    .collect::<Option<Vec<u16>>>()
+            })
+            .collect();
+    }
+    let _ = layers;
+    None
 }
 
 /// The fixed map from the decoder's last layer to the variant's output layout (see
@@ -292,5 +375,57 @@ impl Autoencoder {
             Some(h) => h.expand_tensor(out),
             None => out,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A layer stack with f16-exact weights (as a shipped model's), ReLU zeros included.
+    fn dense(dims: &[usize]) -> DenseMlp {
+        let mut seed = 1u64;
+        let mut next = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            half::f16::from_f32(((seed >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * 0.3).to_f32()
+        };
+        let layers: Vec<DenseLayer> = dims
+            .windows(2)
+            .map(|w| DenseLayer {
+                n_in: w[0],
+                n_out: w[1],
+                weights: (0..w[0] * w[1]).map(|_| next()).collect(),
+                bias: (0..w[1]).map(|_| next()).collect(),
+            })
+            .collect();
+        let half = half_weights(&layers);
+        DenseMlp { layers, half }
+    }
+
+    #[test]
+    fn f16_weights_give_the_f32_paths_bits() {
+        // Widths that are not multiples of 8 exercise the scalar tail.
+        let m = dense(&[13, 40, 21, 7]);
+        let x: Vec<f32> = (0..13).map(|i| (i as f32 - 6.0) * 0.37).collect();
+        let fast = m.forward(&x);
+        let plain = m.forward_f32(&x);
+        assert_eq!(fast.len(), 7);
+        assert!(fast
+            .iter()
+            .zip(&plain)
+            .all(|(a, b)| a.to_bits() == b.to_bits()));
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("f16c") {
+            assert!(m.half.is_some(), "f16-exact weights use the f16 path");
+        }
+    }
+
+    #[test]
+    fn weights_that_are_not_f16_stay_f32() {
+        let mut m = dense(&[4, 8]);
+        m.layers[0].weights[3] = 0.1 + f32::EPSILON;
+        assert!(half_weights(&m.layers).is_none());
     }
 }
