@@ -4,12 +4,13 @@
 #   bash models/train.sh --data-only   only the data (e.g. for `pita eval`)
 #   bash models/train.sh pita-smooth   data + the one model named
 # Data: 24 recordings, 8 × 15 min per rounD location (ids 1–8 Neuweiler, 11–18
-# Kackertstrasse, 21–28 Thiergarten, seeds 1–8), 6 h as in the paper, into data/train. The
-# four paper models were trained on 12 recordings of seeds 1–4 (3 h; data/train-3h below,
-# with today's synthesizer: it has gained pedestrians and cyclists since).
-# Times on this 2-core machine: ~35–45 min per paper model (40 epochs, 14 661 windows,
-# x86-v4 build, three at a time); pita-smooth ~60 min alone (90 epochs, 28 241 windows,
-# portable build, RAYON_NUM_THREADS=1 beside other work).
+# Kackertstrasse, 21–28 Thiergarten, seeds 1–8), 6 h as in the paper, into data/train: 28 241
+# training and 7 918 validation windows (stride 50; validation recordings 1, 6, 11, 13, 23, 27).
+# All six models train on it. The paper's four: their own learning rate and w1..w6 from the
+# search in models/search.sh (models/README.md, "The search").
+# Times on this 2-core machine (portable build, RAYON_NUM_THREADS=1, two at a time): ~20 min
+# for ae and action, ~30 min for pita-rec and pita-phy (20 epochs); pita-smooth ~60 min
+# (90 epochs).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 FEATURES=${FEATURES:-}   # e.g. FEATURES=x86-v4 on AVX-512 machines
@@ -18,16 +19,25 @@ PITA=target/release/pita
 for l in 0 1 2; do
   for s in 1 2 3 4 5 6 7 8; do
     "$PITA" synth --location $l --minutes 15 --seed $s --recording-id $((l * 10 + s)) --out data/train --force
-    if (( s <= 4 )); then
-      "$PITA" synth --location $l --minutes 15 --seed $s --recording-id $((l * 10 + s)) --out data/train-3h --force
-    fi
   done
 done
 [[ "${1:-}" == "--data-only" ]] && exit 0
 want() { [[ $# -eq 0 || " $* " == *" $NAME "* ]]; }
+# The paper's four: raw output, central differences (the paper's networks and losses), lr 3e-4
+# (the better of 3e-4 and 1e-3 in the search, for ae and for action). PITA: the position
+# residuals' w1 = w2 from the search (models/README.md, "The search"): 1e-3 for pita-rec (slow
+# physics ramp, the paper's λ, γ: reconstruction-leaning) and 3e-4 for pita-phy (fast ramp:
+# physics-leaning; 1e-3 there stalls reconstruction); w3..w6 the values the first-batch
+# calibration gave the previous models (θ̇ 0.165, v̇ 1.33e-3, ‖κ‖² 1, ‖a‖² 1e-3).
+STATE=0.165,1.33e-3,1,1e-3
 for NAME in ae action pita-rec pita-phy; do
   want "$@" || continue
-  "$PITA" train --variant $NAME --data data/train-3h --stride 50 --epochs 40 --out models/$NAME
+  case $NAME in
+    pita-rec) EXTRA=(--phys-weights 1e-3,1e-3,$STATE) ;;
+    pita-phy) EXTRA=(--phys-weights 3e-4,3e-4,$STATE) ;;
+    *) EXTRA=() ;;
+  esac
+  "$PITA" train --variant $NAME --lr 3e-4 "${EXTRA[@]}" --data data/train --stride 50 --epochs 20 --out models/$NAME
   rm -rf models/$NAME/checkpoint   # f32 weights + AdamW state: for --resume, not for shipping
 done
 NAME=pita-smooth

@@ -883,6 +883,8 @@ pub fn project_with(
     for (k, wk) in w.iter_mut().enumerate() {
         *wk = [(z[k + 1][4] - z[k][4]) / dt, (z[k + 1][5] - z[k][5]) / dt];
     }
+    // J with the settings' floor weight (a best-effort answer may stop in a softer stage).
+    problem.s.w_speed_floor = problem.s.w_speed_floor.max(final_floor);
     let cost = problem.cost(&z, &w);
     let (rmse, max, max_i) = displacement(&z, xy);
     if (!converged && !best_effort) || !cost.is_finite() {
@@ -1065,10 +1067,11 @@ mod tests {
     }
 
     #[test]
-    fn a_vehicle_creeping_backwards_at_a_stop_converges_quickly() {
+    fn a_vehicle_creeping_backwards_at_a_stop_stands_still() {
         // A decode of a vehicle waiting at a yield line that drifts 4 cm backwards while
-        // it stands (a KBM vehicle cannot): the optimum rests on the speed floor. A stiff
-        // floor from the first iteration trapped such solves for 60+ iterations.
+        // it stands (a KBM vehicle cannot): the answer stands still instead, v ≥ 0. (The
+        // bundled model's decode of such a case, which a stiff floor trapped for 65
+        // iterations, is in tests/projection.rs.)
         let mut xy = Vec::new();
         let mut s = 0.0;
         let mut v: f64 = 5.0;
@@ -1095,8 +1098,9 @@ mod tests {
             xy.push([d * 0.8 - wobble * 0.6, d * 0.6 + wobble * 0.8]);
         }
         let p = project(&xy, 0, &ProjectionSettings::default()).unwrap();
+        assert!(p.report.converged);
         assert!(p.states.iter().all(|s| s.v >= 0.0));
-        assert!(p.report.iterations <= 20, "{:?}", p.report);
+        assert!(p.report.displacement_max < 0.1, "{:?}", p.report);
     }
 
     #[test]

@@ -26,7 +26,14 @@ const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
 fn model() -> &'static Model {
     static M: OnceLock<Model> = OnceLock::new();
-    M.get_or_init(|| Model::load(&Path::new(ROOT).join("models/pita-phy")).expect("bundled model"))
+    M.get_or_init(|| {
+        Model::load(
+            &Path::new(ROOT)
+                .join("models")
+                .join(pita::model::DEFAULT_MODEL),
+        )
+        .expect("bundled model")
+    })
 }
 
 fn recording() -> &'static Recording {
@@ -95,8 +102,8 @@ struct Generated {
 fn generate(offsets: &[(usize, f64)], time_shift: i64) -> Result<Generated, edit::EditError> {
     let m = model();
     let rec = recording();
-    let mut e = Edit::new(m, "pita-phy", rec, track_id(), None, 8)?;
-    let space = edit::space(m, "pita-phy")?;
+    let mut e = Edit::new(m, pita::model::DEFAULT_MODEL, rec, track_id(), None, 8)?;
+    let space = edit::space(m, pita::model::DEFAULT_MODEL)?;
     for &(k, d) in offsets {
         let v = e.sliders.values[k] + d;
         e.sliders.set(k, v).unwrap();
@@ -111,7 +118,7 @@ fn generate(offsets: &[(usize, f64)], time_shift: i64) -> Result<Generated, edit
         &CheckOptions::default(),
         &pita::projection::Output::default(),
     )?;
-    let scenario = e.scenario(m, "pita-phy", space, rec, &g);
+    let scenario = e.scenario(m, pita::model::DEFAULT_MODEL, space, rec, &g);
     let raw = g.ego.raw_xy.clone().expect("projected by default");
     Ok(Generated {
         edit: e,

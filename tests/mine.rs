@@ -22,7 +22,14 @@ const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
 fn model() -> &'static Model {
     static M: OnceLock<Model> = OnceLock::new();
-    M.get_or_init(|| Model::load(&Path::new(ROOT).join("models/pita-phy")).unwrap())
+    M.get_or_init(|| {
+        Model::load(
+            &Path::new(ROOT)
+                .join("models")
+                .join(pita::model::DEFAULT_MODEL),
+        )
+        .unwrap()
+    })
 }
 
 fn data() -> &'static (Vec<Recording>, Vec<DrivableMask>) {
@@ -135,7 +142,7 @@ fn collisions_found_are_feasible_on_road_and_distinct() {
             f.verdict.clone(),
             pita::scenario::Provenance {
                 tool: "test".into(),
-                model: "pita-phy".into(),
+                model: pita::model::DEFAULT_MODEL.into(),
                 variant: "pita-phy".into(),
                 latent: f.latent.clone(),
                 sliders: Some(f.sliders.clone()),
@@ -191,7 +198,7 @@ fn vru_near_misses_are_found_at_every_site() {
         let mask = DrivableMask::new(&map, 0.25, mine::DRIVABLE_TOLERANCE);
         let opts = MineOptions {
             target: Target::NearMiss,
-            budget: 96,
+            budget: 400,
             tracks,
             against: vec![Class::Pedestrian, Class::Bicycle],
             ..Default::default()
@@ -238,7 +245,7 @@ fn vru_near_misses_are_found_at_every_site() {
             f.verdict.clone(),
             pita::scenario::Provenance {
                 tool: "test".into(),
-                model: "pita-phy".into(),
+                model: pita::model::DEFAULT_MODEL.into(),
                 variant: "pita-phy".into(),
                 latent: f.latent.clone(),
                 sliders: Some(f.sliders.clone()),

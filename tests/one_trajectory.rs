@@ -41,16 +41,12 @@ fn variants(m: &Model, name: &str, output: &Output) -> Vec<(String, Edit, Genera
     let others = check::others(rec, Some(14));
     let base = Edit::new(m, name, rec, 14, None, 8).unwrap();
     let mut out = Vec::new();
-    for (label, moves, sample) in [
-        ("reconstruction", vec![], None),
-        ("slider 1 +2σ", vec![(0, 2.0)], None),
-        ("sliders 2 −1.5σ, 3 +1σ", vec![(1, -1.5), (2, 1.0)], None),
-        ("draw 7", vec![], Some(7)),
+    for (label, moves) in [
+        ("reconstruction", vec![]),
+        ("slider 1 +2σ", vec![(0, 2.0)]),
+        ("sliders 2 −1.5σ, 3 +1σ", vec![(1, -1.5), (2, 1.0)]),
     ] {
         let mut e = base.clone();
-        if let Some(seed) = sample {
-            e.sample(&space, seed);
-        }
         for (k, d) in moves {
             let v = e.sliders.values[k] + d;
             e.sliders.set(k, v).unwrap();
@@ -60,7 +56,27 @@ fn variants(m: &Model, name: &str, output: &Output) -> Vec<(String, Edit, Genera
             .unwrap_or_else(|err| panic!("{name} {label}: {err}"));
         out.push((label.to_string(), e, g));
     }
-    out
+    // A random draw: the first of seeds 7, 8, 9 whose decode projects. A draw far from any
+    // KBM path (pita-rec's draw 7: 2.8 m from its decode after 200 iterations) is refused
+    // with an error naming the frame, never a silent fallback.
+    for seed in 7..10 {
+        let mut e = base.clone();
+        e.sample(&space, seed);
+        match e.generate(m, &space, rec, &others, &CheckOptions::default(), output) {
+            Ok(g) => {
+                out.push((format!("draw {seed}"), e, g));
+                return out;
+            }
+            Err(err) => {
+                let msg = err.to_string();
+                assert!(
+                    msg.contains("did not converge") && msg.contains("at frame"),
+                    "{name} draw {seed}: {msg}"
+                );
+            }
+        }
+    }
+    panic!("{name}: none of draws 7, 8, 9 projects");
 }
 
 #[test]

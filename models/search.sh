@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# The search behind the paper's four models (models/README.md, "The search"): 8-epoch runs on
+# data/train (bash models/train.sh --data-only), judged on the validation recordings by
+# criteria that do not depend on w: reconstruction RMSE against |a| (three-point stencil) and
+# UKF distance from the positions.
+#   bash models/search.sh            stage 1 (8 epochs), then its evaluation into search/eval
+#   bash models/search.sh --full     stage 2 too: the 20-epoch PITA candidates, evaluated into
+#                                    search/eval-full
+# ~6 min per ae/action run and ~8 min per PITA run on one core of this 2-core machine (stage
+# 1); ~12–20 min per 20-epoch run, two at a time (stage 2).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --release
+PITA=target/release/pita
+OUT=${OUT:-search}
+EPOCHS=8
+run() {
+  local name=$1; shift
+  [[ -f $OUT/$name/card.json ]] && return
+  RAYON_NUM_THREADS=1 "$PITA" train "$@" --data data/train --stride 50 --epochs $EPOCHS --out "$OUT/$name"
+  rm -rf "$OUT/$name/checkpoint"
+}
+w() { echo "$1,$1,$1,$1,$1,$1"; }
+run ae-lr3e-4     --variant ae --lr 3e-4
+run ae-lr1e-3     --variant ae --lr 1e-3
+run action-lr3e-4 --variant action --lr 3e-4
+run action-lr1e-3 --variant action --lr 1e-3
+run rec-w1e-4     --variant pita-rec --lr 3e-4 --phys-weights "$(w 1e-4)"
+run rec-w1e-3     --variant pita-rec --lr 3e-4 --phys-weights "$(w 1e-3)"
+run rec-w1e-2     --variant pita-rec --lr 3e-4 --phys-weights "$(w 1e-2)"
+"$PITA" eval --models "$OUT"/ae-* "$OUT"/action-* "$OUT"/rec-* --data data/train --recordings 1,6,11,13,23,27 --draws 0 \
+  --max-windows 800 --out "$OUT/eval"
+[[ "${1:-}" == "--full" ]] || exit 0
+# Stage 2: 20 epochs. Uniform w (all six terms) against w1 = w2 searched with w3..w6 at the
+# first-batch calibration's values (STATE); pita-phy's fast ramp at 1e-2 collapses to a
+# motionless output and at 1e-3 stalls (3.2 m validation RMSE), hence 3e-4.
+EPOCHS=20
+STATE=0.165,1.33e-3,1,1e-3
+run full-rec-w1e-3      --variant pita-rec --lr 3e-4 --phys-weights "$(w 1e-3)"
+run full-phy-w1e-3      --variant pita-phy --lr 3e-4 --phys-weights "$(w 1e-3)"
+run full-phy-w3e-4      --variant pita-phy --lr 3e-4 --phys-weights "$(w 3e-4)"
+run full-rec-cal-w1e-3  --variant pita-rec --lr 3e-4 --phys-weights 1e-3,1e-3,$STATE
+run full-phy-cal-w3e-4  --variant pita-phy --lr 3e-4 --phys-weights 3e-4,3e-4,$STATE
+mkdir -p "$OUT/full" && for d in "$OUT"/full-*/; do ln -sfn "../$(basename "$d")" "$OUT/full/$(basename "$d")"; done
+"$PITA" eval --models "$OUT/full" --data data/train --recordings 1,6,11,13,23,27 --draws 0 \
+  --max-windows 800 --out "$OUT/eval-full"
