@@ -108,6 +108,7 @@ pub struct DenseMlp {
     /// The weights again as f16 bits, where every weight is exactly an f16 (a shipped
     /// model) and the CPU converts f16 in hardware (x86-64 F16C): a decode reads its 4 M
     /// weights from memory, and half the bytes is half the time. None otherwise.
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     half: Option<Vec<Vec<u16>>>,
 }
 
