@@ -1066,6 +1066,27 @@ mod tests {
         );
     }
 
+    /// Distance travelled per frame (350 frames) of a vehicle that brakes at 2 m/s² from
+    /// `v0` until `wait`, stands (or rolls on) until `go`, then pulls away at `accel`.
+    fn stop_and_go(v0: f64, wait: f64, go: f64, accel: f64) -> Vec<f64> {
+        let (mut s, mut v) = (0.0, v0);
+        (0..350)
+            .map(|i| {
+                let t = i as f64 * DT;
+                let a = if t < wait {
+                    -2.0
+                } else if t < go {
+                    0.0
+                } else {
+                    accel
+                };
+                v = (v + a * DT).max(0.0);
+                s += v * DT;
+                s
+            })
+            .collect()
+    }
+
     #[test]
     fn a_vehicle_creeping_backwards_at_a_stop_stands_still() {
         // A decode of a vehicle waiting at a yield line that drifts 4 cm backwards while
@@ -1073,19 +1094,8 @@ mod tests {
         // bundled model's decode of such a case, which a stiff floor trapped for 65
         // iterations, is in tests/projection.rs.)
         let mut xy = Vec::new();
-        let mut s = 0.0;
-        let mut v: f64 = 5.0;
-        for i in 0..350 {
+        for (i, s) in stop_and_go(5.0, 2.5, 7.0, 1.2).into_iter().enumerate() {
             let t = i as f64 * DT;
-            let a = if t < 2.5 {
-                -2.0
-            } else if t < 7.0 {
-                0.0
-            } else {
-                1.2
-            };
-            v = (v + a * DT).max(0.0);
-            s += v * DT;
             let creep = if (2.5..7.0).contains(&t) {
                 -0.04 * (t - 2.5) / 4.5
             } else if t >= 7.0 {
@@ -1107,19 +1117,7 @@ mod tests {
     fn standstill_keeps_speed_non_negative() {
         // Brake to a stop, wait 2 s (with 1 cm of jitter), pull away again.
         let mut xy = Vec::new();
-        let mut s = 0.0;
-        let mut v: f64 = 6.0;
-        for i in 0..350 {
-            let t = i as f64 * DT;
-            let a = if t < 3.0 {
-                -2.0
-            } else if t < 5.0 {
-                0.0
-            } else {
-                1.5
-            };
-            v = (v + a * DT).max(0.0);
-            s += v * DT;
+        for (i, s) in stop_and_go(6.0, 3.0, 5.0, 1.5).into_iter().enumerate() {
             let j = if i % 2 == 0 { 0.01 } else { -0.01 };
             xy.push([s + j, 0.3 * s + j]);
         }

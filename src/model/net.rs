@@ -105,9 +105,10 @@ pub struct DenseLayer {
 #[derive(Debug, Clone)]
 pub struct DenseMlp {
     layers: Vec<DenseLayer>,
-    /// The weights again as f16 bits, where every weight is exactly an f16 (a shipped
-    /// model) and the CPU converts f16 in hardware (x86-64 F16C): a decode reads its 4 M
-    /// weights from memory, and half the bytes is half the time. None otherwise.
+    /// The weights as f16 bits, where every weight is exactly an f16 (a shipped model) and
+    /// the CPU converts f16 in hardware (x86-64 F16C): a decode reads its 4 M weights from
+    /// memory, and half the bytes is half the time. The layers' f32 weights are then empty.
+    /// None otherwise.
     #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     half: Option<Vec<Vec<u16>>>,
 }
@@ -121,8 +122,18 @@ impl DenseMlp {
                 return Err(format!("layer {i}: inconsistent weight shapes"));
             }
         }
+        Ok(DenseMlp::with_layers(layers))
+    }
+
+    /// Keeps the weights once: as f16 where `half_weights` allows, else as f32.
+    fn with_layers(mut layers: Vec<DenseLayer>) -> DenseMlp {
         let half = half_weights(&layers);
-        Ok(DenseMlp { layers, half })
+        if half.is_some() {
+            for l in &mut layers {
+                l.weights = Vec::new();
+            }
+        }
+        DenseMlp { layers, half }
     }
 
     /// Input width.
@@ -384,7 +395,7 @@ mod tests {
     use super::*;
 
     /// A layer stack with f16-exact weights (as a shipped model's), ReLU zeros included.
-    fn dense(dims: &[usize]) -> DenseMlp {
+    fn dense(dims: &[usize]) -> Vec<DenseLayer> {
         let mut seed = 1u64;
         let mut next = move || {
             seed = seed
@@ -392,26 +403,24 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             half::f16::from_f32(((seed >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * 0.3).to_f32()
         };
-        let layers: Vec<DenseLayer> = dims
-            .windows(2)
+        dims.windows(2)
             .map(|w| DenseLayer {
                 n_in: w[0],
                 n_out: w[1],
                 weights: (0..w[0] * w[1]).map(|_| next()).collect(),
                 bias: (0..w[1]).map(|_| next()).collect(),
             })
-            .collect();
-        let half = half_weights(&layers);
-        DenseMlp { layers, half }
+            .collect()
     }
 
     #[test]
     fn f16_weights_give_the_f32_paths_bits() {
         // Widths that are not multiples of 8 exercise the scalar tail.
-        let m = dense(&[13, 40, 21, 7]);
+        let layers = dense(&[13, 40, 21, 7]);
+        let m = DenseMlp::with_layers(layers.clone());
         let x: Vec<f32> = (0..13).map(|i| (i as f32 - 6.0) * 0.37).collect();
         let fast = m.forward(&x);
-        let plain = m.forward_f32(&x);
+        let plain = DenseMlp { layers, half: None }.forward_f32(&x);
         assert_eq!(fast.len(), 7);
         assert!(fast
             .iter()
@@ -425,8 +434,8 @@ mod tests {
 
     #[test]
     fn weights_that_are_not_f16_stay_f32() {
-        let mut m = dense(&[4, 8]);
-        m.layers[0].weights[3] = 0.1 + f32::EPSILON;
-        assert!(half_weights(&m.layers).is_none());
+        let mut layers = dense(&[4, 8]);
+        layers[0].weights[3] = 0.1 + f32::EPSILON;
+        assert!(half_weights(&layers).is_none());
     }
 }
