@@ -4,23 +4,54 @@
 //! The library is headless; the `pita` binary and the app are thin shells over it.
 //! See ARCHITECTURE.md for the data flow and a table of modules.
 
-#[cfg(feature = "gui")]
-pub mod app;
-pub mod check;
-pub mod dataset;
-pub mod edit;
-pub mod eval;
-pub mod export;
+// Modules in pipeline order (ARCHITECTURE.md, "Allowed dependencies": each uses only
+// those above it).
+
+// Foundations.
 pub mod files;
 pub mod fsutil;
 pub mod geometry;
 pub mod kbm;
-pub mod latent;
+
+// Maps and recordings.
 pub mod map;
-pub mod mine;
-pub mod model;
-pub mod projection;
+
+pub mod dataset;
+
 pub mod render;
-pub mod scenario;
-pub mod studio;
+
 pub mod synth;
+
+// The one trajectory, the models that decode it, the check that judges it.
+pub mod trajectory;
+
+pub mod model;
+
+pub mod check;
+
+pub mod eval;
+
+// What a designer gets out: scenarios, their files, the search, the editor.
+pub mod scenario;
+
+pub mod export;
+
+pub mod mine;
+
+pub mod editing;
+
+#[cfg(feature = "gui")]
+pub mod app;
+
+/// The latent PCA moved to [`model::latent`] (and its fitting to [`model::latent_fit`]);
+/// the old path keeps working.
+pub mod latent {
+    pub use crate::model::latent::*;
+    pub use crate::model::latent_fit::{fit_model, FitError};
+}
+
+/// The KBM projection moved to [`trajectory::projection`]; the old path keeps working.
+pub use trajectory::projection;
+
+/// The editing stage moved to [`editing`]; the old paths keep working.
+pub use editing::{edit, studio};

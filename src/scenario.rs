@@ -8,13 +8,11 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::check::{EgoTrajectory, Verdict};
-use crate::dataset::windows::Window;
 use crate::dataset::{Class, Recording, Track};
 use crate::fsutil::{self, WriteError};
 use crate::kbm::{invert_positions, DT};
-use crate::latent::Sliders;
-use crate::model::infer::Reconstruction;
-use crate::projection::{Output, OutputKind, ProjectionReport};
+use crate::model::latent::Sliders;
+use crate::trajectory::projection::{OutputKind, ProjectionReport};
 
 /// Format tag (and schema version) of scenario JSON files this version writes.
 pub const SCENARIO_FORMAT: &str = "pita-scenario/2";
@@ -26,59 +24,16 @@ pub const SCENARIO_FORMATS_READ: [&str; 2] = ["pita-scenario/1", SCENARIO_FORMAT
 /// Why a scenario could not be built, written or read.
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
-    #[error(
-        "time shift {shift} puts the ego at frames {first}..={last}, outside the recording's \
-         0..={max}"
-    )]
-    ShiftOutOfRange {
-        shift: i64,
-        first: i64,
-        last: i64,
-        max: u32,
-    },
-    #[error("track {track_id} is not in recording {recording_id}")]
-    NoTrack { recording_id: u32, track_id: u32 },
-    #[error("track {track_id} is a {class}: only vehicles are edited")]
-    NotVehicle { track_id: u32, class: Class },
-    #[error("track {track_id} has {frames} frames, the model needs windows of {needed}")]
-    TooShort {
-        track_id: u32,
-        frames: usize,
-        needed: usize,
-    },
-    #[error(
-        "track {track_id}: a window of {length} frames cannot start at frame {start} (the \
-         track spans {first}..={last})"
-    )]
-    BadStart {
-        track_id: u32,
-        start: u32,
-        length: usize,
-        first: u32,
-        last: u32,
-    },
-    #[error("{}: exists (use --force to overwrite)", .0.display())]
-    Exists(PathBuf),
-    #[error("{path}: {source}")]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("{path}: line {line}, column {column}: {message}")]
-    Parse {
-        path: PathBuf,
-        line: usize,
-        column: usize,
-        message: String,
-    },
+    #[error(transparent)]
+    Window(#[from] crate::dataset::windows::WindowError),
+    #[error(transparent)]
+    Place(#[from] crate::trajectory::PlaceError),
+    #[error(transparent)]
+    Exists(#[from] fsutil::Exists),
+    #[error(transparent)]
+    Json(#[from] fsutil::JsonError),
     #[error("{path}: {message}")]
     Invalid { path: PathBuf, message: String },
-    #[error("track {track_id}: {error}")]
-    Projection {
-        track_id: u32,
-        error: crate::projection::ProjectionError,
-    },
     #[error(transparent)]
     Write(#[from] WriteError),
     #[error(transparent)]
@@ -194,6 +149,37 @@ pub struct Provenance {
     pub projection: Option<ProjectionReport>,
 }
 
+impl Provenance {
+    /// Where `ego` came from: decoded by model `model` (its folder name) of `variant` from
+    /// `latent` (set by `sliders`, drawn with `seed`), made by `method`; projected or raw
+    /// as `ego` is.
+    pub fn new(
+        model: &str,
+        variant: &str,
+        latent: Vec<f32>,
+        sliders: Option<Sliders>,
+        seed: Option<u64>,
+        method: String,
+        ego: &EgoTrajectory,
+    ) -> Provenance {
+        Provenance {
+            tool: format!("pita {}", env!("CARGO_PKG_VERSION")),
+            model: model.to_string(),
+            variant: variant.to_string(),
+            latent,
+            sliders,
+            seed,
+            method,
+            output: if ego.projection.is_some() {
+                OutputKind::Projected
+            } else {
+                OutputKind::Raw
+            },
+            projection: ego.projection,
+        }
+    }
+}
+
 /// A generated scenario.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Scenario {
@@ -206,87 +192,6 @@ pub struct Scenario {
     pub others: Vec<RoadUser>,
     pub verdict: Verdict,
     pub provenance: Provenance,
-}
-
-/// Where a window of `length` frames of `track` starts: at `start` (an absolute frame) if
-/// given, else centred on the track.
-pub fn window_start(
-    track: &Track,
-    length: usize,
-    start: Option<u32>,
-) -> Result<usize, ScenarioError> {
-    let n = track.frames.len();
-    if n < length {
-        return Err(ScenarioError::TooShort {
-            track_id: track.meta.track_id,
-            frames: n,
-            needed: length,
-        });
-    }
-    match start {
-        None => Ok((n - length) / 2),
-        Some(f) => {
-            track
-                .index_of_frame(f)
-                .filter(|i| i + length <= n)
-                .ok_or(ScenarioError::BadStart {
-                    track_id: track.meta.track_id,
-                    start: f,
-                    length,
-                    first: track.meta.initial_frame,
-                    last: track.meta.final_frame,
-                })
-        }
-    }
-}
-
-/// A model's (edited) reconstruction of `window`, back in the scene and moved by
-/// `time_shift` frames, standing in for `track`, as `output` says: projected onto the KBM
-/// or raw. Refused when the shift leaves the recording or the projection fails.
-pub fn place_as(
-    window: &Window,
-    rec: &Reconstruction,
-    track: &Track,
-    time_shift: i64,
-    num_frames: u32,
-    output: &Output,
-) -> Result<EgoTrajectory, ScenarioError> {
-    let raw = place(window, rec, track, time_shift, num_frames)?;
-    match output {
-        Output::Raw => Ok(raw),
-        Output::Projected(settings) => {
-            raw.projected(settings)
-                .map_err(|error| ScenarioError::Projection {
-                    track_id: track.meta.track_id,
-                    error,
-                })
-        }
-    }
-}
-
-/// A model's (edited) reconstruction of `window` as decoded (raw), back in the scene and
-/// moved by `time_shift` frames, standing in for `track`. Refused when the shift leaves
-/// the recording.
-pub fn place(
-    window: &Window,
-    rec: &Reconstruction,
-    track: &Track,
-    time_shift: i64,
-    num_frames: u32,
-) -> Result<EgoTrajectory, ScenarioError> {
-    let first = window.start_frame as i64 + time_shift;
-    let last = first + rec.xy.len() as i64 - 1;
-    if first < 0 || last >= num_frames as i64 {
-        return Err(ScenarioError::ShiftOutOfRange {
-            shift: time_shift,
-            first,
-            last,
-            max: num_frames.saturating_sub(1),
-        });
-    }
-    let mut ego = EgoTrajectory::from_reconstruction(window, rec, track);
-    ego.first_frame = first as u32;
-    Ok(ego)
 }
 
 impl Scenario {
@@ -373,7 +278,7 @@ impl Scenario {
 
     /// Reads a scenario JSON file, checking its format tag and shape.
     pub fn read_json(path: &Path) -> Result<Scenario, ScenarioError> {
-        let text = std::fs::read(path).map_err(|source| ScenarioError::Io {
+        let text = std::fs::read(path).map_err(|source| fsutil::JsonError::Io {
             path: path.to_path_buf(),
             source,
         })?;
@@ -383,14 +288,7 @@ impl Scenario {
     /// Parses scenario JSON bytes (`path` names them in errors), checking the format tag and
     /// shape as [`Scenario::read_json`] does.
     pub fn from_json(text: &[u8], path: &Path) -> Result<Scenario, ScenarioError> {
-        let s: Scenario = serde_json::from_slice(crate::fsutil::strip_bom(text)).map_err(|e| {
-            ScenarioError::Parse {
-                path: path.to_path_buf(),
-                line: e.line(),
-                column: e.column(),
-                message: e.to_string(),
-            }
-        })?;
+        let s: Scenario = fsutil::parse_json(text, path)?;
         let bad = |message: String| ScenarioError::Invalid {
             path: path.to_path_buf(),
             message,
@@ -467,10 +365,5 @@ fn clip(t: &Track, window: FrameSpan) -> Option<RoadUser> {
     })
 }
 
-/// Refuses to replace an existing `path` unless `force`.
-pub fn guard_overwrite(path: &Path, force: bool) -> Result<(), ScenarioError> {
-    if path.exists() && !force {
-        return Err(ScenarioError::Exists(path.to_path_buf()));
-    }
-    Ok(())
-}
+/// The overwrite guard moved to [`crate::fsutil`]; the old path keeps working.
+pub use crate::fsutil::guard_overwrite;

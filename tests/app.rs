@@ -23,6 +23,7 @@ fn harness_on(data: std::path::PathBuf) -> Harness<'static, StudioApp> {
     let args = AppArgs {
         data: Files::dir(data),
         models: Files::dir(Path::new(ROOT).join("models")),
+        catalog: Default::default(),
         default_model: "pita-phy".into(),
         restore: false,
         select: None,

@@ -15,7 +15,7 @@ use pita::dataset::{round, Class, Recording};
 use pita::edit::{self, Edit};
 use pita::export::{self, Format};
 use pita::model::infer::Model;
-use pita::scenario::{Scenario, ScenarioError};
+use pita::scenario::Scenario;
 
 mod common {
     pub mod commonroad;
@@ -251,7 +251,12 @@ fn same_json(a: &serde_json::Value, b: &serde_json::Value, at: &str) {
     }
 }
 
-fn write(format: Format, path: &Path, s: &Scenario, force: bool) -> Result<PathBuf, ScenarioError> {
+fn write(
+    format: Format,
+    path: &Path,
+    s: &Scenario,
+    force: bool,
+) -> Result<PathBuf, pita::export::ExportError> {
     let xml = pita::map::MapCatalog::default()
         .xml(s.recording.location_id)
         .unwrap();
@@ -323,7 +328,7 @@ fn commonroad_export_validates_and_reads_back() {
 
     // No overwrite without force; with force, whole new files and no temporary left.
     let err = write(Format::CommonRoad, &p, &g.scenario, false).unwrap_err();
-    assert!(matches!(err, ScenarioError::Exists(_)), "{err}");
+    assert!(matches!(err, pita::export::ExportError::Exists(_)), "{err}");
     write(Format::CommonRoad, &p, &g.scenario, true).unwrap();
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 4);
 
@@ -436,7 +441,7 @@ fn round_export_reads_back_consistently() {
     }
     // Existing files are not overwritten without force.
     let err = pita::export::round::write(&out, recording(), s, 42, false).unwrap_err();
-    assert!(matches!(err, ScenarioError::Exists(_)), "{err}");
+    assert!(matches!(err, pita::export::ExportError::Exists(_)), "{err}");
 
     // The dataset's own way of reading it (pandas, grouped by trackId).
     let py = Command::new("python3")

@@ -458,7 +458,11 @@ fn cards_written_before_the_output_basis_read_as_the_paper_model() {
     );
     assert_eq!(serde_json::from_str::<ModelConfig>(&j).unwrap(), s);
     s.basis = OutputBasis::Spline { knot_spacing: 0 };
-    assert!(s.validate().unwrap_err().contains("knot spacing"));
+    assert!(s
+        .validate()
+        .unwrap_err()
+        .to_string()
+        .contains("knot spacing"));
 }
 
 #[test]

@@ -4,7 +4,7 @@
 
 use libfuzzer_sys::fuzz_target;
 use pita::files::{Bytes, Files};
-use pita::latent::LatentSpace;
+use pita::model::latent::LatentSpace;
 use pita::model::io;
 
 fuzz_target!(|data: &[u8]| {

@@ -10,9 +10,9 @@ pub mod web;
 
 use egui::{Key, KeyboardShortcut, Modifiers};
 
+use crate::editing::studio::{Scene, Session, Studio, StudioError};
 use crate::export::Format;
 use crate::files::Files;
-use crate::studio::{Scene, Session, Studio, StudioError};
 
 /// Where the app starts.
 #[derive(Debug, Clone)]
@@ -21,6 +21,8 @@ pub struct AppArgs {
     pub data: Files,
     /// The folder of model folders.
     pub models: Files,
+    /// The lanelet maps per location (`--map-config` overrides applied).
+    pub catalog: crate::map::MapCatalog,
     /// Model selected at start when there is no saved session.
     pub default_model: String,
     /// Restore the saved session (off in tests).
@@ -170,6 +172,7 @@ impl StudioApp {
             .map_or(args.data.clone(), Files::dir);
         match Studio::new(data.clone(), args.models.clone()) {
             Ok(mut st) => {
+                st.catalog = args.catalog.clone();
                 let restored = session.as_ref().map(|s| st.restore(s));
                 match restored {
                     Some(Ok(())) => app.status = "session restored".into(),
@@ -387,7 +390,7 @@ impl StudioApp {
             return;
         };
         let dt = ui.input(|i| i.stable_dt).min(0.1) as f64;
-        self.view.play_clock += dt * self.view.speed as f64 * 25.0;
+        self.view.play_clock += dt * self.view.speed as f64 * st.frame_rate();
         let steps = self.view.play_clock.floor();
         self.view.play_clock -= steps;
         let (_, f1) = st.frame_range();

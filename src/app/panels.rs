@@ -117,7 +117,7 @@ pub fn left_panel(app: &mut StudioApp, ui: &mut egui::Ui) {
                             "{:02} · {} · {:.0} s · {} tracks\n     {}",
                             r.recording_id,
                             r.map.trim_start_matches("DEU_"),
-                            r.duration,
+                            r.duration_s,
                             r.tracks,
                             classes.join(", ")
                         );
@@ -159,6 +159,7 @@ pub fn left_panel(app: &mut StudioApp, ui: &mut egui::Ui) {
             };
             let selected = st.track;
             let needed = st.model().map_or(350, |(_, m)| m.config().t);
+            let rate = st.frame_rate();
             let mut pick = None;
             egui::ScrollArea::vertical()
                 .id_salt("tracks")
@@ -181,7 +182,7 @@ pub fn left_panel(app: &mut StudioApp, ui: &mut egui::Ui) {
                             "track {} · {} · {:.1} s{}",
                             t.meta.track_id,
                             t.meta.class,
-                            t.meta.num_frames as f64 / 25.0,
+                            t.meta.num_frames as f64 / rate,
                             if editable { "" } else { " (too short to edit)" }
                         );
                         if ui
@@ -331,7 +332,7 @@ fn latent_section(app: &mut StudioApp, ui: &mut egui::Ui) {
         return;
     };
     st.dragging = dragging;
-    let mut raw = matches!(st.output, crate::projection::Output::Raw);
+    let mut raw = matches!(st.output, crate::trajectory::projection::Output::Raw);
     let raw_toggled = ui
         .checkbox(&mut raw, "raw decoder output (no KBM projection)")
         .on_hover_text(
@@ -385,24 +386,7 @@ fn overlays(app: &mut StudioApp) {
     let Some(st) = app.studio.as_ref() else {
         return;
     };
-    let Some(e) = st.edit.as_ref() else { return };
-    let mut out = Vec::new();
-    for name in &st.model_names {
-        let Ok(m) = crate::model::infer::Model::load_from(&st.models.sub(name)) else {
-            continue;
-        };
-        let Ok(r) = m.reconstruct(&[&e.window], 1) else {
-            continue;
-        };
-        out.push((
-            name.clone(),
-            r[0].xy
-                .iter()
-                .map(|p| e.window.pose.denormalize(*p))
-                .collect(),
-        ));
-    }
-    app.overlays = out;
+    app.overlays = st.overlays();
     app.overlay_key = window_key(app);
 }
 
@@ -419,13 +403,9 @@ fn check_section(app: &mut StudioApp, ui: &mut egui::Ui) {
     let unsettled = st.is_unsettled();
     ui.horizontal(|ui| {
         light(ui, tier_color(v.feasibility));
-        ui.label(format!("{:?}", v.feasibility).to_lowercase());
+        ui.label(v.feasibility.to_string());
         light(ui, safety_color(v.safety));
-        ui.label(match v.safety {
-            Safety::Safe => "safe",
-            Safety::NearMiss => "near miss",
-            Safety::Collides => "collides",
-        });
+        ui.label(v.safety.to_string());
     });
     if let Some(o) = &st.original {
         ui.small(format!("recorded: {:?}, {:?}", o.feasibility, o.safety));

@@ -159,6 +159,7 @@ pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
     let st = app.studio.as_ref().expect("scene implies studio");
     let scene = st.scene.as_ref().expect("checked above");
     let frame = st.frame;
+    let rate = st.frame_rate();
     let selected = st.track;
     let generated = st.generated.as_ref();
     let replaced = generated.map(|g| g.ego.track_id);
@@ -368,7 +369,7 @@ pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
     painter.text(
         rect.left_top() + Vec2::new(8.0, 8.0),
         egui::Align2::LEFT_TOP,
-        format!("frame {frame}  ·  {:.2} s", frame as f64 / 25.0),
+        format!("frame {frame}  ·  {:.2} s", frame as f64 / rate),
         egui::FontId::monospace(13.0),
         Color32::WHITE,
     );

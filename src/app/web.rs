@@ -11,8 +11,8 @@ use wasm_bindgen::JsCast;
 
 use super::{AppArgs, Job, StudioApp};
 use crate::dataset::round;
+use crate::editing::studio::Scene;
 use crate::files::{Bytes, Files};
-use crate::studio::Scene;
 
 /// The model the browser build ships (the product default, `model::DEFAULT_MODEL`).
 pub const BUNDLED_MODEL: &str = crate::model::DEFAULT_MODEL;
@@ -89,6 +89,7 @@ pub fn start() {
         let args = AppArgs {
             data: bundled_sample(),
             models: bundled_models(),
+            catalog: Default::default(),
             default_model: BUNDLED_MODEL.into(),
             restore: true,
             select: selection_from_query(),
@@ -171,15 +172,7 @@ impl WebData {
 
 /// Whether `name` is one of the four rounD file kinds, and whether it is read at once.
 fn round_kind(name: &str) -> Option<bool> {
-    let (prefix, kind) = name.split_once('_')?;
-    if prefix.is_empty() || !prefix.bytes().all(|b| b.is_ascii_digit()) {
-        return None;
-    }
-    match kind {
-        "recordingMeta.csv" | "tracksMeta.csv" => Some(true),
-        "tracks.csv" | "background.png" => Some(false),
-        _ => None,
-    }
+    round::parse_file_name(name).map(|(_, kind)| kind.is_meta())
 }
 
 /// Reads the meta files of `files` and sends the data to the app.

@@ -282,6 +282,17 @@ pub enum Tier {
     Infeasible,
 }
 
+impl std::fmt::Display for Tier {
+    /// `feasible`, `aggressive`, `infeasible`: the label the CLI and the app show.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Tier::Feasible => "feasible",
+            Tier::Aggressive => "aggressive",
+            Tier::Infeasible => "infeasible",
+        })
+    }
+}
+
 /// One limit one step exceeds.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct StepViolation {

@@ -143,19 +143,8 @@ impl Default for Limits {
 /// A limits file that could not be used.
 #[derive(Debug, thiserror::Error)]
 pub enum LimitsError {
-    #[error("{path}: {source}")]
-    Io {
-        path: String,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("{path}: line {line}, column {column}: {message}")]
-    Parse {
-        path: String,
-        line: usize,
-        column: usize,
-        message: String,
-    },
+    #[error(transparent)]
+    Json(#[from] crate::fsutil::JsonError),
     #[error("{path}: {class}.{field}: {message}")]
     Invalid {
         path: String,
@@ -182,13 +171,12 @@ impl Limits {
     /// `{"car": {"speed": {"aggressive": 13.9, "infeasible": 50.8}}}`. `path` names the
     /// source in errors.
     pub fn from_json(text: &str, path: &str) -> Result<Limits, LimitsError> {
-        let parse_err = |e: serde_json::Error| LimitsError::Parse {
-            path: path.to_string(),
-            line: e.line(),
-            column: e.column(),
-            message: e.to_string(),
-        };
-        let user: serde_json::Value = serde_json::from_str(text).map_err(parse_err)?;
+        let user: serde_json::Value = crate::fsutil::parse_json(text.as_bytes(), Path::new(path))?;
+        Limits::from_value(user, path)
+    }
+
+    /// [`Limits::from_json`] of parsed JSON.
+    fn from_value(user: serde_json::Value, path: &str) -> Result<Limits, LimitsError> {
         let mut base = serde_json::to_value(Limits::default().profiles).expect("serialises");
         let invalid = |class: &str, field: &str, message: String| LimitsError::Invalid {
             path: path.to_string(),
@@ -234,20 +222,8 @@ impl Limits {
 
     /// Reads [`Limits::from_json`] from a file.
     pub fn load(path: &Path) -> Result<Limits, LimitsError> {
-        let p = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|source| LimitsError::Io {
-            path: p.clone(),
-            source,
-        })?;
-        let text =
-            std::str::from_utf8(crate::fsutil::strip_bom(&bytes)).map_err(|e| LimitsError::Io {
-                path: p.clone(),
-                source: std::io::Error::new(
-                    std::io::ErrorKind::InvalidData,
-                    format!("not UTF-8 text (byte {})", e.valid_up_to()),
-                ),
-            })?;
-        Limits::from_json(text, &p)
+        let user: serde_json::Value = crate::fsutil::read_json(path)?;
+        Limits::from_value(user, &path.display().to_string())
     }
 }
 

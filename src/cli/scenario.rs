@@ -10,12 +10,12 @@ use pita::check::{self, CheckOptions, Safety};
 use pita::dataset::{round, Class, Recording};
 use pita::edit::{self, Edit};
 use pita::export::{self, Format};
-use pita::latent;
+use pita::fsutil::guard_overwrite;
 use pita::map::MapCatalog;
-use pita::mine::{self, Manifest, ManifestEntry, MineOptions, Shard, Target};
+use pita::mine::{self, Manifest, MineOptions, Shard, Target};
 use pita::model::infer::Model;
+use pita::model::{latent, latent_fit};
 use pita::render::DrivableMask;
-use pita::scenario::{guard_overwrite, Provenance, Scenario};
 
 /// Arguments of `pita latent`.
 #[derive(clap::Args)]
@@ -167,34 +167,8 @@ pub struct MergeArgs {
     pub force: bool,
 }
 
-/// A model given by name (a folder under `models/`, here or beside the crate) or path.
-pub fn resolve_model(name: &str) -> Result<(PathBuf, String)> {
-    let p = PathBuf::from(name);
-    let candidates = [
-        p.clone(),
-        PathBuf::from("models").join(name),
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("models")
-            .join(name),
-    ];
-    for c in &candidates {
-        if c.join("card.json").is_file() {
-            let label = c
-                .file_name()
-                .map_or_else(|| name.to_string(), |n| n.to_string_lossy().into_owned());
-            return Ok((c.clone(), label));
-        }
-    }
-    bail!(
-        "no model {name:?}: not a folder with card.json, nor under models/ (bundled: pita-smooth, ae, \
-         action, pita-rec, pita-phy)"
-    )
-}
-
 fn load_model(name: &str) -> Result<(Model, String)> {
-    let (dir, label) = resolve_model(name)?;
-    let m = Model::load(&dir).with_context(|| format!("loading model {}", dir.display()))?;
-    Ok((m, label))
+    Ok(pita::model::catalog::load(name)?)
 }
 
 fn read_recording(data: &Path, id: u32) -> Result<Recording> {
@@ -228,11 +202,11 @@ pub fn latent(args: &LatentArgs) -> Result<()> {
     let recs = round::read_dir(&args.data)
         .with_context(|| format!("reading recordings in {}", args.data.display()))?;
     for name in &args.model {
-        let (dir, label) = resolve_model(name)?;
+        let (dir, label) = pita::model::catalog::resolve(name)?;
         let model =
             Model::load(&dir).with_context(|| format!("loading model {}", dir.display()))?;
         let pb = bar(0, &label);
-        let space = latent::fit_model(&model, &recs, &|n| pb.inc(n as u64))
+        let space = latent_fit::fit_model(&model, &recs, &|n| pb.inc(n as u64))
             .with_context(|| format!("fitting the latent PCA of {}", dir.display()))?;
         pb.finish_and_clear();
         space.save(&dir)?;
@@ -270,65 +244,6 @@ fn parse_slider(s: &str) -> Result<(usize, f64)> {
     Ok((k - 1, v))
 }
 
-/// Where each format goes: `out` itself for a single format (a folder for rounD), else
-/// `out/<default name>` per format.
-fn outputs(formats: &[Format], out: &Path) -> Vec<(Format, PathBuf)> {
-    let mut f: Vec<Format> = formats.to_vec();
-    f.sort();
-    f.dedup();
-    if f.len() == 1 {
-        return vec![(f[0], out.to_path_buf())];
-    }
-    f.into_iter()
-        .map(|x| (x, out.join(x.default_name())))
-        .collect()
-}
-
-/// Writes `s` in every format; returns the paths written.
-fn write_all(
-    s: &Scenario,
-    recording: &Recording,
-    catalog: &MapCatalog,
-    formats: &[(Format, PathBuf)],
-    recording_id: u32,
-    force: bool,
-) -> Result<Vec<PathBuf>> {
-    let map_xml = if formats.iter().any(|(f, _)| *f == Format::CommonRoad) {
-        catalog.xml(s.recording.location_id)?
-    } else {
-        "".into()
-    };
-    let ctx = export::Context {
-        recording,
-        map_xml: &map_xml,
-        force,
-    };
-    // Refuse before writing anything when an output exists.
-    for (f, p) in formats {
-        if *f != Format::Round {
-            guard_overwrite(p, force)?;
-        }
-        if *f == Format::CommonRoad {
-            guard_overwrite(&export::replay_path(p), force)?;
-        }
-    }
-    let mut written = Vec::new();
-    for (f, p) in formats {
-        if let Some(parent) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(parent)
-                .with_context(|| format!("creating {}", parent.display()))?;
-        }
-        let path = match f {
-            Format::Round => export::round::write(p, recording, s, recording_id, force)?,
-            _ => export::write(*f, p, s, &ctx)?,
-        };
-        let replay = (*f == Format::CommonRoad).then(|| export::replay_path(&path));
-        written.push(path);
-        written.extend(replay);
-    }
-    Ok(written)
-}
-
 /// Projected (default) or raw output.
 fn output(raw: bool) -> pita::projection::Output {
     if raw {
@@ -353,7 +268,7 @@ pub fn generate(args: &GenerateArgs, catalog: &MapCatalog) -> Result<()> {
             .with_context(|| format!("--interpolate-to {spec:?}: expected TRACK:T, e.g. 12:0.5"))?;
         let track: u32 = track.trim().parse().context("--interpolate-to: TRACK")?;
         let t: f64 = t.trim().parse().context("--interpolate-to: T")?;
-        let w = edit::window(&rec, track, None, model.config().t)?;
+        let w = pita::dataset::windows::select_window(&rec, track, None, model.config().t)?;
         let other = model.encode(&w)?;
         e.interpolate(space, &other, t);
     }
@@ -371,12 +286,10 @@ pub fn generate(args: &GenerateArgs, catalog: &MapCatalog) -> Result<()> {
     let others = check::others(&rec, Some(args.track));
     let g = e.generate(&model, space, &rec, &others, &opts, &output(args.raw))?;
     let s = e.scenario(&model, &label, space, &rec, &g);
-    let outs = outputs(&args.format, &args.out);
-    let written = write_all(
+    let written = export::Plan::at(&args.format, &args.out).write(
         &s,
         &rec,
         catalog,
-        &outs,
         args.recording_id.unwrap_or(rec.meta.recording_id),
         args.force,
     )?;
@@ -472,7 +385,7 @@ pub fn mine(args: &MineArgs, catalog: &MapCatalog) -> Result<()> {
     let all = mine::tasks(&recs, model.config().t, &opts.tracks);
     let share: usize = all
         .iter()
-        .filter(|t| t.index % opts.shard.count == opts.shard.index)
+        .filter(|t| opts.shard.owns(t.index))
         .map(|t| mine::task_budget(opts.budget, all.len().max(1), t.index))
         .sum();
     eprintln!(
@@ -482,9 +395,7 @@ pub fn mine(args: &MineArgs, catalog: &MapCatalog) -> Result<()> {
             .collect::<Vec<_>>()
             .join(","),
         opts.target,
-        all.iter()
-            .filter(|t| t.index % opts.shard.count == opts.shard.index)
-            .count(),
+        all.iter().filter(|t| opts.shard.owns(t.index)).count(),
         all.len(),
         opts.shard.index,
         opts.shard.count,
@@ -497,7 +408,11 @@ pub fn mine(args: &MineArgs, catalog: &MapCatalog) -> Result<()> {
             let map = catalog.load(r.meta.location_id).with_context(|| {
                 format!("loading the map of recording {:02}", r.meta.recording_id)
             })?;
-            Ok(DrivableMask::new(&map, 0.25, mine::DRIVABLE_TOLERANCE))
+            Ok(DrivableMask::new(
+                &map,
+                0.25,
+                pita::render::DRIVABLE_TOLERANCE,
+            ))
         })
         .collect::<Result<_>>()?;
     let report = mine::mine(&model, space, &recs, &drivable, &opts, &|n| {
@@ -505,109 +420,20 @@ pub fn mine(args: &MineArgs, catalog: &MapCatalog) -> Result<()> {
     })?;
     pb.finish_and_clear();
 
-    let mut entries = Vec::new();
-    let mut per_track: std::collections::BTreeMap<(u32, u32), usize> = Default::default();
     let wb = bar(report.found.len() as u64, "writing");
-    for f in &report.found {
-        let ri = recs
-            .iter()
-            .position(|r| r.meta.recording_id == f.recording_id)
-            .expect("found in a searched recording");
-        let rec = &recs[ri];
-        let n = per_track.entry((f.recording_id, f.track_id)).or_default();
-        *n += 1;
-        let dir_name = format!("r{:02}_t{:04}_{}", f.recording_id, f.track_id, n);
-        let dir = args.out.join(&dir_name);
-        let s = Scenario::build(
-            rec,
-            &f.ego,
-            f.time_shift,
-            f.verdict.clone(),
-            Provenance {
-                tool: format!("pita {}", env!("CARGO_PKG_VERSION")),
-                model: label.clone(),
-                variant: model.config().variant.as_str().to_string(),
-                latent: f.latent.clone(),
-                sliders: Some(f.sliders.clone()),
-                seed: Some(opts.seed),
-                method: format!("mine {}", opts.target),
-                output: opts.output.kind(),
-                projection: f.ego.projection,
-            },
-        );
-        let outs: Vec<(Format, PathBuf)> = {
-            let mut fs = args.format.clone();
-            fs.sort();
-            fs.dedup();
-            fs.into_iter()
-                .map(|x| (x, dir.join(x.default_name())))
-                .collect()
-        };
-        let written = write_all(&s, rec, catalog, &outs, rec.meta.recording_id, args.force)?;
-        // The measures the case was judged by (against the aimed-at classes, if any).
-        let v = f.focus.as_ref().unwrap_or(&f.verdict);
-        entries.push(ManifestEntry {
-            rank: entries.len() + 1,
-            dir: dir_name.clone(),
-            recording_id: f.recording_id,
-            track_id: f.track_id,
-            first_frame: v.first_frame,
-            last_frame: v.last_frame,
-            time_shift: f.time_shift,
-            sliders: f.sliders.values.clone(),
-            safety: v.safety,
-            feasibility: f.verdict.feasibility,
-            criticality: f.criticality,
-            loss: f.loss,
-            min_distance: v.min_distance.map(|(_, a)| a.value),
-            min_ttc: v.min_ttc.map(|(_, a)| a.value),
-            min_pet: v.min_pet.map(|(_, a)| a.value),
-            contacts: f
-                .verdict
-                .contacts
-                .iter()
-                .map(|c| c.other_track_id)
-                .collect(),
-            other_track_id: f
-                .focus
-                .as_ref()
-                .and_then(|v| v.min_distance.map(|(id, _)| id)),
-            displacement_rmse: v.projection.map(|p| p.displacement_rmse),
-            displacement_max: v.projection.map(|p| p.displacement_max),
-            files: written
-                .iter()
-                .map(|p| {
-                    p.strip_prefix(&args.out)
-                        .unwrap_or(p)
-                        .to_string_lossy()
-                        .into_owned()
-                })
-                .collect(),
-        });
-        wb.inc(1);
-    }
+    let manifest = mine::write_cases(
+        &report,
+        &recs,
+        &opts,
+        &label,
+        model.config().variant.as_str(),
+        &args.format,
+        &args.out,
+        catalog,
+        args.force,
+        &|| wb.inc(1),
+    )?;
     wb.finish_and_clear();
-    let manifest = Manifest {
-        format: mine::MANIFEST_FORMAT.into(),
-        model: label.clone(),
-        target: opts.target,
-        against: opts.against.clone(),
-        budget: opts.budget,
-        seed: opts.seed,
-        output: Some(opts.output.kind()),
-        max_displacement: match opts.output {
-            pita::projection::Output::Projected(_) => Some(opts.max_displacement),
-            pita::projection::Output::Raw => None,
-        },
-        shards: vec![opts.shard],
-        tasks: report.tasks,
-        candidates: report.candidates,
-        infeasible: report.infeasible,
-        rejected: report.rejected,
-        hits: report.hits,
-        seconds: report.seconds,
-        entries,
-    };
     manifest.write(&args.out)?;
     let collisions = manifest
         .entries
@@ -674,7 +500,7 @@ pub fn merge(args: &MergeArgs) -> Result<()> {
         let prefix = relative_to(d, &args.out);
         parts.push((prefix, m));
     }
-    let merged = mine::merge(&parts).map_err(anyhow::Error::msg)?;
+    let merged = mine::merge(&parts)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     merged.write(&args.out)?;

@@ -3,6 +3,7 @@
 pub mod body;
 pub mod round;
 pub mod stats;
+pub mod summary;
 pub mod types;
 pub mod windows;
 

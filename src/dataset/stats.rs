@@ -12,6 +12,41 @@ use crate::kbm::{invert_positions, DT};
 /// κ = θ̇ / v is dominated by position noise.
 pub const MIN_SPEED_FOR_CURVATURE: f64 = 2.0;
 
+/// A sample sorted for its percentiles: numpy's default definition (linear interpolation
+/// between the closest ranks), the one definition the dataset statistics and the
+/// evaluation use, so that anyone can recompute either with numpy. NaNs are left out.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Sorted(Vec<f64>);
+
+impl Sorted {
+    /// `v` without its NaNs, sorted.
+    pub fn new(mut v: Vec<f64>) -> Sorted {
+        v.retain(|x| !x.is_nan());
+        v.sort_by(f64::total_cmp);
+        Sorted(v)
+    }
+
+    /// The values, ascending.
+    pub fn values(&self) -> &[f64] {
+        &self.0
+    }
+
+    /// The `p`-quantile (0 ≤ p ≤ 1) as `numpy.percentile(v, 100 p)`; 0 for an empty sample.
+    pub fn quantile(&self, p: f64) -> f64 {
+        let v = &self.0;
+        if v.is_empty() {
+            return 0.0;
+        }
+        let r = p.clamp(0.0, 1.0) * (v.len() - 1) as f64;
+        let (i, f) = (r.floor() as usize, r - r.floor());
+        if i + 1 < v.len() {
+            v[i] + (v[i + 1] - v[i]) * f
+        } else {
+            v[i]
+        }
+    }
+}
+
 /// Percentiles of a sample.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct Percentiles {
@@ -23,19 +58,15 @@ pub struct Percentiles {
 }
 
 impl Percentiles {
-    /// Nearest-rank percentiles; all zero for an empty sample.
-    pub fn of(mut v: Vec<f64>) -> Percentiles {
-        if v.is_empty() {
-            return Percentiles::default();
-        }
-        v.sort_by(f64::total_cmp);
-        let q = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize];
+    /// numpy's percentiles ([`Sorted`]); all zero for an empty sample.
+    pub fn of(v: Vec<f64>) -> Percentiles {
+        let s = Sorted::new(v);
         Percentiles {
-            min: v[0],
-            p5: q(0.05),
-            median: q(0.5),
-            p95: q(0.95),
-            max: v[v.len() - 1],
+            min: s.quantile(0.0),
+            p5: s.quantile(0.05),
+            median: s.quantile(0.5),
+            p95: s.quantile(0.95),
+            max: s.quantile(1.0),
         }
     }
 }
@@ -62,12 +93,8 @@ pub struct MotionStats {
     pub p999_lat_accel: f64,
 }
 
-fn quantile(v: &mut [f64], p: f64) -> f64 {
-    if v.is_empty() {
-        return 0.0;
-    }
-    v.sort_by(f64::total_cmp);
-    v[((v.len() - 1) as f64 * p).round() as usize]
+fn quantile(v: &mut Vec<f64>, p: f64) -> f64 {
+    Sorted::new(std::mem::take(v)).quantile(p)
 }
 
 /// Motion statistics of the vehicles in `recs`.
@@ -193,6 +220,73 @@ pub fn find_overlaps(rec: &Recording, tol: f64) -> Vec<(usize, usize, u32)> {
     found.into_iter().map(|((a, b), f)| (a, b, f)).collect()
 }
 
+/// The data quality of one location's recordings: motion and VRU statistics, touching
+/// bodies, vehicles off the drivable lanelets (`pita info --stats`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct QualityReport {
+    pub location_id: u32,
+    pub minutes: f64,
+    pub motion: MotionStats,
+    pub vrus: VruStats,
+    /// Pairs of road users whose bodies overlap in some frame ([`find_overlaps`]).
+    pub overlapping_pairs: usize,
+    /// Vehicle frames (every 5th) whose centre is more than 0.5 m off every drivable
+    /// lanelet, of `checked_frames` (both 0 where the location has no map).
+    pub off_road_frames: usize,
+    pub checked_frames: usize,
+}
+
+/// The quality of `recs` per location, ordered by location; `map_of` gives a location's
+/// lanelets (None: the off-road count is skipped).
+pub fn quality_by_location(
+    recs: &[Recording],
+    map_of: &dyn Fn(u32) -> Option<crate::map::LaneletMap>,
+) -> Vec<QualityReport> {
+    let mut locations: Vec<u32> = recs.iter().map(|r| r.meta.location_id).collect();
+    locations.sort_unstable();
+    locations.dedup();
+    locations
+        .into_iter()
+        .map(|loc| {
+            let here: Vec<&Recording> = recs.iter().filter(|r| r.meta.location_id == loc).collect();
+            let map = map_of(loc);
+            let (mut off, mut checked) = (0, 0);
+            if let Some(m) = &map {
+                for r in &here {
+                    let (o, c) = off_road(m, r);
+                    off += o;
+                    checked += c;
+                }
+            }
+            QualityReport {
+                location_id: loc,
+                minutes: here.iter().map(|r| r.meta.duration / 60.0).sum(),
+                motion: motion_stats(here.iter().copied()),
+                vrus: vru_stats(here.iter().copied()),
+                overlapping_pairs: here.iter().map(|r| find_overlaps(r, 0.0).len()).sum(),
+                off_road_frames: off,
+                checked_frames: checked,
+            }
+        })
+        .collect()
+}
+
+/// Vehicle frames (every 5th) off every drivable lanelet by more than 0.5 m, and how many
+/// were checked.
+fn off_road(m: &crate::map::LaneletMap, rec: &Recording) -> (usize, usize) {
+    let mut off = 0;
+    let mut total = 0;
+    for t in rec.tracks.iter().filter(|t| t.meta.class.is_vehicle()) {
+        for (x, y) in t.frames.x.iter().zip(&t.frames.y).step_by(5) {
+            total += 1;
+            if !m.on_drivable([*x, *y], 0.5) {
+                off += 1;
+            }
+        }
+    }
+    (off, total)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -206,5 +300,10 @@ mod tests {
         assert_eq!(p.p95, 95.0);
         assert_eq!(p.max, 100.0);
         assert_eq!(Percentiles::of(vec![]), Percentiles::default());
+        // numpy.percentile([1, 2, 4, 8], [5, 50, 95]) = [1.15, 3.0, 7.4]
+        let s = Sorted::new(vec![8.0, 1.0, f64::NAN, 4.0, 2.0]);
+        assert!((s.quantile(0.05) - 1.15).abs() < 1e-12);
+        assert_eq!(s.quantile(0.5), 3.0);
+        assert!((s.quantile(0.95) - 7.4).abs() < 1e-12);
     }
 }

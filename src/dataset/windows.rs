@@ -129,6 +129,100 @@ pub fn count_windows(rec: &Recording, cfg: &WindowConfig) -> usize {
         .sum()
 }
 
+/// Why no window could be cut where one was asked for.
+#[derive(Debug, thiserror::Error)]
+pub enum WindowError {
+    #[error("track {track_id} is not in recording {recording_id}")]
+    NoTrack { recording_id: u32, track_id: u32 },
+    #[error("track {track_id} is a {class}: only vehicles are edited")]
+    NotVehicle { track_id: u32, class: Class },
+    #[error("track {track_id} has {frames} frames, the model needs windows of {needed}")]
+    TooShort {
+        track_id: u32,
+        frames: usize,
+        needed: usize,
+    },
+    #[error(
+        "track {track_id}: a window of {length} frames cannot start at frame {start} (the \
+         track spans {first}..={last})"
+    )]
+    BadStart {
+        track_id: u32,
+        start: u32,
+        length: usize,
+        first: u32,
+        last: u32,
+    },
+}
+
+/// Where a window of `length` frames of `track` starts (an index into its frames): at
+/// `start` (an absolute frame) if given, else centred on the track.
+pub fn window_start(
+    track: &Track,
+    length: usize,
+    start: Option<u32>,
+) -> Result<usize, WindowError> {
+    let n = track.frames.len();
+    if n < length {
+        return Err(WindowError::TooShort {
+            track_id: track.meta.track_id,
+            frames: n,
+            needed: length,
+        });
+    }
+    match start {
+        None => Ok((n - length) / 2),
+        Some(f) => {
+            track
+                .index_of_frame(f)
+                .filter(|i| i + length <= n)
+                .ok_or(WindowError::BadStart {
+                    track_id: track.meta.track_id,
+                    start: f,
+                    length,
+                    first: track.meta.initial_frame,
+                    last: track.meta.final_frame,
+                })
+        }
+    }
+}
+
+/// The `t`-frame window of vehicle `track_id` starting at absolute frame `start` (centred
+/// when None), normalised as the models see it: the window an edit or a search starts from.
+pub fn select_window(
+    recording: &Recording,
+    track_id: u32,
+    start: Option<u32>,
+    t: usize,
+) -> Result<Window, WindowError> {
+    let track = recording.track(track_id).ok_or(WindowError::NoTrack {
+        recording_id: recording.meta.recording_id,
+        track_id,
+    })?;
+    if !track.meta.class.is_vehicle() {
+        return Err(WindowError::NotVehicle {
+            track_id,
+            class: track.meta.class,
+        });
+    }
+    let i0 = window_start(track, t, start)?;
+    let start_frame = track.frames.frame[i0];
+    let cfg = WindowConfig {
+        length: t,
+        stride: 1,
+        min_displacement: 0.0,
+    };
+    // One window per frame at stride 1; pick the one at i0 without cutting them all.
+    let mut sub = track.clone();
+    sub.frames = track.frames.slice(i0, t);
+    let w = track_windows(&sub, recording.meta.location_id, &cfg)
+        .into_iter()
+        .next()
+        .expect("a full-length window of a vehicle track");
+    debug_assert_eq!(w.start_frame, start_frame);
+    Ok(w)
+}
+
 /// Which recordings train and which validate.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Split {

@@ -17,8 +17,8 @@ use crate::check::{self, CheckOptions, EgoTrajectory};
 use crate::dataset::windows::Window;
 use crate::kbm::DT;
 use crate::model::infer::Reconstruction;
-use crate::projection::ProjectionSettings;
 use crate::render::DrivableMask;
+use crate::trajectory::projection::ProjectionSettings;
 
 /// How many trajectories of each kind, and which slider moves.
 #[derive(Debug, Clone, PartialEq, Serialize)]

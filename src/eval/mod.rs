@@ -4,6 +4,7 @@
 
 pub mod generation;
 pub mod metrics;
+pub mod plan;
 pub mod plots;
 pub mod report;
 pub mod suite;

@@ -6,6 +6,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::metrics::{control_effort, rmse, smoothness, three_point_accel, SmootherSettings};
+use crate::dataset::stats::Sorted;
 use crate::dataset::windows::Window;
 use crate::kbm::DT;
 use crate::model::infer::{InferError, Model};
@@ -203,21 +204,13 @@ pub struct Summary {
 
 impl Summary {
     /// The summary of `v`; all zero when it holds no finite value.
-    pub fn of(mut v: Vec<f64>) -> Summary {
-        v.retain(|x| !x.is_nan());
+    pub fn of(v: Vec<f64>) -> Summary {
+        let s = Sorted::new(v);
+        let v = s.values();
         if v.is_empty() {
             return Summary::default();
         }
-        v.sort_by(f64::total_cmp);
-        let q = |p: f64| {
-            let r = p * (v.len() - 1) as f64;
-            let (i, f) = (r.floor() as usize, r - r.floor());
-            if i + 1 < v.len() {
-                v[i] + (v[i + 1] - v[i]) * f
-            } else {
-                v[i]
-            }
-        };
+        let q = |p: f64| s.quantile(p);
         let (q1, median, q3) = (q(0.25), q(0.5), q(0.75));
         Summary {
             n: v.len(),

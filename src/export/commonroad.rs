@@ -20,8 +20,9 @@
 use std::fmt::Write;
 
 use super::xml_escape;
+use super::ExportError;
 use crate::dataset::{Body, Class};
-use crate::scenario::{RoadUser, Scenario, ScenarioError};
+use crate::scenario::{RoadUser, Scenario};
 
 /// Obstacle ids are `OBSTACLE_ID_BASE + trackId` (lanelet ids stay below it).
 pub const OBSTACLE_ID_BASE: u64 = 100_000;
@@ -63,13 +64,13 @@ enum Document {
 /// CommonRoad file of the location), dated `date` (YYYY-MM-DD): the other road users as
 /// dynamic obstacles and the ego as planning problem `PLANNING_ID_BASE + trackId` only (no
 /// ego obstacle).
-pub fn to_xml(s: &Scenario, map_xml: &str, date: &str) -> Result<String, ScenarioError> {
+pub fn to_xml(s: &Scenario, map_xml: &str, date: &str) -> Result<String, ExportError> {
     document(s, map_xml, date, Document::Planner)
 }
 
 /// The replay document of the scenario: as [`to_xml`], with the ego's generated trajectory
 /// as dynamic obstacle `OBSTACLE_ID_BASE + trackId` instead of the planning problem.
-pub fn to_replay_xml(s: &Scenario, map_xml: &str, date: &str) -> Result<String, ScenarioError> {
+pub fn to_replay_xml(s: &Scenario, map_xml: &str, date: &str) -> Result<String, ExportError> {
     document(s, map_xml, date, Document::Replay)
 }
 
@@ -94,13 +95,8 @@ pub fn fits_2020a(s: &Scenario) -> bool {
     s.window.len() >= 2 && s.others.iter().all(from_start)
 }
 
-fn document(
-    s: &Scenario,
-    map_xml: &str,
-    date: &str,
-    doc: Document,
-) -> Result<String, ScenarioError> {
-    let invalid = |message: &str| ScenarioError::Invalid {
+fn document(s: &Scenario, map_xml: &str, date: &str, doc: Document) -> Result<String, ExportError> {
+    let invalid = |message: &str| ExportError::Invalid {
         path: "map".into(),
         message: message.to_string(),
     };

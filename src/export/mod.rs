@@ -12,8 +12,30 @@ use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
 use crate::dataset::{Body, Class, Recording};
-use crate::fsutil;
-use crate::scenario::{guard_overwrite, Scenario, ScenarioError};
+use crate::fsutil::{self, guard_overwrite};
+use crate::map::MapCatalog;
+use crate::scenario::Scenario;
+
+/// Why an export was refused or failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ExportError {
+    #[error(transparent)]
+    Exists(#[from] fsutil::Exists),
+    #[error(transparent)]
+    Write(#[from] fsutil::WriteError),
+    #[error(transparent)]
+    Round(#[from] crate::dataset::round::RoundError),
+    #[error(transparent)]
+    Map(#[from] crate::map::MapError),
+    #[error("creating {}: {source}", .path.display())]
+    Folder {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: {message}")]
+    Invalid { path: String, message: String },
+}
 
 /// An output format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -106,6 +128,112 @@ pub struct Context<'a> {
     pub force: bool,
 }
 
+/// The files one export of a scenario writes: a path per format. [`Plan::write`] refuses
+/// the whole export before writing anything when one of them exists (unless forced); the
+/// app, `pita generate` and every case of `pita mine` write through it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// Each format once, with where it goes (for rounD a folder).
+    pub outputs: Vec<(Format, PathBuf)>,
+}
+
+impl Plan {
+    /// One format: written to `out` itself; several: `out` is a folder and each format
+    /// gets its [`Format::default_name`] in it (`pita generate --out`).
+    pub fn at(formats: &[Format], out: &Path) -> Plan {
+        let f = unique(formats);
+        if f.len() == 1 {
+            return Plan {
+                outputs: vec![(f[0], out.to_path_buf())],
+            };
+        }
+        Plan::in_folder(&f, out)
+    }
+
+    /// Every format under its [`Format::default_name`] in folder `dir` (a mined case).
+    pub fn in_folder(formats: &[Format], dir: &Path) -> Plan {
+        Plan {
+            outputs: unique(formats)
+                .into_iter()
+                .map(|f| (f, dir.join(f.default_name())))
+                .collect(),
+        }
+    }
+
+    /// Every format named [`Format::file_name`]`(base)` in folder `dir` (the app's export).
+    pub fn named(formats: &[Format], dir: &Path, base: &str) -> Plan {
+        Plan {
+            outputs: unique(formats)
+                .into_iter()
+                .map(|f| (f, dir.join(f.file_name(base))))
+                .collect(),
+        }
+    }
+
+    /// Refuses when an output file exists, unless `force` (a rounD folder is checked per
+    /// file when written: other recordings may share it).
+    pub fn guard(&self, force: bool) -> Result<(), fsutil::Exists> {
+        for (f, p) in &self.outputs {
+            if *f != Format::Round {
+                guard_overwrite(p, force)?;
+            }
+            if *f == Format::CommonRoad {
+                guard_overwrite(&replay_path(p), force)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes `s` (cut from `recording`; its map from `catalog` when CommonRoad is asked
+    /// for) in every format, the rounD folder as recording `recording_id`. Returns the
+    /// paths written, CommonRoad replay files included.
+    pub fn write(
+        &self,
+        s: &Scenario,
+        recording: &Recording,
+        catalog: &MapCatalog,
+        recording_id: u32,
+        force: bool,
+    ) -> Result<Vec<PathBuf>, ExportError> {
+        let map_xml = if self.outputs.iter().any(|(f, _)| *f == Format::CommonRoad) {
+            catalog.xml(s.recording.location_id)?
+        } else {
+            "".into()
+        };
+        let ctx = Context {
+            recording,
+            map_xml: &map_xml,
+            force,
+        };
+        self.guard(force)?;
+        let mut written = Vec::new();
+        for (f, p) in &self.outputs {
+            if let Some(parent) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(parent).map_err(|source| ExportError::Folder {
+                    path: parent.to_path_buf(),
+                    source,
+                })?;
+            }
+            let path = match f {
+                Format::Round => round::write(p, recording, s, recording_id, force)?,
+                _ => write(*f, p, s, &ctx)?,
+            };
+            let replay = (*f == Format::CommonRoad).then(|| replay_path(&path));
+            written.push(path);
+            written.extend(replay);
+        }
+        Ok(written)
+    }
+}
+
+/// `formats` without repeats, in the order they are written ([`Format::ALL`]).
+fn unique(formats: &[Format]) -> Vec<Format> {
+    let mut out = formats.to_vec();
+    out.sort();
+    out.dedup();
+    out
+}
+
 /// Writes `s` in `format` to `path` (a file, or a folder for rounD; for CommonRoad also the
 /// replay file beside it, [`commonroad::replay_file_name`]). Returns `path`.
 pub fn write(
@@ -113,7 +241,7 @@ pub fn write(
     path: &Path,
     s: &Scenario,
     ctx: &Context,
-) -> Result<PathBuf, ScenarioError> {
+) -> Result<PathBuf, ExportError> {
     match format {
         Format::Round => round::write(
             path,
@@ -149,7 +277,7 @@ pub fn to_files(
     s: &Scenario,
     ctx: &Context,
     base: &str,
-) -> Result<Vec<(String, Vec<u8>)>, ScenarioError> {
+) -> Result<Vec<(String, Vec<u8>)>, ExportError> {
     let name = format.file_name(base);
     match format {
         Format::Round => {
@@ -180,7 +308,7 @@ pub fn replay_path(path: &Path) -> PathBuf {
 }
 
 /// A single-file format's bytes.
-fn file_bytes(format: Format, s: &Scenario, ctx: &Context) -> Result<Vec<u8>, ScenarioError> {
+fn file_bytes(format: Format, s: &Scenario, ctx: &Context) -> Result<Vec<u8>, ExportError> {
     Ok(match format {
         Format::Json => s.to_json(),
         Format::Csv => ego_csv(s),
@@ -191,7 +319,7 @@ fn file_bytes(format: Format, s: &Scenario, ctx: &Context) -> Result<Vec<u8>, Sc
 }
 
 /// Writes the ego's trajectory as CSV (see [`ego_csv`]).
-pub fn write_ego_csv(path: &Path, s: &Scenario) -> Result<(), ScenarioError> {
+pub fn write_ego_csv(path: &Path, s: &Scenario) -> Result<(), ExportError> {
     fsutil::write_bytes_atomic(path, &ego_csv(s))?;
     Ok(())
 }

@@ -7,9 +7,11 @@
 
 use std::path::{Path, PathBuf};
 
+use super::ExportError;
 use crate::dataset::round::{self, write_recording};
 use crate::dataset::{Recording, Track, TrackFrames};
-use crate::scenario::{guard_overwrite, Scenario, ScenarioError};
+use crate::fsutil::guard_overwrite;
+use crate::scenario::Scenario;
 
 /// `recording` with the ego's track (`s.ego.track_id`) replaced by the scenario's ego,
 /// renumbered as `recording_id`.
@@ -58,7 +60,7 @@ pub fn write(
     s: &Scenario,
     recording_id: u32,
     force: bool,
-) -> Result<PathBuf, ScenarioError> {
+) -> Result<PathBuf, ExportError> {
     let rec = replaced(recording, s, recording_id);
     for name in [
         round::tracks_file_name(recording_id),

@@ -39,6 +39,8 @@ pub enum MapError {
     },
     #[error("{file}: {message}")]
     Config { file: String, message: String },
+    #[error(transparent)]
+    Json(#[from] crate::fsutil::JsonError),
     #[error("no map for locationId {0} (known: {1})")]
     UnknownLocation(u32, String),
 }
@@ -349,16 +351,9 @@ impl MapCatalog {
     /// The default catalog with the overrides of a JSON file applied.
     pub fn with_overrides(path: &FsPath) -> Result<MapCatalog, MapError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| MapError::Io {
-            path: file.clone(),
-            source,
-        })?;
         #[derive(Deserialize)]
         struct Raw(BTreeMap<String, String>);
-        let raw: Raw = serde_json::from_str(&text).map_err(|e| MapError::Config {
-            file: file.clone(),
-            message: format!("line {}, column {}: {e}", e.line(), e.column()),
-        })?;
+        let raw: Raw = crate::fsutil::read_json(path)?;
         let base = path.parent().unwrap_or(FsPath::new("."));
         let mut cat = MapCatalog::default();
         for (k, v) in raw.0 {

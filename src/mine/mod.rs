@@ -9,9 +9,10 @@
 //! Searches run in lockstep groups so that their candidates share one batched decode.
 
 pub mod cmaes;
+pub mod manifest;
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::str::FromStr;
 
 use rand::SeedableRng;
@@ -24,22 +25,18 @@ use crate::check::{self, Actor, CheckOptions, EgoTrajectory, Safety, Verdict};
 use crate::dataset::windows::Window;
 use crate::dataset::{Class, Recording};
 use crate::fsutil;
-use crate::latent::{LatentSpace, Sliders};
 use crate::model::infer::{InferError, Model};
-use crate::projection::{Output, ProjectionSettings};
+use crate::model::latent::{LatentSpace, Sliders};
 use crate::render::DrivableMask;
 use crate::scenario::ScenarioError;
+use crate::trajectory::projection::{Output, ProjectionSettings};
 use cmaes::Cmaes;
 
-/// How far (m) outside the drivable lanelets a vehicle's centre may be: lane polygons of
-/// the maps are drawn tight, and recorded vehicles cut corners.
-pub const DRIVABLE_TOLERANCE: f64 = 0.5;
-
-/// Format tag of mining manifests.
-pub const MANIFEST_FORMAT: &str = "pita-mine/2";
-/// The manifest format before the output kind and displacement bound were recorded (read,
-/// never written).
-pub const MANIFEST_FORMAT_V1: &str = "pita-mine/1";
+pub use crate::render::DRIVABLE_TOLERANCE;
+pub use manifest::{
+    merge, write_cases, Manifest, ManifestEntry, MergeError, MANIFEST_FILE, MANIFEST_FORMAT,
+    MANIFEST_FORMAT_V1,
+};
 
 /// What the search looks for.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -96,6 +93,13 @@ pub struct Shard {
 impl Default for Shard {
     fn default() -> Self {
         Shard { index: 0, count: 1 }
+    }
+}
+
+impl Shard {
+    /// Whether task `index` (of all the job's tasks) is this shard's.
+    pub fn owns(&self, index: usize) -> bool {
+        index % self.count == self.index
     }
 }
 
@@ -175,7 +179,7 @@ impl Default for MineOptions {
         MineOptions {
             target: Target::Collision,
             budget: 10_000,
-            sliders: crate::latent::DEFAULT_SLIDERS,
+            sliders: crate::model::latent::DEFAULT_SLIDERS,
             slider_range: 3.0,
             max_shift: 2.0,
             population: 12,
@@ -215,8 +219,12 @@ pub enum MineError {
         column: usize,
         message: String,
     },
-    #[error("{path}: {message}")]
-    Io { path: PathBuf, message: String },
+    #[error(transparent)]
+    Json(#[from] fsutil::JsonError),
+    #[error(transparent)]
+    Export(#[from] crate::export::ExportError),
+    #[error(transparent)]
+    Write(#[from] fsutil::WriteError),
 }
 
 /// The projection settings of mining: the default weights, best effort within 8 trial
@@ -259,7 +267,9 @@ pub fn tasks(recordings: &[Recording], length: usize, tracks: &[u32]) -> Vec<Tas
             if !tracks.is_empty() && !tracks.contains(&t.meta.track_id) {
                 continue;
             }
-            if let Ok(w) = crate::edit::window(rec, t.meta.track_id, None, length) {
+            if let Ok(w) =
+                crate::dataset::windows::select_window(rec, t.meta.track_id, None, length)
+            {
                 out.push(Task {
                     index: out.len(),
                     recording: ri,
@@ -444,10 +454,7 @@ pub fn mine(
         return Err(MineError::NoTasks(t));
     }
     let n_all = all.len();
-    let mine: Vec<&Task> = all
-        .iter()
-        .filter(|k| k.index % opts.shard.count == opts.shard.index)
-        .collect();
+    let mine: Vec<&Task> = all.iter().filter(|k| opts.shard.owns(k.index)).collect();
     let k = opts.sliders.min(space.k());
     let actors: Vec<Vec<Actor>> = recordings.iter().map(|r| check::others(r, None)).collect();
     let mut report = MineReport {
@@ -480,12 +487,14 @@ pub fn mine(
                 // the raw count (its candidates are judged one by one anyway).
                 let off_road = match &opts.output {
                     Output::Raw => off_road_raw,
-                    Output::Projected(settings) => crate::projection::project(&raw, 0, settings)
-                        .map(|p| {
-                            let xy: Vec<_> = p.states.iter().map(|s| [s.x, s.y]).collect();
-                            drivable[task.recording].count_off(&xy)
-                        })
-                        .unwrap_or(off_road_raw),
+                    Output::Projected(settings) => {
+                        crate::trajectory::projection::project(&raw, 0, settings)
+                            .map(|p| {
+                                let xy: Vec<_> = p.states.iter().map(|s| [s.x, s.y]).collect();
+                                drivable[task.recording].count_off(&xy)
+                            })
+                            .unwrap_or(off_road_raw)
+                    }
                 };
                 Search {
                     off_road_raw,
@@ -548,7 +557,7 @@ pub fn mine(
                     let want = (clamped[k] / crate::kbm::DT).round() as i64;
                     let shift =
                         want.clamp(-(w.start_frame as i64), n - w.start_frame as i64 - t as i64);
-                    let raw = crate::scenario::place(w, r, track, shift, rec.num_frames())
+                    let raw = crate::trajectory::place(w, r, track, shift, rec.num_frames())
                         .expect("shift clamped to the recording");
                     let search = &searches[*si];
                     let extra_off = |xy: &[crate::geometry::P2], base: usize| {
@@ -732,235 +741,6 @@ fn keep(found: &mut Vec<Found>, f: Found, radius: f64) {
     }
     found.retain(|x| !near(x));
     found.push(f);
-}
-
-/// One row of a mining manifest.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ManifestEntry {
-    pub rank: usize,
-    /// The scenario's folder, relative to the manifest.
-    pub dir: String,
-    pub recording_id: u32,
-    pub track_id: u32,
-    pub first_frame: u32,
-    pub last_frame: u32,
-    pub time_shift: i64,
-    pub sliders: Vec<f64>,
-    pub safety: Safety,
-    pub feasibility: Tier,
-    pub criticality: f64,
-    pub loss: f64,
-    pub min_distance: Option<f64>,
-    pub min_ttc: Option<f64>,
-    pub min_pet: Option<f64>,
-    /// Track ids the ego touches.
-    pub contacts: Vec<u32>,
-    /// The road user the case is about: the closest one of the aimed-at classes (with
-    /// `against`); the `min_*` fields are then the minima over the aimed-at road users.
-    #[serde(default)]
-    pub other_track_id: Option<u32>,
-    /// How far the projection moved the decoded positions (m; None: raw output).
-    #[serde(default)]
-    pub displacement_rmse: Option<f64>,
-    #[serde(default)]
-    pub displacement_max: Option<f64>,
-    /// Files written, relative to the manifest.
-    pub files: Vec<String>,
-}
-
-/// A mining manifest: the run's settings and counts, and its edge cases ranked.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Manifest {
-    pub format: String,
-    pub model: String,
-    pub target: Target,
-    /// The classes the target was aimed at (empty: every road user).
-    #[serde(default)]
-    pub against: Vec<Class>,
-    pub budget: usize,
-    pub seed: u64,
-    /// What the candidates were: projected onto the KBM or the raw decoder output (None in
-    /// manifests written before it was recorded).
-    #[serde(default)]
-    pub output: Option<crate::projection::OutputKind>,
-    /// The bound on a candidate's projection displacement (RMSE, m) the run used (None:
-    /// raw output, or not recorded).
-    #[serde(default)]
-    pub max_displacement: Option<f64>,
-    /// Shards this manifest covers (all of them after `pita merge`).
-    pub shards: Vec<Shard>,
-    pub tasks: usize,
-    pub candidates: usize,
-    pub infeasible: usize,
-    /// The rejected candidates by reason.
-    #[serde(default)]
-    pub rejected: Rejections,
-    pub hits: usize,
-    pub seconds: f64,
-    pub entries: Vec<ManifestEntry>,
-}
-
-/// File name of the manifest in a mining output folder.
-pub const MANIFEST_FILE: &str = "manifest.json";
-
-impl Manifest {
-    /// Writes `manifest.json` and `manifest.csv` into `dir` (atomically).
-    pub fn write(&self, dir: &Path) -> Result<(), MineError> {
-        let json = serde_json::to_vec_pretty(self).expect("manifest serialises");
-        let io = |e: fsutil::WriteError| MineError::Io {
-            path: e.path.clone(),
-            message: e.source.to_string(),
-        };
-        fsutil::write_bytes_atomic(&dir.join(MANIFEST_FILE), &json).map_err(io)?;
-        let opt = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x:.4}"));
-        let mut csv = String::from(
-            "rank,dir,recording_id,track_id,first_frame,last_frame,time_shift,safety,feasibility,\
-             criticality,min_distance,min_ttc,min_pet,displacement_rmse,displacement_max,contacts,\
-             other_track_id\n",
-        );
-        for e in &self.entries {
-            csv.push_str(&format!(
-                "{},{},{},{},{},{},{},{:?},{:?},{:.4},{},{},{},{},{},{},{}\n",
-                e.rank,
-                e.dir,
-                e.recording_id,
-                e.track_id,
-                e.first_frame,
-                e.last_frame,
-                e.time_shift,
-                e.safety,
-                e.feasibility,
-                e.criticality,
-                opt(e.min_distance),
-                opt(e.min_ttc),
-                opt(e.min_pet),
-                opt(e.displacement_rmse),
-                opt(e.displacement_max),
-                e.contacts
-                    .iter()
-                    .map(|c| c.to_string())
-                    .collect::<Vec<_>>()
-                    .join(" "),
-                e.other_track_id.map_or(String::new(), |id| id.to_string())
-            ));
-        }
-        fsutil::write_bytes_atomic(&dir.join("manifest.csv"), csv.as_bytes()).map_err(io)?;
-        Ok(())
-    }
-
-    /// Reads `manifest.json` from a mining output folder (or the file itself).
-    pub fn read(path: &Path) -> Result<Manifest, MineError> {
-        let file = if path.is_dir() {
-            path.join(MANIFEST_FILE)
-        } else {
-            path.to_path_buf()
-        };
-        let text = std::fs::read_to_string(&file).map_err(|e| MineError::Io {
-            path: file.clone(),
-            message: e.to_string(),
-        })?;
-        let m: Manifest = serde_json::from_str(&text).map_err(|e| MineError::Manifest {
-            path: file.clone(),
-            line: e.line(),
-            column: e.column(),
-            message: e.to_string(),
-        })?;
-        if m.format != MANIFEST_FORMAT && m.format != MANIFEST_FORMAT_V1 {
-            return Err(MineError::Manifest {
-                path: file,
-                line: 1,
-                column: 1,
-                message: format!("format {:?}, expected {MANIFEST_FORMAT:?}", m.format),
-            });
-        }
-        Ok(m)
-    }
-}
-
-/// Joins shard manifests (each with the folder it lives in, relative to where the merged
-/// manifest goes) into one: same model, target (and classes aimed at), budget and seed
-/// required; entries
-/// re-ranked by loss; counts summed. Duplicate shards are refused.
-pub fn merge(parts: &[(String, Manifest)]) -> Result<Manifest, String> {
-    let (_, first) = parts.first().ok_or("nothing to merge")?;
-    let mut out = Manifest {
-        format: MANIFEST_FORMAT.into(),
-        entries: Vec::new(),
-        shards: Vec::new(),
-        tasks: 0,
-        candidates: 0,
-        infeasible: 0,
-        rejected: Rejections::default(),
-        hits: 0,
-        seconds: 0.0,
-        ..first.clone()
-    };
-    for (prefix, m) in parts {
-        if m.output != first.output || m.max_displacement != first.max_displacement {
-            let show = |m: &Manifest| match (m.output, m.max_displacement) {
-                (Some(o), Some(d)) => format!("{o:?} output, displacement ≤ {d} m"),
-                (Some(o), None) => format!("{o:?} output"),
-                (None, _) => "output not recorded".to_string(),
-            };
-            return Err(format!(
-                "{prefix}: {} but the first part has {}; raw and projected cases do not merge",
-                show(m),
-                show(first)
-            ));
-        }
-        if m.model != first.model
-            || m.target != first.target
-            || m.budget != first.budget
-            || m.seed != first.seed
-            || m.against != first.against
-        {
-            return Err(format!(
-                "{prefix}: a different job (model {}, target {}, budget {}, seed {}) than the first \
-                 (model {}, target {}, budget {}, seed {})",
-                m.model, m.target, m.budget, m.seed, first.model, first.target, first.budget, first.seed
-            ));
-        }
-        for s in &m.shards {
-            if out.shards.contains(s) {
-                return Err(format!(
-                    "{prefix}: shard {}/{} given twice",
-                    s.index, s.count
-                ));
-            }
-            out.shards.push(*s);
-        }
-        out.tasks += m.tasks;
-        out.candidates += m.candidates;
-        out.infeasible += m.infeasible;
-        out.rejected.add(&m.rejected);
-        out.hits += m.hits;
-        out.seconds += m.seconds;
-        for e in &m.entries {
-            let join = |p: &str| {
-                if prefix.is_empty() {
-                    p.to_string()
-                } else {
-                    format!("{}/{p}", prefix.trim_end_matches('/'))
-                }
-            };
-            out.entries.push(ManifestEntry {
-                dir: join(&e.dir),
-                files: e.files.iter().map(|f| join(f)).collect(),
-                ..e.clone()
-            });
-        }
-    }
-    out.shards.sort_by_key(|s| s.index);
-    out.entries.sort_by(|a, b| {
-        a.loss
-            .total_cmp(&b.loss)
-            .then(a.recording_id.cmp(&b.recording_id))
-            .then(a.track_id.cmp(&b.track_id))
-    });
-    for (i, e) in out.entries.iter_mut().enumerate() {
-        e.rank = i + 1;
-    }
-    Ok(out)
 }
 
 #[cfg(test)]

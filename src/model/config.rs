@@ -307,7 +307,11 @@ impl ModelConfig {
     /// Why this configuration cannot be built (a card from elsewhere may say anything):
     /// sizes must be positive and within [`ModelConfig::MAX_DIM`], the parameters within
     /// [`ModelConfig::MAX_PARAMS`], dt positive.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), InvalidConfig> {
+        self.check().map_err(InvalidConfig)
+    }
+
+    fn check(&self) -> Result<(), String> {
         if self.t == 0 || self.t > Self::MAX_DIM {
             return Err(format!("t = {} (1..={} steps)", self.t, Self::MAX_DIM));
         }
@@ -357,6 +361,26 @@ impl ModelConfig {
         };
         count(&self.encoder_dims()).saturating_add(count(&self.decoder_dims()))
     }
+}
+
+/// A model configuration that cannot be built: what is wrong and the range it must be in,
+/// e.g. `t = 0 (1..=65536 steps)`.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct InvalidConfig(pub String);
+
+/// Normalised input rows (T x then T y, divided by the position scale), f32.
+pub fn input_rows<'a>(
+    windows: impl IntoIterator<Item = &'a crate::dataset::windows::Window>,
+    cfg: &ModelConfig,
+) -> Vec<f32> {
+    let s = cfg.norm.position;
+    let mut out = Vec::new();
+    for w in windows {
+        out.extend(w.xy.iter().map(|p| (p[0] / s) as f32));
+        out.extend(w.xy.iter().map(|p| (p[1] / s) as f32));
+    }
+    out
 }
 
 #[cfg(test)]

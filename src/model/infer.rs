@@ -7,13 +7,13 @@ use std::path::Path;
 
 use burn::prelude::*;
 
+use super::config::input_rows;
 use super::io::{self, ModelCard, ModelIoError};
+use super::latent::LatentSpace;
 use super::net::DenseMlp;
-use super::train::input_rows;
 use super::{Autoencoder, ModelConfig, Variant};
 use crate::dataset::windows::Window;
 use crate::kbm::{invert_positions, rollout, Control, State};
-use crate::latent::LatentSpace;
 
 /// Why an encode or decode call was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -28,13 +28,7 @@ pub enum InferError {
     Tensor(String),
 }
 
-/// A decoded trajectory in the window frame (origin at the start, heading +x), SI units.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Reconstruction {
-    pub xy: Vec<[f64; 2]>,
-    pub states: Vec<State>,
-    pub controls: Vec<Control>,
-}
+pub use crate::trajectory::Reconstruction;
 
 /// Batches up to this size decode through [`DenseMlp`].
 pub const DENSE_MAX_BATCH: usize = 8;

@@ -23,13 +23,8 @@ pub enum ModelIoError {
         #[source]
         source: std::io::Error,
     },
-    #[error("{path}: line {line}, column {column}: {message}")]
-    Card {
-        path: PathBuf,
-        line: usize,
-        column: usize,
-        message: String,
-    },
+    #[error(transparent)]
+    Json(#[from] crate::fsutil::JsonError),
     #[error("{path}: {message}")]
     Weights { path: PathBuf, message: String },
     #[error("{path}: model card says {found}, expected {expected}")]
@@ -39,7 +34,7 @@ pub enum ModelIoError {
         found: String,
     },
     #[error(transparent)]
-    Latent(#[from] crate::latent::LatentError),
+    Latent(#[from] super::latent::LatentError),
 }
 
 /// Training settings recorded in the card.
@@ -169,24 +164,6 @@ fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), ModelIoError> 
     })
 }
 
-/// Reads and parses a JSON file, naming file, line and column on error.
-fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, ModelIoError> {
-    let text = std::fs::read(path).map_err(|source| ModelIoError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    parse_json(&text, path)
-}
-
-fn parse_json<T: serde::de::DeserializeOwned>(text: &[u8], path: &Path) -> Result<T, ModelIoError> {
-    serde_json::from_slice(crate::fsutil::strip_bom(text)).map_err(|e| ModelIoError::Card {
-        path: path.to_path_buf(),
-        line: e.line(),
-        column: e.column(),
-        message: e.to_string(),
-    })
-}
-
 /// Loads `store` (the file `path`) into `net`; every tensor must be present and fit.
 /// `hint` is appended to a read error.
 fn apply_weights<S: ModuleStore>(
@@ -269,7 +246,7 @@ pub fn load_checkpoint(
 ) -> Result<(Autoencoder, OptimizerRecord, CheckpointState), ModelIoError> {
     let cdir = checkpoint_dir(dir);
     let sp = cdir.join("state.json");
-    let state: CheckpointState = read_json(&sp)?;
+    let state: CheckpointState = crate::fsutil::read_json(&sp)?;
     let mp = cdir.join("model.bpk");
     if !mp.is_file() {
         return Err(ModelIoError::Io {
@@ -303,7 +280,7 @@ pub fn read_card_from(files: &Files) -> Result<ModelCard, ModelIoError> {
         path: cp.clone(),
         source,
     })?;
-    let card: ModelCard = parse_json(&text, &cp)?;
+    let card: ModelCard = crate::fsutil::parse_json(&text, &cp)?;
     if card.format != CARD_FORMAT {
         return Err(ModelIoError::Mismatch {
             path: cp,
@@ -315,7 +292,7 @@ pub fn read_card_from(files: &Files) -> Result<ModelCard, ModelIoError> {
         return Err(ModelIoError::Mismatch {
             path: cp.clone(),
             expected: "a configuration that can be built".into(),
-            found: message,
+            found: message.to_string(),
         });
     }
     if card.parameters != card.config.num_params() {

@@ -11,6 +11,7 @@ use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
+pub use super::config::input_rows;
 use super::io::{self, DataInfo, FinalLosses, ModelCard, TrainSettings};
 use super::loss::{loss, Loss};
 use super::{Autoencoder, ModelConfig, PhysWeights, Preset, Variant};
@@ -116,20 +117,6 @@ pub struct Progress {
     pub samples_per_s: f64,
     /// Set at the end of an epoch.
     pub validation: Option<(f64, f64)>,
-}
-
-/// Normalised input rows (T x then T y, divided by the position scale), f32.
-pub fn input_rows<'a>(
-    windows: impl IntoIterator<Item = &'a crate::dataset::windows::Window>,
-    cfg: &ModelConfig,
-) -> Vec<f32> {
-    let s = cfg.norm.position;
-    let mut out = Vec::new();
-    for w in windows {
-        out.extend(w.xy.iter().map(|p| (p[0] / s) as f32));
-        out.extend(w.xy.iter().map(|p| (p[1] / s) as f32));
-    }
-    out
 }
 
 fn batch(rows: &[f32], idx: &[usize], width: usize, device: &Device) -> Tensor<2> {

@@ -90,6 +90,7 @@ case("non_utf8", **{"00_tracksMeta__csv": base[M].replace(b"car", b"c\xffr", 1)}
 case("missing_file", **{"00_tracksMeta__csv": None})
 case("zero_frame_rate", **{"00_recordingMeta__csv": set_field(base[R], 2, "frameRate", b"0")})
 case("negative_frame", **{"00_tracks__csv": set_field(base[T], 2, "frame", b"-1")})
+case("frame_rate_30", **{"00_recordingMeta__csv": set_field(base[R], 2, "frameRate", b"30")})
 
 # Vehicle profiles (--limits).
 os.makedirs(os.path.join(OUT, "limits"), exist_ok=True)

@@ -5,12 +5,14 @@
 use web_time::Instant;
 
 use crate::check::{self, Actor, CheckError, CheckOptions, EgoTrajectory, Verdict};
-use crate::dataset::windows::{track_windows, Window, WindowConfig};
+use crate::dataset::windows::{select_window, Window, WindowError};
 use crate::dataset::Recording;
-use crate::latent::{self, LatentSpace, Sliders};
-use crate::model::infer::{InferError, Model, Reconstruction};
-use crate::projection::{Output, OutputKind};
-use crate::scenario::{self, Provenance, Scenario, ScenarioError};
+use crate::model::infer::{InferError, Model};
+use crate::model::latent::{self, LatentSpace, Sliders};
+use crate::scenario::{Provenance, Scenario};
+use crate::trajectory::projection::Output;
+use crate::trajectory::Reconstruction;
+use crate::trajectory::{place_as, PlaceError};
 
 /// Why an edit failed.
 #[derive(Debug, thiserror::Error)]
@@ -18,7 +20,9 @@ pub enum EditError {
     #[error("model {0} has no latent PCA (latent.json): run `pita latent --model {0} --data DIR`")]
     NoLatentSpace(String),
     #[error(transparent)]
-    Scenario(#[from] ScenarioError),
+    Window(#[from] WindowError),
+    #[error(transparent)]
+    Place(#[from] PlaceError),
     #[error(transparent)]
     Infer(#[from] InferError),
     #[error(transparent)]
@@ -38,6 +42,58 @@ pub struct Generated {
     pub check_ms: f64,
 }
 
+/// How an edit's slider base came about. Written (provenance, session) as today's strings:
+/// `encoded`, `sample`, `interpolate t=0.5`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Method {
+    /// The window's own code.
+    Encoded,
+    /// A draw of the latent distribution (its seed in [`Edit::seed`]).
+    Sample,
+    /// A fraction of the way to another window's code.
+    Interpolate(f64),
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Method::Encoded => f.write_str("encoded"),
+            Method::Sample => f.write_str("sample"),
+            Method::Interpolate(t) => write!(f, "interpolate t={t}"),
+        }
+    }
+}
+
+impl std::str::FromStr for Method {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Method, String> {
+        match s {
+            "encoded" => Ok(Method::Encoded),
+            "sample" => Ok(Method::Sample),
+            _ => s
+                .strip_prefix("interpolate t=")
+                .and_then(|t| t.parse().ok())
+                .map(Method::Interpolate)
+                .ok_or_else(|| {
+                    format!("edit method {s:?}: expected encoded, sample or interpolate t=T")
+                }),
+        }
+    }
+}
+
+impl serde::Serialize for Method {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for Method {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Method, D::Error> {
+        let s = String::deserialize(d)?;
+        s.parse().map_err(serde::de::Error::custom)
+    }
+}
+
 /// The state of editing one track.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Edit {
@@ -50,8 +106,8 @@ pub struct Edit {
     pub sliders: Sliders,
     /// Frames the variant is moved by.
     pub time_shift: i64,
-    /// How the sliders' base came about (`encoded`, `sample`, `interpolate`).
-    pub method: String,
+    /// How the sliders' base came about.
+    pub method: Method,
     pub seed: Option<u64>,
 }
 
@@ -68,7 +124,7 @@ impl Edit {
     ) -> Result<Edit, EditError> {
         let space = space(model, model_name)?;
         let t = model.config().t;
-        let window = window(recording, track_id, start, t)?;
+        let window = select_window(recording, track_id, start, t)?;
         let encoded = model.encode(&window)?;
         Ok(Edit {
             recording_id: recording.meta.recording_id,
@@ -77,7 +133,7 @@ impl Edit {
             encoded,
             window,
             time_shift: 0,
-            method: "encoded".into(),
+            method: Method::Encoded,
             seed: None,
         })
     }
@@ -88,7 +144,7 @@ impl Edit {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let z = space.sample(&mut rng);
         self.sliders = Sliders::new(space, z, self.sliders.values.len());
-        self.method = "sample".into();
+        self.method = Method::Sample;
         self.seed = Some(seed);
     }
 
@@ -97,7 +153,7 @@ impl Edit {
     pub fn interpolate(&mut self, space: &LatentSpace, other: &[f32], t: f64) {
         let z = latent::interpolate(&self.encoded, other, t);
         self.sliders = Sliders::new(space, z, self.sliders.values.len());
-        self.method = format!("interpolate t={t}");
+        self.method = Method::Interpolate(t);
     }
 
     /// The code the edit stands for.
@@ -120,13 +176,11 @@ impl Edit {
         let reconstruction = model.decode(&self.latent(space))?;
         let decode_ms = t0.elapsed().as_secs_f64() * 1e3;
         let t1 = Instant::now();
-        let track = recording
-            .track(self.track_id)
-            .ok_or(ScenarioError::NoTrack {
-                recording_id: self.recording_id,
-                track_id: self.track_id,
-            })?;
-        let ego = scenario::place_as(
+        let track = recording.track(self.track_id).ok_or(WindowError::NoTrack {
+            recording_id: self.recording_id,
+            track_id: self.track_id,
+        })?;
+        let ego = place_as(
             &self.window,
             &reconstruction,
             track,
@@ -161,21 +215,15 @@ impl Edit {
             &g.ego,
             self.time_shift,
             g.verdict.clone(),
-            Provenance {
-                tool: format!("pita {}", env!("CARGO_PKG_VERSION")),
-                model: model_name.to_string(),
-                variant: model.config().variant.as_str().to_string(),
-                latent: self.latent(space),
-                sliders: Some(self.sliders.clone()),
-                seed: self.seed,
-                method: self.method.clone(),
-                output: if g.ego.projection.is_some() {
-                    OutputKind::Projected
-                } else {
-                    OutputKind::Raw
-                },
-                projection: g.ego.projection,
-            },
+            Provenance::new(
+                model_name,
+                model.config().variant.as_str(),
+                self.latent(space),
+                Some(self.sliders.clone()),
+                self.seed,
+                self.method.to_string(),
+                &g.ego,
+            ),
         )
     }
 }
@@ -188,38 +236,24 @@ pub fn space<'m>(model: &'m Model, model_name: &str) -> Result<&'m LatentSpace, 
         .ok_or_else(|| EditError::NoLatentSpace(model_name.to_string()))
 }
 
-/// The `t`-frame window of `track_id` starting at absolute frame `start` (centred when
-/// None), normalised as the models see it.
-pub fn window(
-    recording: &Recording,
-    track_id: u32,
-    start: Option<u32>,
-    t: usize,
-) -> Result<Window, ScenarioError> {
-    let track = recording.track(track_id).ok_or(ScenarioError::NoTrack {
-        recording_id: recording.meta.recording_id,
-        track_id,
-    })?;
-    if !track.meta.class.is_vehicle() {
-        return Err(ScenarioError::NotVehicle {
-            track_id,
-            class: track.meta.class,
-        });
+/// The window an edit starts from (moved to [`crate::dataset::windows`]).
+pub use crate::dataset::windows::select_window as window;
+
+#[cfg(test)]
+mod tests {
+    use super::Method;
+
+    #[test]
+    fn methods_write_and_read_as_before() {
+        for (m, s) in [
+            (Method::Encoded, "encoded"),
+            (Method::Sample, "sample"),
+            (Method::Interpolate(0.25), "interpolate t=0.25"),
+        ] {
+            assert_eq!(m.to_string(), s);
+            assert_eq!(s.parse::<Method>(), Ok(m));
+            assert_eq!(serde_json::to_string(&m).unwrap(), format!("\"{s}\""));
+        }
+        assert!("guess".parse::<Method>().is_err());
     }
-    let i0 = scenario::window_start(track, t, start)?;
-    let start_frame = track.frames.frame[i0];
-    let cfg = WindowConfig {
-        length: t,
-        stride: 1,
-        min_displacement: 0.0,
-    };
-    // One window per frame at stride 1; pick the one at i0 without cutting them all.
-    let mut sub = track.clone();
-    sub.frames = track.frames.slice(i0, t);
-    let w = track_windows(&sub, recording.meta.location_id, &cfg)
-        .into_iter()
-        .next()
-        .expect("a full-length window of a vehicle track");
-    debug_assert_eq!(w.start_frame, start_frame);
-    Ok(w)
 }

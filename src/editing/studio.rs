@@ -8,15 +8,16 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::check::{self, Actor, CheckOptions, EgoTrajectory, Verdict};
-use crate::dataset::{round, Class, Recording};
-use crate::edit::{self, Edit, Generated};
+use crate::dataset::summary::RecordingSummary;
+use crate::dataset::{round, Recording};
+use crate::editing::edit::{self, Edit, Generated};
 use crate::export::{self, Format};
 use crate::files::Files;
-use crate::latent::Sliders;
 use crate::map::{LaneletMap, MapCatalog};
 use crate::model::infer::Model;
+use crate::model::latent::Sliders;
 use crate::render::DrivableMask;
-use crate::scenario::{guard_overwrite, Scenario};
+use crate::scenario::Scenario;
 
 /// Why a studio action failed (shown in the app's status line).
 #[derive(Debug, thiserror::Error)]
@@ -31,56 +32,22 @@ pub enum StudioError {
     Edit(#[from] edit::EditError),
     #[error(transparent)]
     Scenario(#[from] crate::scenario::ScenarioError),
-    #[error("{0}")]
-    Other(String),
-}
-
-/// A recording as the browser lists it (from its meta files only).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct RecordingInfo {
-    pub recording_id: u32,
-    pub location_id: u32,
-    pub map: String,
-    pub duration: f64,
-    pub tracks: usize,
-    /// Tracks per class, in rounD's class order, classes present only.
-    pub per_class: Vec<(Class, usize)>,
-}
-
-impl RecordingInfo {
-    /// Every recording of a rounD folder, from its recordingMeta and tracksMeta files.
-    pub fn scan(files: &Files) -> Result<Vec<RecordingInfo>, StudioError> {
-        let mut out = Vec::new();
-        for id in round::list_recordings_in(files)? {
-            let rn = round::recording_meta_file_name(id);
-            let tn = round::tracks_meta_file_name(id);
-            let read = |name: &str| {
-                files.read(name).map_err(|e| {
-                    StudioError::Other(format!("{}: {e}", files.path_of(name).display()))
-                })
-            };
-            let label = |name: &str| files.path_of(name).display().to_string();
-            let meta = round::parse_recording_meta_csv(&read(&rn)?, &label(&rn), Some(id))?;
-            let rows = round::parse_tracks_meta_csv(&read(&tn)?, &label(&tn), Some(id))?;
-            let per_class = Class::ALL
-                .iter()
-                .map(|c| (*c, rows.iter().filter(|r| r.meta.class == *c).count()))
-                .filter(|(_, n)| *n > 0)
-                .collect();
-            out.push(RecordingInfo {
-                recording_id: id,
-                location_id: meta.location_id,
-                map: crate::map::site(meta.location_id).map_or_else(
-                    || format!("location {}", meta.location_id),
-                    |s| s.map_name.to_string(),
-                ),
-                duration: meta.duration,
-                tracks: rows.len(),
-                per_class,
-            });
-        }
-        Ok(out)
-    }
+    #[error(transparent)]
+    Export(#[from] export::ExportError),
+    #[error(transparent)]
+    Window(#[from] crate::dataset::windows::WindowError),
+    #[error("{}: {source}", .path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("no recording open")]
+    NoRecording,
+    #[error("no track {0} in this recording")]
+    NoTrack(u32),
+    #[error("nothing to export: select a vehicle")]
+    NothingToExport,
 }
 
 /// A loaded recording with what drawing and checking it need.
@@ -98,7 +65,7 @@ impl Scene {
     pub fn load(files: &Files, id: u32, catalog: &MapCatalog) -> Result<Scene, StudioError> {
         let recording = round::read_recording_from(files, id)?;
         let map = catalog.load(recording.meta.location_id)?;
-        let drivable = DrivableMask::new(&map, 0.25, crate::mine::DRIVABLE_TOLERANCE);
+        let drivable = DrivableMask::new(&map, 0.25, crate::render::DRIVABLE_TOLERANCE);
         Ok(Scene {
             actors: check::others(&recording, None),
             recording,
@@ -113,7 +80,7 @@ impl Scene {
 pub struct EditState {
     pub sliders: Sliders,
     pub time_shift: i64,
-    pub method: String,
+    pub method: edit::Method,
     pub seed: Option<u64>,
 }
 
@@ -122,7 +89,7 @@ impl EditState {
         EditState {
             sliders: e.sliders.clone(),
             time_shift: e.time_shift,
-            method: e.method.clone(),
+            method: e.method,
             seed: e.seed,
         }
     }
@@ -155,7 +122,7 @@ pub struct Studio {
     /// The folder of model folders.
     pub models: Files,
     pub catalog: MapCatalog,
-    pub recordings: Vec<RecordingInfo>,
+    pub recordings: Vec<RecordingSummary>,
     /// Model folders found in `models_dir` (with card.json), by name.
     pub model_names: Vec<String>,
     model: Option<(String, Model)>,
@@ -167,7 +134,7 @@ pub struct Studio {
     pub original: Option<Verdict>,
     pub check_options: CheckOptions,
     /// Projected (the default) or raw decoder output.
-    pub output: crate::projection::Output,
+    pub output: crate::trajectory::projection::Output,
     /// Trial rollouts the projection may take while a control is being dragged: the
     /// variant shown is then the best iterate so far, an exact KBM rollout marked not
     /// converged, checked as it is; [`Studio::settle`] finishes the projection when the
@@ -192,14 +159,9 @@ impl Studio {
     /// A studio on the rounD folder `data` with the model folders of `models` (nothing
     /// loaded yet).
     pub fn new(data: Files, models: Files) -> Result<Studio, StudioError> {
-        let model_names: Vec<String> = models
-            .names()
-            .unwrap_or_default()
-            .into_iter()
-            .filter(|n| models.sub(n).is_file(crate::model::io::CARD_FILE))
-            .collect();
+        let model_names = crate::model::catalog::names(&models);
         Ok(Studio {
-            recordings: RecordingInfo::scan(&data)?,
+            recordings: RecordingSummary::scan(&data)?,
             data,
             models,
             catalog: MapCatalog::default(),
@@ -244,7 +206,7 @@ impl Studio {
     /// Switches to another rounD folder: its recordings are listed, nothing is open; the
     /// model stays loaded.
     pub fn set_data(&mut self, data: Files) -> Result<(), StudioError> {
-        self.recordings = RecordingInfo::scan(&data)?;
+        self.recordings = RecordingSummary::scan(&data)?;
         self.data = data;
         self.scene = None;
         self.clear_selection();
@@ -285,14 +247,8 @@ impl Studio {
     /// Selects a vehicle: its recorded check, and (with a model) its encoded window, the
     /// sliders at its coordinates and the decoded variant. Undo history starts afresh.
     pub fn select_track(&mut self, id: u32) -> Result<(), StudioError> {
-        let scene = self
-            .scene
-            .as_ref()
-            .ok_or(StudioError::Other("no recording open".into()))?;
-        let track = scene
-            .recording
-            .track(id)
-            .ok_or_else(|| StudioError::Other(format!("no track {id} in this recording")))?;
+        let scene = self.scene.as_ref().ok_or(StudioError::NoRecording)?;
+        let track = scene.recording.track(id).ok_or(StudioError::NoTrack(id))?;
         self.track = Some(id);
         self.original = check::check(
             &EgoTrajectory::from_track(track),
@@ -311,7 +267,7 @@ impl Studio {
                 &scene.recording,
                 id,
                 None,
-                crate::latent::DEFAULT_SLIDERS,
+                crate::model::latent::DEFAULT_SLIDERS,
             )?;
             self.frame = e.window.start_frame;
             self.edit = Some(e);
@@ -344,10 +300,10 @@ impl Studio {
     /// [`Studio::settle`] finishes it).
     fn generate_with(
         &mut self,
-        output: crate::projection::Output,
+        output: crate::trajectory::projection::Output,
         bounded: bool,
     ) -> Result<(), StudioError> {
-        use crate::projection::Output;
+        use crate::trajectory::projection::Output;
         self.unsettled = bounded;
         let (Some(e), Some((name, m)), Some(scene)) = (&self.edit, &self.model, &self.scene) else {
             return Ok(());
@@ -368,16 +324,14 @@ impl Studio {
             // rollout it reached (an exact KBM trajectory, checked as it is, its report
             // saying it did not converge) rather than no variant at all.
             (
-                Err(edit::EditError::Scenario(crate::scenario::ScenarioError::Projection {
-                    ..
-                })),
+                Err(edit::EditError::Place(crate::trajectory::PlaceError::Projection { .. })),
                 Output::Projected(s),
-            ) if s.rollout_budget.is_none() => {
-                run(&Output::Projected(crate::projection::ProjectionSettings {
+            ) if s.rollout_budget.is_none() => run(&Output::Projected(
+                crate::trajectory::projection::ProjectionSettings {
                     rollout_budget: Some(usize::MAX),
                     ..s
-                }))
-            }
+                },
+            )),
             (r, _) => r,
         };
         match result {
@@ -395,9 +349,9 @@ impl Studio {
     /// Switches between the projected and the raw decoder output, and regenerates.
     pub fn set_raw(&mut self, raw: bool) -> Result<(), StudioError> {
         self.output = if raw {
-            crate::projection::Output::Raw
+            crate::trajectory::projection::Output::Raw
         } else {
-            crate::projection::Output::default()
+            crate::trajectory::projection::Output::default()
         };
         self.regenerate()
     }
@@ -419,13 +373,16 @@ impl Studio {
         self.redo.clear();
         match (self.dragging, self.output, self.drag_budget) {
             // A drag in progress: a bounded projection, finished by `settle`.
-            (true, crate::projection::Output::Projected(s), Some(n)) => self.generate_with(
-                crate::projection::Output::Projected(crate::projection::ProjectionSettings {
-                    rollout_budget: Some(n),
-                    ..s
-                }),
-                true,
-            ),
+            (true, crate::trajectory::projection::Output::Projected(s), Some(n)) => self
+                .generate_with(
+                    crate::trajectory::projection::Output::Projected(
+                        crate::trajectory::projection::ProjectionSettings {
+                            rollout_budget: Some(n),
+                            ..s
+                        },
+                    ),
+                    true,
+                ),
             _ => self.regenerate(),
         }
     }
@@ -450,7 +407,7 @@ impl Studio {
         self.change(false, |e| {
             e.sliders = Sliders::new(&space, e.encoded.clone(), e.sliders.values.len());
             e.time_shift = 0;
-            e.method = "encoded".into();
+            e.method = edit::Method::Encoded;
             e.seed = None;
         })
     }
@@ -468,7 +425,8 @@ impl Studio {
         let (Some((_, m)), Some(scene)) = (&self.model, &self.scene) else {
             return Ok(());
         };
-        let w = edit::window(&scene.recording, other, None, m.config().t)?;
+        let w =
+            crate::dataset::windows::select_window(&scene.recording, other, None, m.config().t)?;
         let z = m.encode(&w).map_err(edit::EditError::from)?;
         let Some(space) = self.space() else {
             return Ok(());
@@ -476,7 +434,7 @@ impl Studio {
         self.change(false, |e| e.interpolate(&space, &z, t))
     }
 
-    fn space(&self) -> Option<crate::latent::LatentSpace> {
+    fn space(&self) -> Option<crate::model::latent::LatentSpace> {
         self.model.as_ref().and_then(|(_, m)| m.latent.clone())
     }
 
@@ -535,29 +493,14 @@ impl Studio {
         force: bool,
     ) -> Result<Vec<PathBuf>, StudioError> {
         let (s, scene) = self.exportable()?;
-        let path = |f: Format| dir.join(f.file_name(name));
-        for f in formats.iter().filter(|f| **f != Format::Round) {
-            guard_overwrite(&path(*f), force)?;
-            if *f == Format::CommonRoad {
-                guard_overwrite(&export::replay_path(&path(*f)), force)?;
-            }
-        }
-        std::fs::create_dir_all(dir)
-            .map_err(|e| StudioError::Other(format!("{}: {e}", dir.display())))?;
-        let xml = self.catalog.xml(s.recording.location_id)?;
-        let ctx = export::Context {
-            recording: &scene.recording,
-            map_xml: &xml,
+        let plan = export::Plan::named(formats, dir, name);
+        Ok(plan.write(
+            &s,
+            &scene.recording,
+            &self.catalog,
+            s.recording.recording_id,
             force,
-        };
-        let mut out = Vec::new();
-        for f in formats {
-            let p = export::write(*f, &path(*f), &s, &ctx)?;
-            let replay = (*f == Format::CommonRoad).then(|| export::replay_path(&p));
-            out.push(p);
-            out.extend(replay);
-        }
-        Ok(out)
+        )?)
     }
 
     /// The current variant in `formats` as named files in memory (the browser downloads
@@ -582,11 +525,45 @@ impl Studio {
     }
 
     fn exportable(&self) -> Result<(Scenario, &Scene), StudioError> {
-        let s = self.scenario().ok_or(StudioError::Other(
-            "nothing to export: select a vehicle".into(),
-        ))?;
+        let s = self.scenario().ok_or(StudioError::NothingToExport)?;
         let scene = self.scene.as_ref().expect("a scenario has a scene");
         Ok((s, scene))
+    }
+
+    /// The selected window's reconstruction by every model in the models folder, in the
+    /// scene (the paper's Fig. 1): each model's name and positions. Models that do not
+    /// load or decode are left out. Loads every model: the app calls it once per window.
+    pub fn overlays(&self) -> Vec<(String, Vec<crate::geometry::P2>)> {
+        let Some(e) = self.edit.as_ref() else {
+            return Vec::new();
+        };
+        let mut out = Vec::new();
+        for name in &self.model_names {
+            let Ok(m) = Model::load_from(&self.models.sub(name)) else {
+                continue;
+            };
+            let Ok(r) = m.reconstruct(&[&e.window], 1) else {
+                continue;
+            };
+            out.push((
+                name.clone(),
+                r[0].xy
+                    .iter()
+                    .map(|p| e.window.pose.denormalize(*p))
+                    .collect(),
+            ));
+        }
+        out
+    }
+
+    /// Frames per second of the open recording (rounD's 25 when none is open; the reader
+    /// refuses any other rate).
+    pub fn frame_rate(&self) -> f64 {
+        self.scene
+            .as_ref()
+            .map_or(crate::dataset::round::FRAME_RATE, |s| {
+                s.recording.meta.frame_rate
+            })
     }
 
     /// Frames the open recording spans.
@@ -676,11 +653,13 @@ mod tests {
         // the best rollout it reached, marked not converged and checked as it is, instead
         // of no variant. Two iterations stand in for the hard decode.
         let mut s = studio();
-        s.output = crate::projection::Output::Projected(crate::projection::ProjectionSettings {
-            max_iterations: 2,
-            tolerance: 1e-15,
-            ..Default::default()
-        });
+        s.output = crate::trajectory::projection::Output::Projected(
+            crate::trajectory::projection::ProjectionSettings {
+                max_iterations: 2,
+                tolerance: 1e-15,
+                ..Default::default()
+            },
+        );
         s.select_track(14).unwrap();
         let g = s.generated.as_ref().expect("a variant despite the cap");
         let r = g.ego.projection.unwrap();

@@ -44,13 +44,8 @@ pub enum LatentError {
         #[source]
         source: std::io::Error,
     },
-    #[error("{path}: line {line}, column {column}: {message}")]
-    Parse {
-        path: PathBuf,
-        line: usize,
-        column: usize,
-        message: String,
-    },
+    #[error(transparent)]
+    Json(#[from] fsutil::JsonError),
     #[error("{path}: {message}")]
     Invalid { path: PathBuf, message: String },
     #[error(transparent)]
@@ -293,15 +288,7 @@ impl LatentSpace {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
             Err(source) => return Err(LatentError::Io { path, source }),
         };
-        let space: LatentSpace =
-            serde_json::from_slice(crate::fsutil::strip_bom(&text)).map_err(|e| {
-                LatentError::Parse {
-                    path: path.clone(),
-                    line: e.line(),
-                    column: e.column(),
-                    message: e.to_string(),
-                }
-            })?;
+        let space: LatentSpace = fsutil::parse_json(&text, &path)?;
         space.validate(&path)?;
         Ok(Some(space))
     }
@@ -414,60 +401,6 @@ impl Sliders {
     pub fn latent(&self, space: &LatentSpace) -> Vec<f32> {
         space.shift(&self.base, &self.delta())
     }
-}
-
-/// Fits the PCA of `model`'s codes of its training windows: the training recordings and
-/// stride named in its card (all of `recordings` at the default stride when the card has
-/// none). `progress` gets the number of windows encoded per batch.
-pub fn fit_model(
-    model: &crate::model::infer::Model,
-    recordings: &[crate::dataset::Recording],
-    progress: &dyn Fn(usize),
-) -> Result<LatentSpace, FitError> {
-    use crate::dataset::windows::{recording_windows, WindowConfig};
-    let data = model.card.data.as_ref();
-    let stride = data.map_or(WindowConfig::default().stride, |d| d.window_stride);
-    let cfg = WindowConfig {
-        length: model.config().t,
-        stride,
-        ..Default::default()
-    };
-    let used: Vec<&crate::dataset::Recording> = recordings
-        .iter()
-        .filter(|r| data.is_none_or(|d| d.train_recordings.contains(&r.meta.recording_id)))
-        .collect();
-    if used.is_empty() {
-        return Err(FitError::NoRecordings(
-            data.map(|d| d.train_recordings.clone()).unwrap_or_default(),
-        ));
-    }
-    let windows: Vec<_> = used
-        .iter()
-        .flat_map(|r| recording_windows(r, &cfg))
-        .collect();
-    let refs: Vec<_> = windows.iter().collect();
-    let mut codes = Vec::with_capacity(refs.len());
-    for chunk in refs.chunks(256) {
-        codes.extend(model.encode_batch(chunk)?);
-        progress(chunk.len());
-    }
-    let fit = FitInfo {
-        codes: codes.len(),
-        recordings: used.iter().map(|r| r.meta.recording_id).collect(),
-        stride,
-    };
-    Ok(LatentSpace::fit(&codes, STORED_COMPONENTS, fit)?)
-}
-
-/// Why [`fit_model`] failed.
-#[derive(Debug, thiserror::Error)]
-pub enum FitError {
-    #[error("none of the model's training recordings {0:?} is in the data folder")]
-    NoRecordings(Vec<u32>),
-    #[error(transparent)]
-    Infer(#[from] crate::model::infer::InferError),
-    #[error(transparent)]
-    Latent(#[from] LatentError),
 }
 
 /// The code a fraction `t` of the way from `a` to `b` (linear; `t` = 0 gives `a`).
