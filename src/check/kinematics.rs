@@ -338,7 +338,7 @@ pub fn classify(v: f64, bd: Bounds) -> Option<(Tier, f64)> {
     }
 }
 
-/// Tiers of the one-step defect ‖s[k+1] − RK4(s[k], u[k])‖ of a series that carries
+/// Tiers of the one-step defect `‖s[k+1] − RK4(s[k], u[k])‖` of a series that carries
 /// states: an exact rollout has zero defect (to rounding), so these only need to sit above
 /// the file formats' rounding and far below what a reader would notice. The infeasible
 /// position tier, 2 cm in one 40 ms step, is a 0.5 m/s disagreement between the speed the

@@ -170,7 +170,7 @@ impl EgoTrajectory {
 /// The largest one-step defects of a series' states against its positions, with where.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Consistency {
-    /// ‖(x, y)[k+1] − RK4(s[k], u[k])‖ (m), at the frame k + 1.
+    /// `‖(x, y)[k+1] − RK4(s[k], u[k])‖` (m), at the frame k + 1.
     pub position: AtFrame,
     /// |θ[k+1] − RK4(…)θ| (rad).
     pub heading: AtFrame,

@@ -162,6 +162,8 @@ pub fn info_cmd(args: InfoArgs, cat: &MapCatalog) -> Result<()> {
     info(&dir, window, stride, json, stats, cat)
 }
 
+/// Prints one line per recording of `dir` (windows of `window` frames at `stride`), and
+/// with `with_stats` each location's data quality; JSON with `json`.
 pub fn info(
     dir: &Path,
     window: usize,

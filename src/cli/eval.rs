@@ -10,6 +10,7 @@ use pita::dataset::round;
 use pita::dataset::windows::WindowConfig;
 use pita::map::MapCatalog;
 
+/// Arguments of `pita eval`.
 #[derive(clap::Args)]
 pub struct EvalArgs {
     /// Model folders (with card.json), or folders holding them (e.g. models/).
@@ -54,6 +55,7 @@ pub struct EvalArgs {
 fn model_dirs(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
     Ok(pita::model::catalog::model_dirs(paths)?)
 }
+/// `pita eval`: plans from the cards, evaluates, writes the report and prints the medians.
 pub fn eval(args: &EvalArgs, catalog: &MapCatalog) -> Result<()> {
     use pita::eval::generation::{evaluate_generation, GenerationOptions};
     use pita::eval::metrics::SmootherSettings;

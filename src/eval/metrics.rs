@@ -29,7 +29,7 @@ pub fn control_effort(xy: &[[f64; 2]], dt: f64) -> (Vec<f64>, Vec<f64>) {
     )
 }
 
-/// |a| (m/s²) per interior step from the three-point stencil ‖p[t+1] − 2p[t] + p[t−1]‖ / Δt²
+/// |a| (m/s²) per interior step from the three-point stencil `‖p[t+1] − 2p[t] + p[t−1]‖` / Δt²
 /// of the positions. Unlike a central difference of central differences, it sees a series
 /// that alternates every step at full strength (±1 cm → 25 m/s² at 25 Hz).
 pub fn three_point_accel(xy: &[[f64; 2]], dt: f64) -> Vec<f64> {

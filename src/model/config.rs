@@ -208,7 +208,7 @@ pub enum PhysDiff {
     /// Blind to a series that alternates ±ε every step.
     #[default]
     Central,
-    /// Forward difference (q[t+1] − q[t]) / Δt against the mean of f at t and t+1 (the
+    /// Forward difference (q\[t+1\] − q\[t\]) / Δt against the mean of f at t and t+1 (the
     /// trapezoidal rule): sees the alternating mode at full strength.
     Staggered,
 }

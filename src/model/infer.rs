@@ -98,7 +98,7 @@ impl Model {
         &self.card.config
     }
 
-    /// Latent codes of windows of the model's length T, [n][latent].
+    /// Latent codes of windows of the model's length T, \[n\]\[latent\].
     pub fn encode_batch(&self, windows: &[&Window]) -> Result<Vec<Vec<f32>>, InferError> {
         let cfg = self.config();
         let t = cfg.t;

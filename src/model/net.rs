@@ -39,7 +39,7 @@ impl Mlp {
         Mlp { layers }
     }
 
-    /// [batch, dims[0]] → [batch, dims[n]].
+    /// `[batch, dims[0]]` → `[batch, dims[n]]`.
     pub fn forward(&self, mut x: Tensor<2>) -> Tensor<2> {
         let n = self.layers.len();
         for (i, l) in self.layers.iter().enumerate() {

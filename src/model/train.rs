@@ -38,7 +38,7 @@ pub struct TrainOptions {
     /// Stop after this many epochs of the planned `epochs` (the schedules still span all
     /// of them); `resume` continues. `None` trains to the end.
     pub stop_after: Option<usize>,
-    /// PITA's w1..w6; `None` calibrates them on the first batch ([`calibrate`]).
+    /// PITA's w1..w6; `None` calibrates them on the first batch (`calibrate`).
     pub phys_weights: Option<[f64; 6]>,
     /// PITA only: also apply the physics loss, times this weight, to decodes of mixed
     /// codes ([`mixed_codes`]), so that the decoder stays physical between and a little
@@ -151,7 +151,7 @@ pub fn mixed_codes(z: &Tensor<2>, seed: u64, step: u64) -> Tensor<2> {
     z.clone() + (other - z) * lambda
 }
 
-/// Weights of the control regularisers ‖κ‖² and ‖a‖² (see [`calibrate`]).
+/// Weights of the control regularisers ‖κ‖² and ‖a‖² (see `calibrate`).
 pub const REGULARIZER_WEIGHTS: [f64; 2] = [1.0, 1e-3];
 
 /// PITA's w1..w6 from the untrained model on the first training batch. The four ODE

@@ -1,7 +1,7 @@
 //! The one trajectory: what a model decodes ([`Reconstruction`], window frame) and the
 //! series a generated or recorded ego is in the scene ([`EgoTrajectory`]), which the app
 //! shows, the check judges and every exporter writes; its KBM [`projection`] and its
-//! [`place`]ment in a recording. Below `model` and `check`, so that neither knows the other.
+//! placement in a recording ([`place()`]). Below `model` and `check`, so that neither knows the other.
 
 pub mod place;
 pub mod projection;
@@ -69,7 +69,7 @@ impl EgoTrajectory {
     /// A model's reconstruction (or edit) of `window` as the ego, back in the scene frame,
     /// standing in for the window's track (`track` gives the box and class). PITA and the
     /// action model's states and controls are checked as given; `ae` gives them from
-    /// finite differences, which [`check`] recomputes the same way.
+    /// finite differences, which [`crate::check::check`] recomputes the same way.
     pub fn from_reconstruction(window: &Window, rec: &Reconstruction, track: &Track) -> Self {
         EgoTrajectory {
             track_id: track.meta.track_id,

@@ -43,7 +43,7 @@ pub enum RoundError {
         column: &'static str,
         value: String,
     },
-    /// A number outside what the field can hold: beyond ±[`MAX_MAGNITUDE`], a negative
+    /// A number outside what the field can hold: beyond ±[`super::MAX_MAGNITUDE`], a negative
     /// size, a frame rate that is not positive.
     #[error("{file}: line {line}, column '{column}': '{value}' is out of range ({expected})")]
     OutOfRange {

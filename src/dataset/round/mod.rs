@@ -30,6 +30,7 @@ mod tracks;
 mod write;
 
 pub use error::*;
+pub use fields::MAX_MAGNITUDE;
 use fields::*;
 pub use meta::*;
 pub use tracks::*;
