@@ -214,6 +214,12 @@ pub struct DrivableMask {
 }
 
 impl DrivableMask {
+    /// The mask mining, the app and the evaluation judge by: 0.25 m cells, grown by
+    /// [`DRIVABLE_TOLERANCE`].
+    pub fn standard(map: &LaneletMap) -> DrivableMask {
+        DrivableMask::new(map, 0.25, DRIVABLE_TOLERANCE)
+    }
+
     /// The drivable lanelets of `map` at `res` metres per cell, grown by `tol` metres.
     pub fn new(map: &LaneletMap, res: f64, tol: f64) -> DrivableMask {
         let (lo, hi) = map.bounds();

@@ -143,10 +143,7 @@ pub fn eval(args: &EvalArgs, catalog: &MapCatalog) -> Result<()> {
                 let map = catalog
                     .load(l)
                     .with_context(|| format!("loading the map of location {l}"))?;
-                Ok((
-                    l,
-                    DrivableMask::new(&map, 0.25, pita::render::DRIVABLE_TOLERANCE),
-                ))
+                Ok((l, DrivableMask::standard(&map)))
             })
             .collect::<Result<Vec<_>>>()?;
         let opts = GenerationOptions {

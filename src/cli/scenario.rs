@@ -382,37 +382,29 @@ pub fn mine(args: &MineArgs, catalog: &MapCatalog) -> Result<()> {
         check: check_options(args.limits.as_deref())?,
         ..Default::default()
     };
-    let all = mine::tasks(&recs, model.config().t, &opts.tracks);
-    let share: usize = all
-        .iter()
-        .filter(|t| opts.shard.owns(t.index))
-        .map(|t| mine::task_budget(opts.budget, all.len().max(1), t.index))
-        .sum();
+    let share = mine::Share::of(&mine::tasks(&recs, model.config().t, &opts.tracks), &opts);
     eprintln!(
-        "mining {} for {} with {label}: {} of {} tracks (shard {}/{}), {share} of {} candidates",
+        "mining {} for {} with {label}: {} of {} tracks (shard {}/{}), {} of {} candidates",
         ids.iter()
             .map(|r| format!("{r:02}"))
             .collect::<Vec<_>>()
             .join(","),
         opts.target,
-        all.iter().filter(|t| opts.shard.owns(t.index)).count(),
-        all.len(),
+        share.tasks,
+        share.all_tasks,
         opts.shard.index,
         opts.shard.count,
+        share.candidates,
         opts.budget
     );
-    let pb = bar(share as u64, "mining");
+    let pb = bar(share.candidates as u64, "mining");
     let drivable: Vec<DrivableMask> = recs
         .iter()
         .map(|r| {
             let map = catalog.load(r.meta.location_id).with_context(|| {
                 format!("loading the map of recording {:02}", r.meta.recording_id)
             })?;
-            Ok(DrivableMask::new(
-                &map,
-                0.25,
-                pita::render::DRIVABLE_TOLERANCE,
-            ))
+            Ok(DrivableMask::standard(&map))
         })
         .collect::<Result<_>>()?;
     let report = mine::mine(&model, space, &recs, &drivable, &opts, &|n| {

@@ -65,7 +65,7 @@ impl Scene {
     pub fn load(files: &Files, id: u32, catalog: &MapCatalog) -> Result<Scene, StudioError> {
         let recording = round::read_recording_from(files, id)?;
         let map = catalog.load(recording.meta.location_id)?;
-        let drivable = DrivableMask::new(&map, 0.25, crate::render::DRIVABLE_TOLERANCE);
+        let drivable = DrivableMask::standard(&map);
         Ok(Scene {
             actors: check::others(&recording, None),
             recording,

@@ -103,6 +103,28 @@ impl Shard {
     }
 }
 
+/// How much of a job one shard runs: its tasks and candidates, of all of them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Share {
+    pub tasks: usize,
+    pub candidates: usize,
+    pub all_tasks: usize,
+}
+
+impl Share {
+    /// The share of `opts.shard` in the job over `all` tasks ([`tasks`]).
+    pub fn of(all: &[Task], opts: &MineOptions) -> Share {
+        let own = all.iter().filter(|t| opts.shard.owns(t.index));
+        Share {
+            tasks: own.clone().count(),
+            candidates: own
+                .map(|t| task_budget(opts.budget, all.len().max(1), t.index))
+                .sum(),
+            all_tasks: all.len(),
+        }
+    }
+}
+
 impl FromStr for Shard {
     type Err = String;
     /// `I/N` with 0 ≤ I < N.
@@ -438,6 +460,7 @@ fn task_seed(seed: u64, recording_id: u32, track_id: u32) -> u64 {
 
 /// Runs this shard's searches; `drivable` holds each recording's drivable area (a
 /// candidate may not leave it more often than the unedited reconstruction does).
+/// [`Share`] says beforehand how much of the job this shard runs.
 /// `progress` is called with the number of candidates each batch adds.
 pub fn mine(
     model: &Model,
@@ -455,6 +478,7 @@ pub fn mine(
     }
     let n_all = all.len();
     let mine: Vec<&Task> = all.iter().filter(|k| opts.shard.owns(k.index)).collect();
+    debug_assert_eq!(mine.len(), Share::of(&all, opts).tasks);
     let k = opts.sliders.min(space.k());
     let actors: Vec<Vec<Actor>> = recordings.iter().map(|r| check::others(r, None)).collect();
     let mut report = MineReport {
