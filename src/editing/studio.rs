@@ -36,12 +36,6 @@ pub enum StudioError {
     Export(#[from] export::ExportError),
     #[error(transparent)]
     Window(#[from] crate::dataset::windows::WindowError),
-    #[error("{}: {source}", .path.display())]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
     #[error("no recording open")]
     NoRecording,
     #[error("no track {0} in this recording")]
