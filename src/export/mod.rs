@@ -392,4 +392,30 @@ mod tests {
         assert_eq!("XOSC".parse::<Format>(), Ok(Format::OpenScenario));
         assert!("pdf".parse::<Format>().unwrap_err().contains("commonroad"));
     }
+
+    #[test]
+    fn plans_name_files_and_refuse_before_writing() {
+        let out = Path::new("/x/case");
+        let one = Plan::at(&[Format::Json, Format::Json], out);
+        assert_eq!(one.outputs, vec![(Format::Json, out.to_path_buf())]);
+        let many = Plan::at(&[Format::OpenScenario, Format::Json], out);
+        assert_eq!(
+            many.outputs,
+            vec![
+                (Format::Json, out.join("scenario.json")),
+                (Format::OpenScenario, out.join("scenario.xosc")),
+            ]
+        );
+        let named = Plan::named(&[Format::CommonRoad], Path::new("/x"), "v1");
+        assert_eq!(named.outputs[0].1, Path::new("/x/v1.cr.xml"));
+
+        // An existing replay file refuses the whole CommonRoad export unless forced.
+        let dir = tempfile::tempdir().unwrap();
+        let plan = Plan::in_folder(&[Format::Csv, Format::CommonRoad], dir.path());
+        plan.guard(false).unwrap();
+        std::fs::write(replay_path(&dir.path().join("scenario.cr.xml")), b"old").unwrap();
+        let err = plan.guard(false).unwrap_err().to_string();
+        assert!(err.contains("scenario.replay.cr.xml: exists"), "{err}");
+        plan.guard(true).unwrap();
+    }
 }
