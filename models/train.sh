@@ -43,9 +43,10 @@ done
 NAME=pita-smooth
 if want "$@"; then
   # The product's model: PITA (pita-phy's λ and γ) with the spline output head (knots every
-  # 10 frames), staggered differences, w1..w6 = 1e-3, lr 3e-4; see models/README.md.
+  # 10 frames), staggered differences, w1..w6 = 1e-3, the physics loss on mixed codes too
+  # (--mix-physics 1), lr 3e-4; see models/README.md.
   "$PITA" train --variant pita-phy --basis spline --knot-spacing 10 --phys-diff staggered \
-    --phys-weights 1e-3,1e-3,1e-3,1e-3,1e-3,1e-3 --lr 3e-4 \
+    --phys-weights 1e-3,1e-3,1e-3,1e-3,1e-3,1e-3 --mix-physics 1 --lr 3e-4 \
     --data data/train --stride 50 --epochs 90 --out models/pita-smooth
   rm -rf models/pita-smooth/checkpoint
 fi

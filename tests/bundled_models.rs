@@ -88,8 +88,9 @@ fn bundled_models_load_and_reconstruct_the_sample() {
 /// The product's model (`pita-smooth`: spline head, staggered differences): on the sample,
 /// none of whose recordings it saw, it reconstructs well, its positions need about what the
 /// recorded ones need (three-point |a|, which sees step-to-step jitter), and the check
-/// passes the positions it decodes as it passes recorded tracks. Measured: RMSE 0.344 m,
-/// three-point |a| 1.21 m/s² (recorded 0.90).
+/// passes the positions it decodes as it passes recorded tracks. Measured: RMSE 0.385 m,
+/// three-point |a| 1.19 m/s² (recorded 0.90), 184 of 198 raw decodes not infeasible (the
+/// previous model, without mixed codes: 0.344 m, 1.21 m/s², 184).
 #[test]
 fn the_product_model_decodes_smooth_trajectories_the_check_accepts() {
     use pita::check::kinematics::Tier;
