@@ -93,10 +93,6 @@ pub struct MotionStats {
     pub p999_lat_accel: f64,
 }
 
-fn quantile(v: &mut Vec<f64>, p: f64) -> f64 {
-    Sorted::new(std::mem::take(v)).quantile(p)
-}
-
 /// Motion statistics of the vehicles in `recs`.
 pub fn motion_stats<'a>(recs: impl IntoIterator<Item = &'a Recording>) -> MotionStats {
     let mut lengths = Vec::new();
@@ -130,10 +126,10 @@ pub fn motion_stats<'a>(recs: impl IntoIterator<Item = &'a Recording>) -> Motion
         share_at_least_350: if n == 0 { 0.0 } else { long as f64 / n as f64 },
         speed: Percentiles::of(speeds),
         max_abs_accel,
-        p999_abs_accel: quantile(&mut accels, 0.999),
+        p999_abs_accel: Sorted::new(accels).quantile(0.999),
         max_abs_kappa: max_kappa,
         max_lat_accel,
-        p999_lat_accel: quantile(&mut lat, 0.999),
+        p999_lat_accel: Sorted::new(lat).quantile(0.999),
     }
 }
 
@@ -160,10 +156,10 @@ pub fn vru_stats<'a>(recs: impl IntoIterator<Item = &'a Recording>) -> VruStats 
         all += r.tracks.len();
         for t in &r.tracks {
             let f = &t.frames;
-            let mut v: Vec<f64> = (0..f.len())
+            let v: Vec<f64> = (0..f.len())
                 .map(|i| f.x_velocity[i].hypot(f.y_velocity[i]))
                 .collect();
-            let median = quantile(&mut v, 0.5);
+            let median = Sorted::new(v).quantile(0.5);
             match t.meta.class {
                 super::Class::Pedestrian => peds.push(median),
                 super::Class::Bicycle => bikes.push(median),

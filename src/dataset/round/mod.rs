@@ -274,7 +274,7 @@ pub(super) fn join_tracks(
 }
 
 pub(super) fn read_file(path: &Path) -> Result<Vec<u8>, RoundError> {
-    fs::read(path).map_err(|e| io_error(path, e))
+    fs::read(path).map_err(|e| RoundError::io(path, e))
 }
 
 /// A file's bytes, memory-mapped where the platform allows (read-only, private).
@@ -299,8 +299,8 @@ impl std::ops::Deref for FileBytes {
 pub(super) fn map_file(path: &Path) -> Result<FileBytes, RoundError> {
     #[cfg(not(target_arch = "wasm32"))]
     {
-        let f = fs::File::open(path).map_err(|e| io_error(path, e))?;
-        let len = f.metadata().map_err(|e| io_error(path, e))?.len();
+        let f = fs::File::open(path).map_err(|e| RoundError::io(path, e))?;
+        let len = f.metadata().map_err(|e| RoundError::io(path, e))?.len();
         if len > 1 << 20 {
             // SAFETY: the map is read-only and dropped before `read_recording` returns;
             // a file truncated by another process meanwhile could fault, the trade-off
@@ -313,23 +313,19 @@ pub(super) fn map_file(path: &Path) -> Result<FileBytes, RoundError> {
     read_file(path).map(FileBytes::Owned)
 }
 
-pub(super) fn io_error(path: &Path, e: io::Error) -> RoundError {
-    if e.kind() == io::ErrorKind::NotFound {
-        RoundError::MissingFile {
-            path: path.to_path_buf(),
-        }
-    } else {
-        RoundError::Io {
-            path: path.to_path_buf(),
-            source: e,
-        }
-    }
-}
-
 impl RoundError {
     /// A read of `path` that failed ([`RoundError::MissingFile`] where it does not exist).
     pub fn io(path: &Path, e: io::Error) -> RoundError {
-        io_error(path, e)
+        if e.kind() == io::ErrorKind::NotFound {
+            RoundError::MissingFile {
+                path: path.to_path_buf(),
+            }
+        } else {
+            RoundError::Io {
+                path: path.to_path_buf(),
+                source: e,
+            }
+        }
     }
 }
 
@@ -342,7 +338,7 @@ pub fn read_recording(dir: &Path, recording_id: u32) -> Result<Recording, RoundE
     let background = match fs::read(&bg_path) {
         Ok(b) => Some(b),
         Err(e) if e.kind() == io::ErrorKind::NotFound => None,
-        Err(e) => return Err(io_error(&bg_path, e)),
+        Err(e) => return Err(RoundError::io(&bg_path, e)),
     };
     parse_recording(
         recording_id,
@@ -355,10 +351,10 @@ pub fn read_recording(dir: &Path, recording_id: u32) -> Result<Recording, RoundE
 
 /// Recording ids in `dir` that have an `NN_recordingMeta.csv`, sorted; other files are ignored.
 pub fn list_recordings(dir: &Path) -> Result<Vec<u32>, RoundError> {
-    let entries = fs::read_dir(dir).map_err(|e| io_error(dir, e))?;
+    let entries = fs::read_dir(dir).map_err(|e| RoundError::io(dir, e))?;
     let mut names = Vec::new();
     for entry in entries {
-        let entry = entry.map_err(|e| io_error(dir, e))?;
+        let entry = entry.map_err(|e| RoundError::io(dir, e))?;
         if let Some(name) = entry.file_name().to_str() {
             names.push(name.to_string());
         }
@@ -395,7 +391,7 @@ pub fn read_recording_from(files: &Files, recording_id: u32) -> Result<Recording
     };
     let read = |name: String| {
         mem.read(&name)
-            .map_err(|e| io_error(&mem.path_of(&name), e))
+            .map_err(|e| RoundError::io(&mem.path_of(&name), e))
     };
     let rec_bytes = read(recording_meta_file_name(recording_id))?;
     let meta_bytes = read(tracks_meta_file_name(recording_id))?;

@@ -177,7 +177,7 @@ pub(super) fn write_atomic(
     path: &Path,
     write: impl FnOnce(&mut BufWriter<File>) -> io::Result<()>,
 ) -> Result<(), RoundError> {
-    crate::fsutil::write_atomic(path, write).map_err(|e| io_error(&e.path, e.source))
+    crate::fsutil::write_atomic(path, write).map_err(|e| RoundError::io(&e.path, e.source))
 }
 
 /// Writes recording `rec` into `dir` as rounD files (`NN_tracks.csv`, `NN_tracksMeta.csv`,
@@ -187,7 +187,7 @@ pub(super) fn write_atomic(
 /// back. Floats are rounded to 6 decimals; `recordingId` comes from `rec.meta`.
 pub fn write_recording(dir: &Path, rec: &Recording) -> Result<(), RoundError> {
     validate_recording(rec)?;
-    fs::create_dir_all(dir).map_err(|e| io_error(dir, e))?;
+    fs::create_dir_all(dir).map_err(|e| RoundError::io(dir, e))?;
     let rid = rec.meta.recording_id;
     write_atomic(&dir.join(tracks_file_name(rid)), |w| write_tracks(w, rec))?;
     write_atomic(&dir.join(tracks_meta_file_name(rid)), |w| {
