@@ -79,11 +79,12 @@ pub struct StudioApp {
     pub(crate) loading: Option<String>,
     /// Decode + check time of the last edit (ms).
     pub last_edit_ms: Option<(f64, f64, f64)>,
-    /// Reconstructions of the other models for the overlay (name, scene positions).
-    pub(crate) overlays: Vec<(String, Vec<[f64; 2]>)>,
-    /// The window the overlays belong to (recording, track, start frame): they depend on
-    /// the selected window only, not on the sliders, so edits keep them.
-    pub(crate) overlay_key: Option<(u32, u32, u32)>,
+    /// Every model's reconstruction of the window for the overlay, as exported.
+    pub(crate) overlays: Vec<crate::editing::studio::Overlay>,
+    /// What the overlays belong to (recording, track, start frame, raw output): they
+    /// depend on the selected window and the output form only, not on the sliders, so
+    /// edits keep them.
+    pub(crate) overlay_key: Option<(u32, u32, u32, bool)>,
     /// Whether the browser build has logged that it shows a recording.
     #[cfg_attr(not(target_arch = "wasm32"), allow(dead_code))]
     pub(crate) ready_logged: bool,

@@ -369,25 +369,52 @@ fn latent_section(app: &mut StudioApp, ui: &mut egui::Ui) {
             _ => {}
         }
     }
-    if app.view.overlay_all_models && app.overlay_key != window_key(app) {
+    if app.view.overlay_all_models && app.overlay_key != overlay_key(app) {
         overlays(app);
+    }
+    if app.view.overlay_all_models && app.overlay_key.is_some() {
+        overlay_legend(app, ui);
     }
 }
 
-/// The selected window (recording, track, start frame).
-pub(crate) fn window_key(app: &StudioApp) -> Option<(u32, u32, u32)> {
-    let e = app.studio.as_ref()?.edit.as_ref()?;
-    Some((e.window.recording_id, e.track_id, e.window.start_frame))
+/// What the overlays depend on: the selected window (recording, track, start frame) and
+/// whether the studio shows raw output.
+pub(crate) fn overlay_key(app: &StudioApp) -> Option<(u32, u32, u32, bool)> {
+    let st = app.studio.as_ref()?;
+    let e = st.edit.as_ref()?;
+    let raw = matches!(st.output, crate::trajectory::projection::Output::Raw);
+    Some((e.window.recording_id, e.track_id, e.window.start_frame, raw))
 }
 
-/// Reconstructions of the selected window by every model (the paper's Fig. 1), loaded
-/// once per window.
+/// Each overlay's colour, model and form (projected, with its displacement, or raw).
+fn overlay_legend(app: &StudioApp, ui: &mut egui::Ui) {
+    use crate::editing::studio::OverlayForm;
+    for o in &app.overlays {
+        ui.horizontal(|ui| {
+            ui.colored_label(super::scene_view::overlay_color(&o.model), "━━");
+            let what = match &o.form {
+                OverlayForm::Projected(r) => format!(
+                    "{}: projected, moved {:.2} m RMS",
+                    o.model, r.displacement_rmse
+                ),
+                OverlayForm::Raw => format!("{}: raw decode (dashed)", o.model),
+                OverlayForm::NotProjected(e) => {
+                    format!("{}: raw decode (dashed), not projected: {e}", o.model)
+                }
+            };
+            ui.label(what);
+        });
+    }
+}
+
+/// Reconstructions of the selected window by every model (the paper's Fig. 1), in the
+/// studio's output form, computed once per window and form.
 fn overlays(app: &mut StudioApp) {
     let Some(st) = app.studio.as_ref() else {
         return;
     };
     app.overlays = st.overlays();
-    app.overlay_key = window_key(app);
+    app.overlay_key = overlay_key(app);
 }
 
 fn check_section(app: &mut StudioApp, ui: &mut egui::Ui) {

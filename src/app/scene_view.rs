@@ -268,11 +268,16 @@ pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
     }
     let show_overlays = app.view.overlay_all_models
         && app.overlay_key.is_some()
-        && app.overlay_key == super::panels::window_key(app);
-    for (name, xy) in app.overlays.iter().filter(|_| show_overlays) {
-        let pts: Vec<Pos2> = xy.iter().map(|p| view.to_screen(rect, *p)).collect();
-        let c = overlay_color(name);
-        painter.add(egui::Shape::line(pts, Stroke::new(1.5, c)));
+        && app.overlay_key == super::panels::overlay_key(app);
+    for o in app.overlays.iter().filter(|_| show_overlays) {
+        let pts: Vec<Pos2> = o.xy.iter().map(|p| view.to_screen(rect, *p)).collect();
+        let stroke = Stroke::new(1.5, overlay_color(&o.model));
+        // Solid: as exported (projected); dashed: a raw decode.
+        if matches!(o.form, crate::editing::studio::OverlayForm::Projected(_)) {
+            painter.add(egui::Shape::line(pts, stroke));
+        } else {
+            painter.add(egui::Shape::dashed_line(&pts, stroke, 5.0, 3.0));
+        }
     }
     if let Some(g) = generated {
         let ego = &g.ego;
@@ -379,7 +384,8 @@ pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
     }
 }
 
-fn overlay_color(name: &str) -> Color32 {
+/// The overlay colour of a model (the legend in the panel uses it too).
+pub(crate) fn overlay_color(name: &str) -> Color32 {
     match name {
         "ae" => Color32::from_rgb(255, 120, 120),
         "action" => Color32::from_rgb(120, 255, 120),

@@ -44,6 +44,27 @@ pub enum StudioError {
     NothingToExport,
 }
 
+/// One model's reconstruction of the selected window, for the all-models overlay.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Overlay {
+    /// The model's folder name.
+    pub model: String,
+    /// Scene positions per frame of the window.
+    pub xy: Vec<crate::geometry::P2>,
+    pub form: OverlayForm,
+}
+
+/// What an overlay's positions are: as the studio would export them, or why not.
+#[derive(Debug, Clone, PartialEq)]
+pub enum OverlayForm {
+    /// The exact KBM rollout nearest to the decode (the studio's default output).
+    Projected(crate::trajectory::projection::ProjectionReport),
+    /// The raw decode, as the studio shows it with raw output on.
+    Raw,
+    /// The raw decode, because its projection failed (the error).
+    NotProjected(String),
+}
+
 /// A loaded recording with what drawing and checking it need.
 #[derive(Debug)]
 pub struct Scene {
@@ -525,11 +546,22 @@ impl Studio {
     }
 
     /// The selected window's reconstruction by every model in the models folder, in the
-    /// scene (the paper's Fig. 1): each model's name and positions. Models that do not
-    /// load or decode are left out. Loads every model: the app calls it once per window.
-    pub fn overlays(&self) -> Vec<(String, Vec<crate::geometry::P2>)> {
+    /// scene (the paper's Fig. 1), in the form the studio exports: each projected onto the
+    /// KBM (converged) like the variant, or raw when the studio shows raw output. A model
+    /// whose decode cannot be projected is shown raw and says so. Models that do not load
+    /// or decode are left out. Loads every model: the app calls it once per window.
+    pub fn overlays(&self) -> Vec<Overlay> {
         let Some(e) = self.edit.as_ref() else {
             return Vec::new();
+        };
+        let settings = match &self.output {
+            crate::trajectory::projection::Output::Raw => None,
+            crate::trajectory::projection::Output::Projected(s) => {
+                Some(crate::trajectory::projection::ProjectionSettings {
+                    rollout_budget: None,
+                    ..*s
+                })
+            }
         };
         let mut out = Vec::new();
         for name in &self.model_names {
@@ -539,13 +571,32 @@ impl Studio {
             let Ok(r) = m.reconstruct(&[&e.window], 1) else {
                 continue;
             };
-            out.push((
-                name.clone(),
-                r[0].xy
-                    .iter()
-                    .map(|p| e.window.pose.denormalize(*p))
-                    .collect(),
-            ));
+            let raw: Vec<crate::geometry::P2> = r[0]
+                .xy
+                .iter()
+                .map(|p| e.window.pose.denormalize(*p))
+                .collect();
+            let form = match settings {
+                None => OverlayForm::Raw,
+                Some(s) => {
+                    match crate::trajectory::projection::project(&raw, e.window.start_frame, &s) {
+                        Ok(p) => {
+                            out.push(Overlay {
+                                model: name.clone(),
+                                xy: p.states.iter().map(|s| [s.x, s.y]).collect(),
+                                form: OverlayForm::Projected(p.report),
+                            });
+                            continue;
+                        }
+                        Err(err) => OverlayForm::NotProjected(err.to_string()),
+                    }
+                }
+            };
+            out.push(Overlay {
+                model: name.clone(),
+                xy: raw,
+                form,
+            });
         }
         out
     }
@@ -638,6 +689,48 @@ mod tests {
         s.select_model("pita-phy").unwrap();
         s.open_recording(0).unwrap();
         s
+    }
+
+    #[test]
+    fn overlays_are_what_each_model_would_export() {
+        // Projected like the variant by default: the selected model's overlay of the
+        // unedited window is the variant itself; raw output shows raw decodes.
+        let mut s = studio();
+        s.select_track(14).unwrap();
+        let ov = s.overlays();
+        assert!(
+            ov.len() >= 4,
+            "{:?}",
+            ov.iter().map(|o| &o.model).collect::<Vec<_>>()
+        );
+        let own = ov
+            .iter()
+            .find(|o| o.model == "pita-phy")
+            .expect("pita-phy overlay");
+        assert!(
+            matches!(own.form, OverlayForm::Projected(_)),
+            "{:?}",
+            own.form
+        );
+        let g = s.generated.as_ref().unwrap();
+        assert_eq!(own.xy.len(), g.ego.xy.len());
+        let far = own
+            .xy
+            .iter()
+            .zip(&g.ego.xy)
+            .map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1]))
+            .fold(0.0, f64::max);
+        assert!(far < 1e-9, "overlay is {far} m from the variant");
+        let raw_variant = g
+            .ego
+            .raw_xy
+            .clone()
+            .expect("a projected variant keeps its decode");
+        s.set_raw(true).unwrap();
+        let ov = s.overlays();
+        let own = ov.iter().find(|o| o.model == "pita-phy").unwrap();
+        assert_eq!(own.form, OverlayForm::Raw);
+        assert_eq!(own.xy, raw_variant);
     }
 
     #[test]
