@@ -337,6 +337,82 @@ impl Scenario {
         Ok(s)
     }
 
+    /// The ego exactly as written: positions, headings, speeds and controls per frame
+    /// and the projection report, standing in for the track it replaces — what the check
+    /// judged and every exporter writes.
+    pub fn ego_trajectory(&self) -> EgoTrajectory {
+        let e = &self.ego;
+        let states: Vec<crate::kbm::State> = e
+            .states
+            .iter()
+            .map(|s| crate::kbm::State {
+                x: s.x,
+                y: s.y,
+                theta: s.theta,
+                v: s.v,
+            })
+            .collect();
+        let controls = e
+            .states
+            .iter()
+            .map(|s| crate::kbm::Control {
+                kappa: s.kappa,
+                a: s.a,
+            })
+            .collect();
+        EgoTrajectory {
+            track_id: e.track_id,
+            class: e.class,
+            length: e.length,
+            width: e.width,
+            first_frame: self.window.first,
+            xy: e.states.iter().map(|s| [s.x, s.y]).collect(),
+            heading: Some(e.states.iter().map(|s| s.theta).collect()),
+            states_controls: Some((states, controls)),
+            replaces: Some(e.track_id),
+            raw_xy: None,
+            projection: self.provenance.projection,
+        }
+    }
+
+    /// This scenario checked again against `recording`, the one it was cut from (`path`
+    /// names the scenario in errors), and rebuilt from it: the same ego and provenance,
+    /// the recording's road users in the window, and a verdict about exactly that ego
+    /// under `opts`. Refuses a recording whose id, location or length differ.
+    pub fn rechecked(
+        &self,
+        recording: &Recording,
+        opts: &crate::check::CheckOptions,
+        path: &Path,
+    ) -> Result<Scenario, ScenarioError> {
+        let (want, m) = (&self.recording, &recording.meta);
+        let found = (m.recording_id, m.location_id, recording.num_frames());
+        if (want.recording_id, want.location_id, want.num_frames) != found {
+            return Err(ScenarioError::Invalid {
+                path: path.to_path_buf(),
+                message: format!(
+                    "cut from recording {:02} (location {}, {} frames); the recording given \
+                     is {:02} (location {}, {} frames)",
+                    want.recording_id, want.location_id, want.num_frames, found.0, found.1, found.2
+                ),
+            });
+        }
+        let ego = self.ego_trajectory();
+        let others = crate::check::others(recording, ego.replaces);
+        let verdict =
+            crate::check::check(&ego, &others, opts).map_err(|e| ScenarioError::Invalid {
+                path: path.to_path_buf(),
+                message: format!("checking its ego: {e}"),
+            })?;
+        Ok(Scenario::build(
+            recording,
+            &ego,
+            self.ego.time_shift,
+            verdict,
+            self.provenance.clone(),
+        ))
+    }
+
     /// The scenario's duration (s).
     pub fn duration(&self) -> f64 {
         self.window.len() as f64 * DT

@@ -304,6 +304,108 @@ fn generate_writes_each_format_and_refuses_to_overwrite() {
 }
 
 #[test]
+fn export_rewrites_a_written_scenario_exactly() {
+    // `pita export` writes the scenario's own ego (no decoding) in other formats and checks
+    // it again: the same ego.csv as the original export, the same verdict, for a projected
+    // and a raw variant; a recording that is not the scenario's is refused.
+    let dir = tempfile::tempdir().unwrap();
+    for (name, extra) in [
+        ("projected", vec![]),
+        ("raw", vec!["--raw", "--model", "pita-phy"]),
+    ] {
+        let first = dir.path().join(format!("{name}-generate"));
+        ok(&pita()
+            .arg("generate")
+            .arg("--data")
+            .arg(sample())
+            .args(["--recording", "0", "--track", "14", "--slider", "1=1.5"])
+            .args(&extra)
+            .args(["--format", "json,csv", "--out"])
+            .arg(&first)
+            .output()
+            .unwrap());
+        let again = dir.path().join(format!("{name}-export"));
+        let text = ok(&pita()
+            .arg("export")
+            .arg("--scenario")
+            .arg(first.join("scenario.json"))
+            .arg("--data")
+            .arg(sample())
+            .args(["--format", "json,csv,openscenario,commonroad", "--out"])
+            .arg(&again)
+            .output()
+            .unwrap());
+        assert!(!text.contains("note:"), "{text}");
+        assert_eq!(
+            std::fs::read(first.join("ego.csv")).unwrap(),
+            std::fs::read(again.join("ego.csv")).unwrap(),
+            "{name}: ego.csv differs"
+        );
+        let read = |p: std::path::PathBuf| pita::scenario::Scenario::read_json(&p).unwrap();
+        let (a, b) = (
+            read(first.join("scenario.json")),
+            read(again.join("scenario.json")),
+        );
+        assert_eq!(a.ego, b.ego, "{name}");
+        assert_eq!(a.others, b.others, "{name}");
+        assert_eq!(a.provenance, b.provenance, "{name}");
+        assert_eq!(
+            (a.verdict.feasibility, a.verdict.safety),
+            (b.verdict.feasibility, b.verdict.safety),
+            "{name}"
+        );
+        // The same states-against-positions defects, up to the JSON's last digit.
+        let (ca, cb) = (
+            a.verdict.consistency.unwrap(),
+            b.verdict.consistency.unwrap(),
+        );
+        assert_eq!(ca.tier, cb.tier, "{name}");
+        for (x, y) in [
+            (ca.position.value, cb.position.value),
+            (ca.heading.value, cb.heading.value),
+            (ca.speed.value, cb.speed.value),
+        ] {
+            assert!((x - y).abs() < 1e-9, "{name}: {ca:?} against {cb:?}");
+        }
+        assert_eq!(
+            a.verdict.violations.len(),
+            b.verdict.violations.len(),
+            "{name}"
+        );
+        for f in ["scenario.xosc", "scenario.cr.xml"] {
+            assert!(again.join(f).is_file(), "{name}: {f} missing");
+        }
+        if name == "raw" {
+            assert_eq!(b.verdict.feasibility.to_string(), "infeasible", "{text}");
+        }
+    }
+    // The scenario names recording 00; recording 01 of the sample is another one.
+    let mut s =
+        pita::scenario::Scenario::read_json(&dir.path().join("projected-generate/scenario.json"))
+            .unwrap();
+    s.recording.recording_id = 1;
+    let moved = dir.path().join("moved.json");
+    s.write_json(&moved).unwrap();
+    let bad = pita()
+        .arg("export")
+        .arg("--scenario")
+        .arg(&moved)
+        .arg("--data")
+        .arg(sample())
+        .args(["--format", "csv", "--out"])
+        .arg(dir.path().join("x.csv"))
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        err.contains("moved.json") && err.contains("cut from recording 01"),
+        "{err}"
+    );
+    assert!(!dir.path().join("x.csv").exists());
+}
+
+#[test]
 fn mine_in_shards_then_merge() {
     let dir = tempfile::tempdir().unwrap();
     let mine = |shard: &str, out: &str| {

@@ -56,6 +56,9 @@ enum Command {
     /// Generate one scenario: a track's encoding moved by latent sliders and a time
     /// shift, checked, and exported (json, csv, round, commonroad, openscenario).
     Generate(scenario::GenerateArgs),
+    /// Write a scenario JSON in other formats: its ego exactly as written (no decoding),
+    /// checked again against its recording.
+    Export(scenario::ExportArgs),
     /// Search the latent space for edge cases (collision, near miss, TTC below a bound)
     /// within the hard limits; writes each found scenario and a ranked manifest.
     Mine(scenario::MineArgs),
@@ -165,6 +168,7 @@ fn run(cli: Cli) -> Result<()> {
         Some(Command::Eval(args)) => eval::eval(&args, &cat),
         Some(Command::Latent(args)) => scenario::latent(&args),
         Some(Command::Generate(args)) => scenario::generate(&args, &cat),
+        Some(Command::Export(args)) => scenario::export_scenario(&args, &cat),
         Some(Command::Mine(args)) => scenario::mine(&args, &cat),
         Some(Command::Merge(args)) => scenario::merge(&args),
         Some(Command::Check(args)) => check::check(args),

@@ -1,5 +1,6 @@
-//! `pita latent`, `pita generate`, `pita mine`, `pita merge`: latent PCA, one edited
-//! scenario, edge-case search and joining shard manifests.
+//! `pita latent`, `pita generate`, `pita export`, `pita mine`, `pita merge`: latent PCA,
+//! one edited scenario, a written scenario in other formats, edge-case search and joining
+//! shard manifests.
 
 use std::path::{Path, PathBuf};
 
@@ -79,6 +80,32 @@ pub struct GenerateArgs {
     /// written: positions, and states against positions).
     #[arg(long)]
     pub raw: bool,
+    /// Overwrite existing outputs.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Arguments of `pita export`.
+#[derive(clap::Args)]
+pub struct ExportArgs {
+    /// A scenario JSON written by `pita generate`, `pita mine` or the app.
+    #[arg(long)]
+    pub scenario: PathBuf,
+    /// rounD data folder with the recording the scenario was cut from.
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Output formats, comma-separated: json, csv, round, commonroad, openscenario.
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub format: Vec<Format>,
+    /// Output file (one format) or folder (several, or round).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Recording id of a rounD export [default: the source's].
+    #[arg(long)]
+    pub recording_id: Option<u32>,
+    /// JSON file replacing limit values (see `pita check`).
+    #[arg(long)]
+    pub limits: Option<PathBuf>,
     /// Overwrite existing outputs.
     #[arg(long)]
     pub force: bool,
@@ -251,6 +278,49 @@ fn output(raw: bool) -> pita::projection::Output {
     } else {
         pita::projection::Output::default()
     }
+}
+
+/// `pita export`: a written scenario in other formats — its ego exactly as written (no
+/// decoding), checked again against its recording so the verdict is about what is
+/// exported.
+pub fn export_scenario(args: &ExportArgs, catalog: &MapCatalog) -> Result<()> {
+    let stored = pita::scenario::Scenario::read_json(&args.scenario)?;
+    let id = stored.recording.recording_id;
+    let rec = read_recording(&args.data, id)?;
+    let opts = check_options(args.limits.as_deref())?;
+    let s = stored.rechecked(&rec, &opts, &args.scenario)?;
+    let written = export::Plan::at(&args.format, &args.out).write(
+        &s,
+        &rec,
+        catalog,
+        args.recording_id.unwrap_or(id),
+        args.force,
+    )?;
+    let (old, v) = (&stored.verdict, &s.verdict);
+    println!(
+        "{}: track {} of recording {id:02}, frames {}..={}, {}: {}, {}",
+        args.scenario.display(),
+        s.ego.track_id,
+        s.window.first,
+        s.window.last,
+        match s.provenance.projection {
+            Some(p) => format!("projected (moved {:.3} m RMS)", p.displacement_rmse),
+            None => "raw decoder output".into(),
+        },
+        v.feasibility,
+        v.safety
+    );
+    if (old.feasibility, old.safety) != (v.feasibility, v.safety) {
+        println!(
+            "note: the file's verdict was {}, {}; checked again here it is {}, {} (other \
+             limits, or an edited file): the export carries the new one",
+            old.feasibility, old.safety, v.feasibility, v.safety
+        );
+    }
+    for p in written {
+        println!("wrote {}", p.display());
+    }
+    Ok(())
 }
 
 /// `pita generate`: one edited variant of a track, checked and exported.
