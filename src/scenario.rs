@@ -378,7 +378,8 @@ impl Scenario {
     /// This scenario checked again against `recording`, the one it was cut from (`path`
     /// names the scenario in errors), and rebuilt from it: the same ego and provenance,
     /// the recording's road users in the window, and a verdict about exactly that ego
-    /// under `opts`. Refuses a recording whose id, location or length differ.
+    /// under `opts`. Refuses a recording whose id, location or length differ, and an ego
+    /// outside the recording's frames.
     pub fn rechecked(
         &self,
         recording: &Recording,
@@ -394,6 +395,15 @@ impl Scenario {
                     "cut from recording {:02} (location {}, {} frames); the recording given \
                      is {:02} (location {}, {} frames)",
                     want.recording_id, want.location_id, want.num_frames, found.0, found.1, found.2
+                ),
+            });
+        }
+        if self.window.last >= found.2 {
+            return Err(ScenarioError::Invalid {
+                path: path.to_path_buf(),
+                message: format!(
+                    "the ego's frames {}..={} run past the recording's {} frames",
+                    self.window.first, self.window.last, found.2
                 ),
             });
         }

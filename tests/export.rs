@@ -220,6 +220,40 @@ fn scenario_json_round_trips_and_rejects_bad_files() {
     assert!(e.contains("s.json") && e.contains("line"), "{e}");
 }
 
+#[test]
+fn a_scenario_checked_again_is_the_same_scenario() {
+    // `Scenario::rechecked` (what `pita export` writes) rebuilds the scenario from its own
+    // ego and the recording: in memory, exactly the scenario that was generated.
+    let g = generate(&[(0, 1.0)], 5).unwrap();
+    let rec = recording();
+    let p = Path::new("s.json");
+    let again = g
+        .scenario
+        .rechecked(rec, &CheckOptions::default(), p)
+        .unwrap();
+    assert_eq!(again, g.scenario);
+    // Another recording, or an ego past the recording's end, is refused by name.
+    let mut other = g.scenario.clone();
+    other.recording.num_frames += 1;
+    let e = other
+        .rechecked(rec, &CheckOptions::default(), p)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("s.json") && e.contains("frames"), "{e}");
+    let mut late = g.scenario.clone();
+    let n = rec.num_frames();
+    let len = late.window.len() as u32;
+    late.window = pita::scenario::FrameSpan {
+        first: n - len / 2,
+        last: n - len / 2 + len - 1,
+    };
+    let e = late
+        .rechecked(rec, &CheckOptions::default(), p)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("run past the recording"), "{e}");
+}
+
 /// Equal JSON trees, numbers to a relative 1e-15.
 fn same_json(a: &serde_json::Value, b: &serde_json::Value, at: &str) {
     use serde_json::Value;
