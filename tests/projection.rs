@@ -132,3 +132,31 @@ fn standing_decode_converges_in_few_iterations() {
     assert!(p.states.iter().all(|s| s.v >= 0.0));
     assert!(p.report.iterations <= 25, "{:?}", p.report);
 }
+
+#[test]
+fn a_slow_decode_is_not_closed_by_a_loop() {
+    // A decode where the cold start's local minimum drives a loop the decode never drove
+    // (tests/reference/projection_loop.json says how it was found): the projection must
+    // reach the best known cost and follow the decode's heading.
+    let f: Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("tests/reference/projection_loop.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    let xy = points(&f["xy"]);
+    let best = f["best_known_cost"].as_f64().unwrap();
+    let p = project_with(&xy, 0, &ProjectionSettings::default(), None).unwrap();
+    assert!(p.report.converged);
+    assert!(
+        p.report.cost <= best * 1.001,
+        "J = {} against the best known {best} ({:?})",
+        p.report.cost,
+        p.report
+    );
+    assert!(p.report.displacement_rmse < 0.25, "{:?}", p.report);
+    let turn = p.states.last().unwrap().theta - p.states[0].theta;
+    assert!(turn.abs() < 1.0, "the heading turns by {turn} rad");
+}

@@ -19,6 +19,9 @@
 //! as in multiple shooting) and rolls out with the feedback gains; later iterations are
 //! iLQR steps with a backtracking line search on J. The speed floor's weight rises to the
 //! settings' in stages (a stiff floor from the start traps a standing vehicle at it).
+//! A converged solve that needed more than `RESTART_ITERATIONS` iterations is solved again
+//! from the tracking rollout and the better answer kept: a slow decode's inverted heading
+//! can lead the first start into a local minimum that drives a loop.
 //! Every iterate is a rollout; a step's
 //! four RK4 stages are evaluated once per trial and their sines and cosines reused for the
 //! accepted step's Jacobian, and the answer is rolled out once more with
@@ -720,6 +723,52 @@ pub fn project_with(
     settings: &ProjectionSettings,
     reference: Option<[f64; 6]>,
 ) -> Result<Projection, ProjectionError> {
+    let first = solve(xy, first_frame, settings, reference, None);
+    let slow = match &first {
+        Ok(p) => p.report.iterations > RESTART_ITERATIONS,
+        Err(e) => !matches!(
+            e,
+            ProjectionError::NonFinite { .. } | ProjectionError::TooShort(_)
+        ),
+    };
+    // A best-effort answer keeps its budget; a fast one has not struggled.
+    if !slow || settings.rollout_budget.is_some() {
+        return first;
+    }
+    // A cold start that struggles may settle in a poor local minimum: a slow decode whose
+    // inverted heading is off gets closed by a loop the decode never drove. The tracking
+    // rollout is a second, independent start; the answer is the better of the two.
+    let (guide, _) = warm_start(xy, DT);
+    let (z, _, _) = tracking_rollout(&guide, DT);
+    let (states, controls): (Vec<State>, Vec<Control>) = z.iter().map(state6).unzip();
+    let second = solve(
+        xy,
+        first_frame,
+        settings,
+        reference,
+        Some((&states, &controls)),
+    );
+    match (first, second) {
+        (Ok(a), Ok(b)) => Ok(if b.report.cost < a.report.cost { b } else { a }),
+        (Err(_), Ok(b)) => Ok(b),
+        (first, _) => first,
+    }
+}
+
+/// Iterations beyond which a cold start is tried again from the tracking rollout.
+const RESTART_ITERATIONS: usize = 20;
+
+/// One solve: from the positions' inversion, or from `guess` (an exact rollout near the
+/// answer: its states and controls; ignored when its length differs or its cost is not
+/// finite). The prior refers to this series' own inversion either way, so both solve the
+/// same problem.
+fn solve(
+    xy: &[P2],
+    first_frame: u32,
+    settings: &ProjectionSettings,
+    reference: Option<[f64; 6]>,
+    guess: Option<(&[State], &[Control])>,
+) -> Result<Projection, ProjectionError> {
     let n = xy.len();
     if let Some(i) = xy
         .iter()
@@ -747,18 +796,39 @@ pub fn project_with(
     // Iteration 0: from the (infeasible) inversion to an exact rollout, by one Gauss–Newton
     // step with the defects; where the inversion is too far from any KBM path for its
     // linearisation to hold (a jittery decode), a path-tracking rollout is the better start.
-    let gn = problem.backward(&z_warm, &w_warm, &linearise(&z_warm, &w_warm, dt), 0.0);
-    let (z, w, lin) = problem.forward(&z_warm, &w_warm, &gn, 1.0);
-    let (zt, wt, lint) = tracking_rollout(&z_warm, dt);
-    let (c_gn, c_track) = (problem.cost(&z, &w), problem.cost(&zt, &wt));
-    let (mut z, mut w, mut lin, mut cost) = if c_gn.is_finite() && c_gn <= c_track {
-        (z, w, lin, c_gn)
-    } else {
-        (zt, wt, lint, c_track)
+    // The guess is an exact rollout: its linearisation has no defects to close.
+    let start = guess
+        .filter(|(s, c)| s.len() == n && c.len() == n)
+        .map(|(states, controls)| {
+            let z: Vec<V6> = states
+                .iter()
+                .zip(controls)
+                .map(|(s, u)| [s.x, s.y, s.theta, s.v, u.kappa, u.a])
+                .collect();
+            let w: Vec<[f64; 2]> = z
+                .windows(2)
+                .map(|p| [(p[1][4] - p[0][4]) / dt, (p[1][5] - p[0][5]) / dt])
+                .collect();
+            let lin = linearise(&z, &w, dt);
+            let cost = problem.cost(&z, &w);
+            (z, w, lin, cost)
+        })
+        .filter(|g| g.3.is_finite());
+    let (mut z, mut w, mut lin, mut cost, mut iterations, mut rollouts) = match start {
+        Some((z, w, lin, cost)) => (z, w, lin, cost, 0, 1),
+        None => {
+            let gn = problem.backward(&z_warm, &w_warm, &linearise(&z_warm, &w_warm, dt), 0.0);
+            let (z, w, lin) = problem.forward(&z_warm, &w_warm, &gn, 1.0);
+            let (zt, wt, lint) = tracking_rollout(&z_warm, dt);
+            let (c_gn, c_track) = (problem.cost(&z, &w), problem.cost(&zt, &wt));
+            // Iteration 0 rolled out twice (the Gauss–Newton step and the tracking rollout).
+            if c_gn.is_finite() && c_gn <= c_track {
+                (z, w, lin, c_gn, 1, 2)
+            } else {
+                (zt, wt, lint, c_track, 1, 2)
+            }
+        }
     };
-    let mut iterations = 1;
-    // Iteration 0 rolled out twice (the Gauss–Newton step and the tracking rollout).
-    let mut rollouts = 2;
     let budget = settings.rollout_budget.unwrap_or(usize::MAX);
     let mut change = f64::INFINITY;
     let mut converged = false;
