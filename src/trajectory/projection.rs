@@ -758,6 +758,29 @@ pub fn project_with(
 /// Iterations beyond which a cold start is tried again from the tracking rollout.
 const RESTART_ITERATIONS: usize = 20;
 
+/// [`project`] started from `guess`, the states and controls of an exact rollout near the
+/// answer (e.g. the projection of the previous frame of a slider drag) instead of from the
+/// positions' inversion: the same problem (its prior still refers to this series' own
+/// inversion). A guess of another length, or whose cost is not finite, is ignored; a
+/// converged solve that struggles is redone as [`project`]. Not used by the product yet:
+/// `examples/projection_warm_start.rs` measures what it would save.
+pub fn project_from(
+    xy: &[P2],
+    first_frame: u32,
+    settings: &ProjectionSettings,
+    guess: (&[State], &[Control]),
+) -> Result<Projection, ProjectionError> {
+    let p = solve(xy, first_frame, settings, None, Some(guess));
+    let struggled = settings.rollout_budget.is_none()
+        && !p
+            .as_ref()
+            .is_ok_and(|p| p.report.iterations <= RESTART_ITERATIONS);
+    if struggled {
+        return project(xy, first_frame, settings);
+    }
+    p
+}
+
 /// One solve: from the positions' inversion, or from `guess` (an exact rollout near the
 /// answer: its states and controls; ignored when its length differs or its cost is not
 /// finite). The prior refers to this series' own inversion either way, so both solve the
