@@ -143,7 +143,8 @@ pub struct ProjectionReport {
     pub displacement_max_frame: u32,
     /// J at the solution.
     pub cost: f64,
-    /// Gauss–Newton iterations used.
+    /// Gauss–Newton iterations of the solve this answer came from (a restarted projection
+    /// ran a first one too, see [`project_with`]).
     pub iterations: usize,
     /// False for a best-effort answer that stopped at its budget before J settled
     /// ([`ProjectionSettings::rollout_budget`]).
