@@ -575,6 +575,25 @@ fn solve6(m: M6, b: V6) -> V6 {
     x
 }
 
+/// The inputs (κ̇, jerk) per step that move the augmented states `z` from one frame to the
+/// next.
+fn inputs_of(z: &[V6], dt: f64) -> Vec<[f64; 2]> {
+    z.windows(2)
+        .map(|p| [(p[1][4] - p[0][4]) / dt, (p[1][5] - p[0][5]) / dt])
+        .collect()
+}
+
+/// A rollout's states and controls as the solver's augmented states and inputs.
+fn augmented(states: &[State], controls: &[Control], dt: f64) -> (Vec<V6>, Vec<[f64; 2]>) {
+    let z: Vec<V6> = states
+        .iter()
+        .zip(controls)
+        .map(|(s, u)| [s.x, s.y, s.theta, s.v, u.kappa, u.a])
+        .collect();
+    let w = inputs_of(&z, dt);
+    (z, w)
+}
+
 /// Half width (frames) of the moving average the initial guess is inverted from.
 const WARM_SMOOTHING: usize = 4;
 
@@ -641,10 +660,7 @@ fn warm_start(xy: &[P2], dt: f64) -> (Vec<V6>, Vec<[f64; 2]>) {
             ]
         })
         .collect();
-    let w = z
-        .windows(2)
-        .map(|p| [(p[1][4] - p[0][4]) / dt, (p[1][5] - p[0][5]) / dt])
-        .collect();
+    let w = inputs_of(&z, dt);
     (z, w)
 }
 
@@ -824,15 +840,7 @@ fn solve(
     let start = guess
         .filter(|(s, c)| s.len() == n && c.len() == n)
         .map(|(states, controls)| {
-            let z: Vec<V6> = states
-                .iter()
-                .zip(controls)
-                .map(|(s, u)| [s.x, s.y, s.theta, s.v, u.kappa, u.a])
-                .collect();
-            let w: Vec<[f64; 2]> = z
-                .windows(2)
-                .map(|p| [(p[1][4] - p[0][4]) / dt, (p[1][5] - p[0][5]) / dt])
-                .collect();
+            let (z, w) = augmented(states, controls, dt);
             let lin = linearise(&z, &w, dt);
             let cost = problem.cost(&z, &w);
             (z, w, lin, cost)
@@ -974,9 +982,7 @@ fn solve(
         next[5] = planned[1];
         z[k + 1] = next;
     }
-    for (k, wk) in w.iter_mut().enumerate() {
-        *wk = [(z[k + 1][4] - z[k][4]) / dt, (z[k + 1][5] - z[k][5]) / dt];
-    }
+    let w = inputs_of(&z, dt);
     // J with the settings' floor weight (a best-effort answer may stop in a softer stage).
     problem.s.w_speed_floor = problem.s.w_speed_floor.max(final_floor);
     let cost = problem.cost(&z, &w);
@@ -1029,15 +1035,7 @@ pub fn cost_of(
     settings: &ProjectionSettings,
     reference: [f64; 6],
 ) -> f64 {
-    let z: Vec<V6> = states
-        .iter()
-        .zip(controls)
-        .map(|(s, u)| [s.x, s.y, s.theta, s.v, u.kappa, u.a])
-        .collect();
-    let w: Vec<[f64; 2]> = z
-        .windows(2)
-        .map(|p| [(p[1][4] - p[0][4]) / DT, (p[1][5] - p[0][5]) / DT])
-        .collect();
+    let (z, w) = augmented(states, controls, DT);
     Problem {
         target: xy,
         s: *settings,
