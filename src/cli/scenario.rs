@@ -67,22 +67,12 @@ pub struct GenerateArgs {
     /// Output formats, comma-separated: json, csv, round, commonroad, openscenario.
     #[arg(long, value_delimiter = ',', default_value = "json")]
     pub format: Vec<Format>,
-    /// Output file (one format) or folder (several, or round).
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Recording id of a rounD export [default: the source's].
-    #[arg(long)]
-    pub recording_id: Option<u32>,
-    /// JSON file replacing limit values (see `pita check`).
-    #[arg(long)]
-    pub limits: Option<PathBuf>,
+    #[command(flatten)]
+    pub output: OutputArgs,
     /// Keep the decoder's own output instead of its KBM projection (then checked as
     /// written: positions, and states against positions).
     #[arg(long)]
     pub raw: bool,
-    /// Overwrite existing outputs.
-    #[arg(long)]
-    pub force: bool,
 }
 
 /// Arguments of `pita export`.
@@ -97,6 +87,13 @@ pub struct ExportArgs {
     /// Output formats, comma-separated: json, csv, round, commonroad, openscenario.
     #[arg(long, value_delimiter = ',', required = true)]
     pub format: Vec<Format>,
+    #[command(flatten)]
+    pub output: OutputArgs,
+}
+
+/// Where `generate` and `export` write, and with which limits they check.
+#[derive(clap::Args)]
+pub struct OutputArgs {
     /// Output file (one format) or folder (several, or round).
     #[arg(long)]
     pub out: PathBuf,
@@ -109,6 +106,29 @@ pub struct ExportArgs {
     /// Overwrite existing outputs.
     #[arg(long)]
     pub force: bool,
+}
+
+impl OutputArgs {
+    /// Writes `s` (cut from `rec`) in `formats`; the paths written.
+    fn write(
+        &self,
+        formats: &[Format],
+        s: &pita::scenario::Scenario,
+        rec: &Recording,
+        catalog: &MapCatalog,
+    ) -> Result<Vec<PathBuf>> {
+        Ok(export::Plan::at(formats, &self.out).write(
+            s,
+            rec,
+            catalog,
+            self.recording_id.unwrap_or(rec.meta.recording_id),
+            self.force,
+        )?)
+    }
+
+    fn check_options(&self) -> Result<CheckOptions> {
+        check_options(self.limits.as_deref())
+    }
 }
 
 /// Arguments of `pita mine`.
@@ -287,15 +307,8 @@ pub fn export_scenario(args: &ExportArgs, catalog: &MapCatalog) -> Result<()> {
     let stored = pita::scenario::Scenario::read_json(&args.scenario)?;
     let id = stored.recording.recording_id;
     let rec = read_recording(&args.data, id)?;
-    let opts = check_options(args.limits.as_deref())?;
-    let s = stored.rechecked(&rec, &opts, &args.scenario)?;
-    let written = export::Plan::at(&args.format, &args.out).write(
-        &s,
-        &rec,
-        catalog,
-        args.recording_id.unwrap_or(id),
-        args.force,
-    )?;
+    let s = stored.rechecked(&rec, &args.output.check_options()?, &args.scenario)?;
+    let written = args.output.write(&args.format, &s, &rec, catalog)?;
     let (old, v) = (&stored.verdict, &s.verdict);
     println!(
         "{}: track {} of recording {id:02}, frames {}..={}, {}: {}, {}",
@@ -352,17 +365,11 @@ pub fn generate(args: &GenerateArgs, catalog: &MapCatalog) -> Result<()> {
         e.sliders.set(k, v)?;
     }
     e.time_shift = args.time_shift;
-    let opts = check_options(args.limits.as_deref())?;
+    let opts = args.output.check_options()?;
     let others = check::others(&rec, Some(args.track));
     let g = e.generate(&model, space, &rec, &others, &opts, &output(args.raw))?;
     let s = e.scenario(&model, &label, space, &rec, &g);
-    let written = export::Plan::at(&args.format, &args.out).write(
-        &s,
-        &rec,
-        catalog,
-        args.recording_id.unwrap_or(rec.meta.recording_id),
-        args.force,
-    )?;
+    let written = args.output.write(&args.format, &s, &rec, catalog)?;
     let v = &g.verdict;
     println!(
         "track {} of recording {:02}, frames {}..={} (shift {}), model {label}: {:?}, {:?}; \
