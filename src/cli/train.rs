@@ -75,6 +75,7 @@ pub struct TrainArgs {
 
 /// `pita train`.
 pub fn train(args: TrainArgs) -> Result<()> {
+    pita::model::optim::reuse_freed_buffers();
     let TrainArgs {
         variant,
         data,
@@ -201,6 +202,7 @@ pub struct BenchArgs {
 
 /// `pita bench`.
 pub fn bench_cmd(args: BenchArgs) -> Result<()> {
+    pita::model::optim::reuse_freed_buffers();
     let BenchArgs {
         variants,
         batch,

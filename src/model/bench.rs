@@ -4,7 +4,7 @@
 
 use web_time::Instant;
 
-use burn::optim::{AdamWConfig, GradientsParams};
+use burn::optim::GradientsParams;
 use burn::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -12,6 +12,7 @@ use rand_chacha::ChaCha8Rng;
 use super::infer::Model;
 use super::io::ModelCard;
 use super::loss::loss;
+use super::optim::FusedAdamW;
 use super::{Autoencoder, ModelConfig, Variant};
 
 /// Normalised smooth input rows: arcs at random speeds and curvatures (only the cost is
@@ -61,10 +62,7 @@ pub fn train_throughput(
     let device = Device::flex().autodiff();
     device.seed(1);
     let mut net = Autoencoder::new(&cfg, &device);
-    let mut optim = AdamWConfig::new()
-        .with_epsilon(1e-8)
-        .with_weight_decay(1e-4)
-        .init();
+    let mut optim = FusedAdamW::new(1e-4).init();
     let rows = synthetic_rows(&cfg, batch, 1);
     let input = Tensor::<2>::from_data(TensorData::new(rows, [batch, 2 * cfg.t]), &device);
     let mut run = |n: usize, net: Autoencoder| {

@@ -12,6 +12,7 @@ pub mod latent;
 pub mod latent_fit;
 pub mod loss;
 pub mod net;
+pub mod optim;
 pub mod train;
 
 pub use config::{

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use web_time::Instant;
 
-use burn::optim::{AdamWConfig, GradientsParams};
+use burn::optim::GradientsParams;
 use burn::prelude::*;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
@@ -14,6 +14,7 @@ use rand_chacha::ChaCha8Rng;
 pub use super::config::input_rows;
 use super::io::{self, DataInfo, FinalLosses, ModelCard, TrainSettings};
 use super::loss::{loss, Loss};
+use super::optim::FusedAdamW;
 use super::{Autoencoder, ModelConfig, PhysWeights, Preset, Variant};
 use crate::dataset::windows::{recording_windows, split_by_location, WindowConfig};
 use crate::dataset::Recording;
@@ -267,12 +268,7 @@ pub fn train(
     let bs = opts.batch_size.max(1);
     let steps_per_epoch = train_w.len().div_ceil(bs) as u64;
     let max_steps = steps_per_epoch * opts.epochs as u64;
-    let mut optim = AdamWConfig::new()
-        .with_beta_1(0.9)
-        .with_beta_2(0.999)
-        .with_epsilon(1e-8)
-        .with_weight_decay(opts.weight_decay as f32)
-        .init();
+    let mut optim = FusedAdamW::new(opts.weight_decay as f32).init();
     let (mut net, start_epoch, mut step, mut last);
     if opts.resume {
         let (n, record, state) = io::load_checkpoint(&opts.out, &device)?;
