@@ -8,9 +8,9 @@
 # training and 7 918 validation windows (stride 50; validation recordings 1, 6, 11, 13, 23, 27).
 # All six models train on it. The paper's four: their own learning rate and w1..w6 from the
 # search in models/search.sh (models/README.md, "The search").
-# Times on this 2-core machine (portable build, RAYON_NUM_THREADS=1, two at a time): ~20 min
-# for ae and action, ~30 min for pita-rec and pita-phy (20 epochs); pita-smooth ~60 min
-# (90 epochs).
+# Times on this 2-core machine (portable build, RAYON_NUM_THREADS=1, two at a time): ~25 min
+# for ae and action, ~30 min for pita-rec and pita-phy (40 epochs); pita-smooth ~60 min
+# (90 epochs). Each model's train.log is the per-epoch lines of its run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 FEATURES=${FEATURES:-}   # e.g. FEATURES=x86-v4 on AVX-512 machines
@@ -37,7 +37,8 @@ for NAME in ae action pita-rec pita-phy; do
     pita-phy) EXTRA=(--phys-weights 3e-4,3e-4,$STATE) ;;
     *) EXTRA=() ;;
   esac
-  "$PITA" train --variant $NAME --lr 3e-4 "${EXTRA[@]}" --data data/train --stride 50 --epochs 20 --out models/$NAME
+  "$PITA" train --variant $NAME --lr 3e-4 "${EXTRA[@]}" --data data/train --stride 50 --epochs 40 --out models/$NAME 2>&1 | tee models/$NAME.out
+  grep -a '^epoch' models/$NAME.out > models/$NAME/train.log && rm models/$NAME.out
   rm -rf models/$NAME/checkpoint   # f32 weights + AdamW state: for --resume, not for shipping
 done
 NAME=pita-smooth
@@ -47,7 +48,8 @@ if want "$@"; then
   # (--mix-physics 1), lr 3e-4; see models/README.md.
   "$PITA" train --variant pita-phy --basis spline --knot-spacing 10 --phys-diff staggered \
     --phys-weights 1e-3,1e-3,1e-3,1e-3,1e-3,1e-3 --mix-physics 1 --lr 3e-4 \
-    --data data/train --stride 50 --epochs 90 --out models/pita-smooth
+    --data data/train --stride 50 --epochs 90 --out models/pita-smooth 2>&1 | tee models/pita-smooth.out
+  grep -a '^epoch' models/pita-smooth.out > models/pita-smooth/train.log && rm models/pita-smooth.out
   rm -rf models/pita-smooth/checkpoint
 fi
 NAME=pita-smooth-mix
@@ -55,6 +57,7 @@ if want "$@"; then
   # Its ablation: w1..w4 = 1e-2 and the physics loss on mixed codes (smoother slider moves).
   "$PITA" train --variant pita-phy --basis spline --knot-spacing 10 --phys-diff staggered \
     --phys-weights 1e-2,1e-2,1e-2,1e-2,1e-3,1e-3 --mix-physics 1 --lr 3e-4 \
-    --data data/train --stride 50 --epochs 60 --out models/pita-smooth-mix
+    --data data/train --stride 50 --epochs 60 --out models/pita-smooth-mix 2>&1 | tee models/pita-smooth-mix.out
+  grep -a '^epoch' models/pita-smooth-mix.out > models/pita-smooth-mix/train.log && rm models/pita-smooth-mix.out
   rm -rf models/pita-smooth-mix/checkpoint
 fi

@@ -9,8 +9,8 @@ use pita::dataset::windows::{recording_windows, WindowConfig};
 use pita::kbm::{ode_residual, DT};
 use pita::model::infer::{position_rmse, Model};
 
-/// Limits: about 1.5 × what the shipped models measure here (RMSE 0.67 / 1.35 / 0.81 /
-/// 1.70 m for ae / action / pita-rec / pita-phy, residual 6.8e-3 / 2.4e-3 / 1.2e-3
+/// Limits: about 1.5 × what the shipped models measure here (RMSE 0.605 / 1.03 / 0.565 /
+/// 1.04 m for ae / action / pita-rec / pita-phy, residual 5.5e-3 / 1.36e-3 / 5.1e-4
 /// (rad/s)² for action / pita-rec / pita-phy).
 /// (folder, largest acceptable RMSE on the sample in m, largest mean squared residual
 /// of θ̇ − vκ in (rad/s)², None where the states come from finite differences).
@@ -20,13 +20,13 @@ const MODELS: [(&str, f64, Option<f64>); 4] = [
     ("pita-rec", RMSE_PITA_REC, Some(RES_PITA_REC)),
     ("pita-phy", RMSE_PITA_PHY, Some(RES_PITA_PHY)),
 ];
-const RMSE_AE: f64 = 1.0;
-const RMSE_ACTION: f64 = 2.0;
-const RMSE_PITA_REC: f64 = 1.2;
-const RMSE_PITA_PHY: f64 = 2.5;
-const RES_ACTION: f64 = 1.0e-2;
-const RES_PITA_REC: f64 = 3.5e-3;
-const RES_PITA_PHY: f64 = 1.9e-3;
+const RMSE_AE: f64 = 0.9;
+const RMSE_ACTION: f64 = 1.55;
+const RMSE_PITA_REC: f64 = 0.85;
+const RMSE_PITA_PHY: f64 = 1.55;
+const RES_ACTION: f64 = 8.2e-3;
+const RES_PITA_REC: f64 = 2.0e-3;
+const RES_PITA_PHY: f64 = 7.7e-4;
 
 #[test]
 fn bundled_models_load_and_reconstruct_the_sample() {
