@@ -492,7 +492,7 @@ fn staggered_differences_see_the_alternating_mode_central_ones_miss() {
 
 #[test]
 fn mixed_codes_lie_between_and_a_little_beyond_the_batch_codes() {
-    use pita::model::train::mixed_codes;
+    use pita::model::train::{mixed_codes, MIX_REACH};
     // Four codes on a line: every mix lies on it, within a quarter beyond its ends.
     let z = t2(&[
         vec![0.0, 0.0],
@@ -500,13 +500,26 @@ fn mixed_codes_lie_between_and_a_little_beyond_the_batch_codes() {
         vec![2.0, 4.0],
         vec![3.0, 6.0],
     ]);
-    let m = to_vec(mixed_codes(&z, 5, 17));
+    let m = to_vec(mixed_codes(&z, 5, 17, MIX_REACH));
     assert_eq!(m.len(), 8);
     for p in m.chunks(2) {
         assert!((p[1] - 2.0 * p[0]).abs() < 1e-5, "{p:?} off the line");
         assert!((-0.75..=3.75).contains(&p[0]), "{p:?} too far out");
     }
     // Deterministic in (seed, step), different across steps.
-    assert_eq!(m, to_vec(mixed_codes(&z, 5, 17)));
-    assert_ne!(m, to_vec(mixed_codes(&z, 5, 18)));
+    assert_eq!(m, to_vec(mixed_codes(&z, 5, 17, MIX_REACH)));
+    assert_ne!(m, to_vec(mixed_codes(&z, 5, 18, MIX_REACH)));
+    // A reach of 1 goes as far as a whole pair beyond either code (here up to 3 beyond
+    // the ends), and does go beyond the default's quarter.
+    let far: Vec<f32> = (0..20)
+        .flat_map(|step| to_vec(mixed_codes(&z, 5, step, 1.0)))
+        .collect();
+    for p in far.chunks(2) {
+        assert!((p[1] - 2.0 * p[0]).abs() < 1e-4, "{p:?} off the line");
+        assert!((-3.0..=6.0).contains(&p[0]), "{p:?} beyond reach 1");
+    }
+    assert!(
+        far.chunks(2).any(|p| !(-0.75..=3.75).contains(&p[0])),
+        "reach 1 never went beyond a quarter"
+    );
 }

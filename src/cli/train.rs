@@ -50,6 +50,10 @@ pub struct TrainArgs {
     /// where sliders and random draws go.
     #[arg(long, value_name = "W")]
     pub mix_physics: Option<f64>,
+    /// With --mix-physics: how far beyond a pair of codes the mixed codes reach (mixing
+    /// weight uniform in [−R, 1 + R); default 0.25). Slider moves of ±2 σ go further out.
+    #[arg(long, value_name = "R", requires = "mix_physics")]
+    pub mix_reach: Option<f64>,
     /// Stop after this epoch of the planned --epochs (continue later with --resume).
     #[arg(long)]
     pub stop_after: Option<usize>,
@@ -89,6 +93,7 @@ pub fn train(args: TrainArgs) -> Result<()> {
         stride,
         phys_weights,
         mix_physics,
+        mix_reach,
         stop_after,
         resume,
         tiny,
@@ -123,6 +128,7 @@ pub fn train(args: TrainArgs) -> Result<()> {
     opts.resume = resume;
     opts.stop_after = stop_after;
     opts.mix_physics = mix_physics;
+    opts.mix_reach = mix_reach;
     opts.phys_weights = match phys_weights.as_deref() {
         None => None,
         Some(&[a, b, c, d, e, f]) => Some([a, b, c, d, e, f]),

@@ -54,6 +54,9 @@ pub struct TrainSettings {
     /// Weight of the physics loss on mixed codes (`pita train --mix-physics`; None: off).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mix_physics: Option<f64>,
+    /// Reach of the mixed codes beyond a pair (`pita train --mix-reach`; None: 0.25).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mix_reach: Option<f64>,
 }
 
 fn one() -> f64 {

@@ -46,6 +46,9 @@ pub struct TrainOptions {
     /// beyond the codes it is trained on (where the sliders and random draws go). The
     /// physics loss needs no ground truth, so it can judge codes no window has. `None`: off.
     pub mix_physics: Option<f64>,
+    /// How far beyond a pair the mixed codes reach: the mixing weight is drawn from
+    /// [−reach, 1 + reach]. `None`: [`MIX_REACH`].
+    pub mix_reach: Option<f64>,
     /// Model folder: checkpoints and the final model are written here.
     pub out: PathBuf,
     /// Continue from the checkpoint in `out/checkpoint` (f32 weights, AdamW moments, epoch
@@ -68,6 +71,7 @@ impl TrainOptions {
             window_stride: 25,
             phys_weights: None,
             mix_physics: None,
+            mix_reach: None,
             stop_after: None,
             out,
             resume: false,
@@ -134,14 +138,15 @@ fn value(t: &Tensor<1>) -> f64 {
 
 /// Codes mixed from a batch's codes (detached: the term trains the decoder only): each
 /// z_i + λ_i (z_π(i) − z_i) for a random partner π(i) in the batch and λ_i uniform in
-/// [−0.25, 1.25], so between two codes and a quarter beyond either. Deterministic in
-/// (seed, step).
-pub fn mixed_codes(z: &Tensor<2>, seed: u64, step: u64) -> Tensor<2> {
+/// [−reach, 1 + reach) ([`MIX_REACH`] = 0.25: between two codes and a quarter beyond
+/// either). Deterministic in (seed, step).
+pub fn mixed_codes(z: &Tensor<2>, seed: u64, step: u64, reach: f64) -> Tensor<2> {
     use rand::Rng;
     let [n, _] = z.dims();
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ step.wrapping_mul(0x9E37_79B9_7F4A_7C15));
     let partner: Vec<i64> = (0..n).map(|_| rng.gen_range(0..n) as i64).collect();
-    let lambda: Vec<f32> = (0..n).map(|_| rng.gen_range(-0.25f32..1.25)).collect();
+    let r = reach.max(0.0) as f32;
+    let lambda: Vec<f32> = (0..n).map(|_| rng.gen_range(-r..1.0 + r)).collect();
     let device = z.device();
     let z = z.clone().detach();
     let other = z.clone().select(
@@ -151,6 +156,9 @@ pub fn mixed_codes(z: &Tensor<2>, seed: u64, step: u64) -> Tensor<2> {
     let lambda = Tensor::<2>::from_data(TensorData::new(lambda, [n, 1]), &device);
     z.clone() + (other - z) * lambda
 }
+
+/// The mixed codes' default reach beyond a pair (`pita-smooth`'s recipe).
+pub const MIX_REACH: f64 = 0.25;
 
 /// Weights of the control regularisers ‖κ‖² and ‖a‖² (see `calibrate`).
 pub const REGULARIZER_WEIGHTS: [f64; 2] = [1.0, 1e-3];
@@ -331,7 +339,8 @@ pub fn train(
             let out = net.decode(z.clone());
             let mut l = loss(&cfg, &out, &input, alpha);
             if let (Some(mw), Some(p)) = (opts.mix_physics, cfg.preset) {
-                let mixed = net.decode(mixed_codes(&z, opts.seed, step));
+                let reach = opts.mix_reach.unwrap_or(MIX_REACH);
+                let mixed = net.decode(mixed_codes(&z, opts.seed, step, reach));
                 let (_, _, tr) = super::loss::decode_outputs(&cfg, &mixed);
                 if let Some(tr) = tr {
                     let terms = super::loss::physics_terms(&tr, cfg.dt, cfg.phys_diff);
@@ -407,6 +416,7 @@ pub fn train(
             seed: opts.seed,
             steps: step,
             mix_physics: opts.mix_physics,
+            mix_reach: opts.mix_physics.and(opts.mix_reach),
         });
         card.data = Some(DataInfo {
             dir: data_dir.display().to_string(),
