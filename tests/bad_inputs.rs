@@ -387,6 +387,26 @@ fn bad_arguments_are_clear_errors() {
         (gen(&["--format", "pdf"]), vec!["pdf"]),
         (
             [
+                "train",
+                "--variant",
+                "pita-phy",
+                "--data",
+                "assets/sample",
+                "--tiny",
+                "--epochs",
+                "1",
+                "--mix-physics",
+                "1",
+                "--mix-reach=-0.5",
+                "--out",
+                o,
+            ]
+            .map(String::from)
+            .to_vec(),
+            vec!["--mix-reach", "-0.5"],
+        ),
+        (
+            [
                 "mine",
                 "--data",
                 "assets/sample",

@@ -128,6 +128,9 @@ pub fn train(args: TrainArgs) -> Result<()> {
     opts.resume = resume;
     opts.stop_after = stop_after;
     opts.mix_physics = mix_physics;
+    if let Some(r) = mix_reach.filter(|r| !(r.is_finite() && *r >= 0.0)) {
+        bail!("--mix-reach {r}: must be a finite number ≥ 0");
+    }
     opts.mix_reach = mix_reach;
     opts.phys_weights = match phys_weights.as_deref() {
         None => None,

@@ -47,7 +47,7 @@ pub struct TrainOptions {
     /// physics loss needs no ground truth, so it can judge codes no window has. `None`: off.
     pub mix_physics: Option<f64>,
     /// How far beyond a pair the mixed codes reach: the mixing weight is drawn from
-    /// [−reach, 1 + reach]. `None`: [`MIX_REACH`].
+    /// [−reach, 1 + reach). `None`: [`MIX_REACH`].
     pub mix_reach: Option<f64>,
     /// Model folder: checkpoints and the final model are written here.
     pub out: PathBuf,
