@@ -173,7 +173,8 @@ impl Optimizer for FusedAdamW {
     }
 }
 
-#[cfg(not(target_arch = "wasm32"))]
+/// The update over whole buffers: in parallel chunks where threads exist (not in the
+/// browser build), in one loop for small parameters.
 fn run_chunks(
     s: &StepScalars,
     p: &mut [f32],
@@ -182,27 +183,16 @@ fn run_chunks(
     v: &mut [f32],
     first: bool,
 ) {
-    use rayon::prelude::*;
-    if p.len() <= CHUNK {
-        s.run(p, g, m, v, first);
+    #[cfg(not(target_arch = "wasm32"))]
+    if p.len() > CHUNK {
+        use rayon::prelude::*;
+        p.par_chunks_mut(CHUNK)
+            .zip(g.par_chunks(CHUNK))
+            .zip(m.par_chunks_mut(CHUNK))
+            .zip(v.par_chunks_mut(CHUNK))
+            .for_each(|(((p, g), m), v)| s.run(p, g, m, v, first));
         return;
     }
-    p.par_chunks_mut(CHUNK)
-        .zip(g.par_chunks(CHUNK))
-        .zip(m.par_chunks_mut(CHUNK))
-        .zip(v.par_chunks_mut(CHUNK))
-        .for_each(|(((p, g), m), v)| s.run(p, g, m, v, first));
-}
-
-#[cfg(target_arch = "wasm32")]
-fn run_chunks(
-    s: &StepScalars,
-    p: &mut [f32],
-    g: &[f32],
-    m: &mut [f32],
-    v: &mut [f32],
-    first: bool,
-) {
     s.run(p, g, m, v, first);
 }
 
