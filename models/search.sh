@@ -6,6 +6,8 @@
 #   bash models/search.sh            stage 1 (8 epochs), then its evaluation into search/eval
 #   bash models/search.sh --full     stage 2 too: the 20-epoch PITA candidates, evaluated into
 #                                    search/eval-full
+#   bash models/search.sh --stage5   only stage 5: w1 = w2 of the PITA models at 40 epochs,
+#                                    evaluated beside the shipped ae and action into search/eval-40
 # ~6 min per ae/action run and ~8 min per PITA run on one core of this 2-core machine (stage
 # 1); ~12–20 min per 20-epoch run, two at a time (stage 2).
 set -euo pipefail
@@ -14,6 +16,7 @@ cargo build --release
 PITA=target/release/pita
 OUT=${OUT:-search}
 EPOCHS=8
+STATE=0.165,1.33e-3,1,1e-3
 run() {
   local name=$1; shift
   [[ -f $OUT/$name/card.json ]] && return
@@ -21,6 +24,18 @@ run() {
   rm -rf "$OUT/$name/checkpoint"
 }
 w() { echo "$1,$1,$1,$1,$1,$1"; }
+if [[ "${1:-}" == "--stage5" ]]; then
+  # Stage 5: the 40-epoch budget of the shipped models moves the front; w1 = w2 around the
+  # stage-2 points (~18–20 min per run, two at a time on one core each).
+  EPOCHS=40
+  for W in 1e-3 2e-3 3e-3; do run 40-rec-w$W --variant pita-rec --lr 3e-4 --phys-weights $W,$W,$STATE; done
+  for W in 1e-4 2e-4 3e-4; do run 40-phy-w$W --variant pita-phy --lr 3e-4 --phys-weights $W,$W,$STATE; done
+  for d in "$OUT"/40-*/; do
+    "$PITA" eval --models models/ae models/action "$d" --data data/train --recordings 1,13,23 --draws 0 \
+      --out "$OUT/eval-40/$(basename "$d")"
+  done
+  exit 0
+fi
 run ae-lr3e-4     --variant ae --lr 3e-4
 run ae-lr1e-3     --variant ae --lr 1e-3
 run action-lr3e-4 --variant action --lr 3e-4
@@ -35,7 +50,6 @@ run rec-w1e-2     --variant pita-rec --lr 3e-4 --phys-weights "$(w 1e-2)"
 # first-batch calibration's values (STATE); pita-phy's fast ramp at 1e-2 collapses to a
 # motionless output and at 1e-3 stalls (3.2 m validation RMSE), hence 3e-4.
 EPOCHS=20
-STATE=0.165,1.33e-3,1,1e-3
 run full-rec-w1e-3      --variant pita-rec --lr 3e-4 --phys-weights "$(w 1e-3)"
 run full-phy-w1e-3      --variant pita-phy --lr 3e-4 --phys-weights "$(w 1e-3)"
 run full-phy-w3e-4      --variant pita-phy --lr 3e-4 --phys-weights "$(w 3e-4)"
