@@ -23,23 +23,24 @@ for l in 0 1 2; do
 done
 [[ "${1:-}" == "--data-only" ]] && exit 0
 want() { [[ $# -eq 0 || " $* " == *" $NAME "* ]]; }
-# The paper's four: raw output, central differences (the paper's networks and losses), lr 3e-4
-# (the better of 3e-4 and 1e-3 in the search, for ae and for action). PITA: the position
-# residuals' w1 = w2 from the search (models/README.md, "The search"): 2e-3 for pita-rec (slow
-# physics ramp, the paper's λ, γ: reconstruction-leaning; stage 5: at 40 epochs 1e-3
-# reconstructs as well as ae, so no longer trades) and 2e-4 for pita-phy (fast ramp:
-# physics-leaning; at 40 epochs 3e-4 reconstructs no better than action, 1e-3 stalls);
-# w3..w6 the values the first-batch calibration gave the previous models (θ̇ 0.165,
+# The paper's four: raw output, central differences (the paper's networks and losses). lr
+# 3e-4 for ae and action (the better of 3e-4 and 1e-3 in the search), 6e-4 for the PITA
+# models (stage 5: at 40 epochs it reconstructs as well as 3e-4 and is more physical). PITA:
+# the position residuals' w1 = w2 from the search (models/README.md, "The search", stage 5):
+# 2e-3 for pita-rec (slow physics ramp, the paper's λ, γ: the smallest w tried that trades
+# reconstruction for physics against ae; 1e-3 reconstructs as well as ae) and 3e-4 for
+# pita-phy (fast ramp: the largest w tried that still reconstructs clearly better than
+# action); w3..w6 the values the first-batch calibration gave the previous models (θ̇ 0.165,
 # v̇ 1.33e-3, ‖κ‖² 1, ‖a‖² 1e-3).
 STATE=0.165,1.33e-3,1,1e-3
 for NAME in ae action pita-rec pita-phy; do
   want "$@" || continue
   case $NAME in
-    pita-rec) EXTRA=(--phys-weights 2e-3,2e-3,$STATE) ;;
-    pita-phy) EXTRA=(--phys-weights 2e-4,2e-4,$STATE) ;;
-    *) EXTRA=() ;;
+    pita-rec) EXTRA=(--lr 6e-4 --phys-weights 2e-3,2e-3,$STATE) ;;
+    pita-phy) EXTRA=(--lr 6e-4 --phys-weights 3e-4,3e-4,$STATE) ;;
+    *) EXTRA=(--lr 3e-4) ;;
   esac
-  "$PITA" train --variant $NAME --lr 3e-4 "${EXTRA[@]}" --data data/train --stride 50 --epochs 40 --out models/$NAME 2>&1 | tee models/$NAME.out
+  "$PITA" train --variant $NAME "${EXTRA[@]}" --data data/train --stride 50 --epochs 40 --out models/$NAME 2>&1 | tee models/$NAME.out
   grep -a '^epoch' models/$NAME.out > models/$NAME/train.log && rm models/$NAME.out
   rm -rf models/$NAME/checkpoint   # f32 weights + AdamW state: for --resume, not for shipping
 done

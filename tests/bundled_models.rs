@@ -9,8 +9,8 @@ use pita::dataset::windows::{recording_windows, WindowConfig};
 use pita::kbm::{ode_residual, DT};
 use pita::model::infer::{position_rmse, Model};
 
-/// Limits: about 1.5 × what the shipped models measure here (RMSE 0.605 / 1.03 / 0.652 /
-/// 0.833 m for ae / action / pita-rec / pita-phy, residual 5.5e-3 / 1.64e-3 / 5.7e-4
+/// Limits: about 1.5 × what the shipped models measure here (RMSE 0.605 / 1.03 / 0.659 /
+/// 0.860 m for ae / action / pita-rec / pita-phy, residual 5.5e-3 / 1.42e-3 / 3.1e-4
 /// (rad/s)² for action / pita-rec / pita-phy).
 /// (folder, largest acceptable RMSE on the sample in m, largest mean squared residual
 /// of θ̇ − vκ in (rad/s)², None where the states come from finite differences).
@@ -25,8 +25,8 @@ const RMSE_ACTION: f64 = 1.55;
 const RMSE_PITA_REC: f64 = 0.98;
 const RMSE_PITA_PHY: f64 = 1.25;
 const RES_ACTION: f64 = 8.2e-3;
-const RES_PITA_REC: f64 = 2.5e-3;
-const RES_PITA_PHY: f64 = 8.6e-4;
+const RES_PITA_REC: f64 = 2.1e-3;
+const RES_PITA_PHY: f64 = 4.7e-4;
 
 #[test]
 fn bundled_models_load_and_reconstruct_the_sample() {
