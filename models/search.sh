@@ -32,7 +32,7 @@ if [[ "${1:-}" == "--stage5" ]]; then
   for W in 1e-4 2e-4 3e-4; do run 40-phy-w$W --variant pita-phy --lr 3e-4 --phys-weights $W,$W,$STATE; done
   # Then the learning rate (stage 3 had found 6e-4 more physical at 20 epochs).
   run 40-rec-w2e-3-lr6e-4 --variant pita-rec --lr 6e-4 --phys-weights 2e-3,2e-3,$STATE
-  for W in 2e-4 3e-4; do run 40-phy-w$W-lr6e-4 --variant pita-phy --lr 6e-4 --phys-weights $W,$W,$STATE; done
+  for W in 2e-4 3e-4 5e-4; do run 40-phy-w$W-lr6e-4 --variant pita-phy --lr 6e-4 --phys-weights $W,$W,$STATE; done
   for d in "$OUT"/40-*/; do
     "$PITA" eval --models models/ae models/action "$d" --data data/train --recordings 1,13,23 --draws 0 \
       --out "$OUT/eval-40/$(basename "$d")"
