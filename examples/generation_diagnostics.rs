@@ -8,6 +8,9 @@
 //!    `UNSEEN`, for 1 000 training windows themselves, their decodes from full codes, from
 //!    codes cut to the 32 stored components (what the anchors keep) and from anchored
 //!    draws (0.1 and 0.2 σ kernels) around either.
+//! 3. How novel recorded windows are by the eval's novelty test: the share of the `UNSEEN`
+//!    windows (every fourth) and of `VALIDATION`'s that lie ≥ 0.5 m RMSE from every
+//!    training window, the bar every random draw is asked to clear.
 //!
 //! ```sh
 //! cargo run --release --example generation_diagnostics -- models/pita-smooth \
@@ -22,12 +25,13 @@ use anyhow::{bail, Context, Result};
 use pita::check::{self, CheckOptions};
 use pita::dataset::round;
 use pita::dataset::windows::{recording_windows, Window, WindowConfig};
-use pita::eval::generation::{features, ks_distance};
+use pita::eval::generation::{features, ks_distance, nearest_rmse};
 use pita::kbm::{self, DT};
 use pita::model::infer::Model;
 use pita::trajectory::EgoTrajectory;
 use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
+use rayon::prelude::*;
 
 fn windows(data: &Path, recordings: &str) -> Result<Vec<Window>> {
     let cfg = WindowConfig {
@@ -187,6 +191,26 @@ fn main() -> Result<()> {
         show(
             &format!("draws {bw} σ around cut codes"),
             &decode(&cut_draws)?,
+        );
+    }
+
+    // 3. Novelty of recorded windows against every training window.
+    let pool: Vec<&Window> = train.iter().collect();
+    println!(
+        "nearest training window ({} windows), RMSE (m):",
+        pool.len()
+    );
+    for (label, set) in [
+        (a[6].as_str(), unseen.iter().step_by(4).collect::<Vec<_>>()),
+        (a[3].as_str(), val.iter().step_by(4).collect::<Vec<_>>()),
+    ] {
+        let d: Vec<f64> = set.par_iter().map(|w| nearest_rmse(&w.xy, &pool)).collect();
+        let novel = d.iter().filter(|&&x| x >= 0.5).count();
+        println!(
+            "  windows of {label} ({}): p10 / 50 / 90 / 99 {}; ≥ 0.5 m from every one: {:.1} %",
+            d.len(),
+            q(d.clone()),
+            100.0 * novel as f64 / d.len() as f64
         );
     }
     Ok(())

@@ -10,7 +10,7 @@ import re
 import sys
 from pathlib import Path
 
-LINE = re.compile(r"epoch\s+(\d+)/(\d+): train \S+ \(rec ([\d.]+) m²\), validation \S+ \(rec ([\d.]+) m²\)")
+LINE = re.compile(r"epoch\s+(\d+)/(\d+): train \S+ \(rec ([\d.]+) m²(?:, mix-lerp [\d.]+ m²)?\), validation \S+ \(rec ([\d.]+) m²\)")
 COLORS = {"ae": "#1f77b4", "action": "#ff7f0e", "pita-rec": "#2ca02c", "pita-phy": "#d62728"}
 
 

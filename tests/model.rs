@@ -491,6 +491,44 @@ fn staggered_differences_see_the_alternating_mode_central_ones_miss() {
 }
 
 #[test]
+fn a_mix_mixes_decodes_as_it_mixes_their_codes() {
+    use pita::model::train::{mixed_codes, Mix, MIX_REACH};
+    let z = t2(&[
+        vec![0.0, 1.0],
+        vec![1.0, -2.0],
+        vec![2.5, 4.0],
+        vec![-3.0, 0.5],
+        vec![0.7, 0.2],
+    ]);
+    let mix = Mix::draw(5, 9, 4, MIX_REACH, &dev());
+    // The same draw as the codes' mix of that (seed, step).
+    assert_eq!(
+        to_vec(mix.apply(&z)),
+        to_vec(mixed_codes(&z, 9, 4, MIX_REACH))
+    );
+    // For an affine map of the codes, the mix of the images is the image of the mix: the
+    // --mix-lerp target of a decoder that is affine along its chords is its own decode.
+    let image = |t: &Tensor<2>| {
+        let v = to_vec(t.clone());
+        let rows: Vec<Vec<f64>> = v
+            .chunks(2)
+            .map(|c| {
+                let (a, b) = (c[0] as f64, c[1] as f64);
+                vec![2.0 * a - b + 1.0, 0.5 * b + 3.0, -a]
+            })
+            .collect();
+        t2(&rows)
+    };
+    let lhs = to_vec(mix.apply(&image(&z)));
+    let rhs = to_vec(image(&mix.apply(&z)));
+    for (l, r) in lhs.iter().zip(&rhs) {
+        assert!((l - r).abs() < 1e-4, "{lhs:?} against {rhs:?}");
+    }
+    // Not the identity: some row moved.
+    assert_ne!(to_vec(mix.apply(&z)), to_vec(z));
+}
+
+#[test]
 fn mixed_codes_lie_between_and_a_little_beyond_the_batch_codes() {
     use pita::model::train::{mixed_codes, MIX_REACH};
     // Four codes on a line: every mix lies on it, within a quarter beyond its ends.

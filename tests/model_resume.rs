@@ -36,11 +36,28 @@ fn resume_equals_an_uninterrupted_run() {
         o.validation_ratio = 0.34;
         o.seed = 3;
         o.resume = resume;
+        // The mixed codes' terms too: their draws must replay exactly on resume.
+        o.mix_physics = Some(1.0);
+        o.mix_lerp = Some(0.5);
         o
     };
     let straight = tmp.path().join("straight");
     let split = tmp.path().join("split");
-    let a = train(&recs, &data, &opts(&straight, 2, false), &mut |_| {}).unwrap();
+    let mut lerps = Vec::new();
+    let a = train(&recs, &data, &opts(&straight, 2, false), &mut |p| {
+        lerps.extend(p.lerp)
+    })
+    .unwrap();
+    let settings = a.training.as_ref().expect("card has training settings");
+    assert_eq!(
+        settings.mix_lerp,
+        Some(0.5),
+        "--mix-lerp recorded in the card"
+    );
+    assert!(
+        !lerps.is_empty() && lerps.iter().all(|d| d.is_finite() && *d > 0.0),
+        "the mix-lerp distance is reported: {lerps:?}"
+    );
     let mut first = opts(&split, 2, false);
     first.stop_after = Some(1);
     train(&recs, &data, &first, &mut |_| {}).unwrap();

@@ -54,6 +54,11 @@ pub struct TrainArgs {
     /// weight uniform in [−R, 1 + R); default 0.25). Slider moves of ±2 σ go further out.
     #[arg(long, value_name = "R", requires = "mix_physics")]
     pub mix_reach: Option<f64>,
+    /// With --mix-physics: also pull each mixed code's decoded positions, times W, toward
+    /// the same mix of the two codes' decoded positions, so that far codes keep the spread
+    /// of the decodes instead of collapsing to calm, slow paths.
+    #[arg(long, value_name = "W", requires = "mix_physics")]
+    pub mix_lerp: Option<f64>,
     /// Stop after this epoch of the planned --epochs (continue later with --resume).
     #[arg(long)]
     pub stop_after: Option<usize>,
@@ -94,6 +99,7 @@ pub fn train(args: TrainArgs) -> Result<()> {
         phys_weights,
         mix_physics,
         mix_reach,
+        mix_lerp,
         stop_after,
         resume,
         tiny,
@@ -132,6 +138,10 @@ pub fn train(args: TrainArgs) -> Result<()> {
         bail!("--mix-reach {r}: must be a finite number ≥ 0");
     }
     opts.mix_reach = mix_reach;
+    if let Some(w) = mix_lerp.filter(|w| !(w.is_finite() && *w >= 0.0)) {
+        bail!("--mix-lerp {w}: must be a finite number ≥ 0");
+    }
+    opts.mix_lerp = mix_lerp;
     opts.phys_weights = match phys_weights.as_deref() {
         None => None,
         Some(&[a, b, c, d, e, f]) => Some([a, b, c, d, e, f]),
@@ -157,8 +167,12 @@ pub fn train(args: TrainArgs) -> Result<()> {
             p.epoch, p.epochs, p.total, p.rec, p.alpha, p.samples_per_s
         ));
         if let Some((vt, vr)) = p.validation {
+            let lerp = p
+                .lerp
+                .map(|d| format!(", mix-lerp {d:.3} m²"))
+                .unwrap_or_default();
             let line = format!(
-                "epoch {:>3}/{}: train {:.4e} (rec {:.3} m²), validation {:.4e} (rec {:.3} m²), {:.0} samples/s",
+                "epoch {:>3}/{}: train {:.4e} (rec {:.3} m²{lerp}), validation {:.4e} (rec {:.3} m²), {:.0} samples/s",
                 p.epoch, p.epochs, p.total, p.rec, vt, vr, p.samples_per_s
             );
             if pb.is_hidden() {

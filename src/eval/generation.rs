@@ -219,7 +219,7 @@ fn nearest(xy: &[[f64; 2]], pool: &[&Window]) -> Option<(usize, f64)> {
 }
 
 /// RMSE (m) of `xy` to the nearest of `pool` (infinite for an empty pool).
-fn nearest_rmse(xy: &[[f64; 2]], pool: &[&Window]) -> f64 {
+pub fn nearest_rmse(xy: &[[f64; 2]], pool: &[&Window]) -> f64 {
     nearest(xy, pool).map_or(f64::INFINITY, |(_, r)| r)
 }
 

@@ -57,6 +57,10 @@ pub struct TrainSettings {
     /// Reach of the mixed codes beyond a pair (`pita train --mix-reach`; None: 0.25).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mix_reach: Option<f64>,
+    /// Weight of the mixed decodes' distance to the mix of the decodes (`pita train
+    /// --mix-lerp`; None: off).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mix_lerp: Option<f64>,
 }
 
 fn one() -> f64 {

@@ -148,7 +148,18 @@ pub fn reconstruction_loss(
     let t = cfg.t;
     let xt = cols(input, 0, t).mul_scalar(cfg.norm.position);
     let yt = cols(input, t, 2 * t).mul_scalar(cfg.norm.position);
-    sum_mean((x.clone() - xt).powi_scalar(2) + (y.clone() - yt).powi_scalar(2))
+    position_distance(x, y, &xt, &yt)
+}
+
+/// Σ_t ‖p_t − q_t‖² (m²), batch mean: L_rec's distance between two batches of position
+/// series, also the `--mix-lerp` term's.
+pub fn position_distance(
+    x: &Tensor<2>,
+    y: &Tensor<2>,
+    xq: &Tensor<2>,
+    yq: &Tensor<2>,
+) -> Tensor<1> {
+    sum_mean((x.clone() - xq.clone()).powi_scalar(2) + (y.clone() - yq.clone()).powi_scalar(2))
 }
 
 /// The six unweighted terms of L_phy (batch means of sums over steps): the ODE

@@ -49,6 +49,11 @@ pub struct TrainOptions {
     /// How far beyond a pair the mixed codes reach: the mixing weight is drawn from
     /// [−reach, 1 + reach). `None`: [`MIX_REACH`].
     pub mix_reach: Option<f64>,
+    /// With `mix_physics`: the weight (times λ1 and the schedule's α) of the distance
+    /// between a mixed code's decoded positions and the same mix of the two codes' decoded
+    /// positions (`pita train --mix-lerp`). The physics loss alone lets far codes collapse
+    /// to calm, slow paths; this keeps the decoder's spread there. `None`: off.
+    pub mix_lerp: Option<f64>,
     /// Model folder: checkpoints and the final model are written here.
     pub out: PathBuf,
     /// Continue from the checkpoint in `out/checkpoint` (f32 weights, AdamW moments, epoch
@@ -72,6 +77,7 @@ impl TrainOptions {
             phys_weights: None,
             mix_physics: None,
             mix_reach: None,
+            mix_lerp: None,
             stop_after: None,
             out,
             resume: false,
@@ -118,6 +124,9 @@ pub struct Progress {
     pub rec: f64,
     /// PITA: the six unweighted physical terms.
     pub phy: Option<[f64; 6]>,
+    /// `--mix-lerp`: the unweighted distance of the mixed decodes to the mixed decodes'
+    /// target (m² per window).
+    pub lerp: Option<f64>,
     pub alpha: f64,
     pub samples_per_s: f64,
     /// Set at the end of an epoch.
@@ -141,20 +150,36 @@ fn value(t: &Tensor<1>) -> f64 {
 /// [−reach, 1 + reach) ([`MIX_REACH`] = 0.25: between two codes and a quarter beyond
 /// either). Deterministic in (seed, step).
 pub fn mixed_codes(z: &Tensor<2>, seed: u64, step: u64, reach: f64) -> Tensor<2> {
-    use rand::Rng;
-    let [n, _] = z.dims();
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ step.wrapping_mul(0x9E37_79B9_7F4A_7C15));
-    let partner: Vec<i64> = (0..n).map(|_| rng.gen_range(0..n) as i64).collect();
-    let r = reach.max(0.0) as f32;
-    let lambda: Vec<f32> = (0..n).map(|_| rng.gen_range(-r..1.0 + r)).collect();
-    let device = z.device();
-    let z = z.clone().detach();
-    let other = z.clone().select(
-        0,
-        Tensor::<1, Int>::from_data(TensorData::new(partner, [n]), &device),
-    );
-    let lambda = Tensor::<2>::from_data(TensorData::new(lambda, [n, 1]), &device);
-    z.clone() + (other - z) * lambda
+    Mix::draw(z.dims()[0], seed, step, reach, &z.device()).apply(&z.clone().detach())
+}
+
+/// One batch's mixing: a partner π(i) and a weight λ_i per row, applied alike to the
+/// codes ([`mixed_codes`]) and, for `--mix-lerp`, to the decodes of the codes themselves.
+#[derive(Debug, Clone)]
+pub struct Mix {
+    partner: Tensor<1, Int>,
+    lambda: Tensor<2>,
+}
+
+impl Mix {
+    /// Partners and weights for `n` rows, deterministic in (seed, step).
+    pub fn draw(n: usize, seed: u64, step: u64, reach: f64, device: &Device) -> Mix {
+        use rand::Rng;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ step.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let partner: Vec<i64> = (0..n).map(|_| rng.gen_range(0..n) as i64).collect();
+        let r = reach.max(0.0) as f32;
+        let lambda: Vec<f32> = (0..n).map(|_| rng.gen_range(-r..1.0 + r)).collect();
+        Mix {
+            partner: Tensor::<1, Int>::from_data(TensorData::new(partner, [n]), device),
+            lambda: Tensor::<2>::from_data(TensorData::new(lambda, [n, 1]), device),
+        }
+    }
+
+    /// Row i of the result: r_i + λ_i (r_π(i) − r_i).
+    pub fn apply(&self, rows: &Tensor<2>) -> Tensor<2> {
+        let other = rows.clone().select(0, self.partner.clone());
+        rows.clone() + (other - rows.clone()) * self.lambda.clone()
+    }
 }
 
 /// The mixed codes' default reach beyond a pair (`pita-smooth`'s recipe).
@@ -332,26 +357,39 @@ pub fn train(
         let t0 = Instant::now();
         let (mut sum_total, mut sum_rec, mut n_seen) = (0.0, 0.0, 0usize);
         let mut sum_phy = [0.0; 6];
+        let mut sum_lerp = 0.0;
         for chunk in order.chunks(bs) {
             let alpha = cfg.preset.map_or(1.0, |p| p.alpha(step, max_steps));
             let input = batch(&train_rows, chunk, width, &device);
             let z = net.encode(input.clone());
             let out = net.decode(z.clone());
             let mut l = loss(&cfg, &out, &input, alpha);
+            let mut lerp = None;
             if let (Some(mw), Some(p)) = (opts.mix_physics, cfg.preset) {
                 let reach = opts.mix_reach.unwrap_or(MIX_REACH);
-                let mixed = net.decode(mixed_codes(&z, opts.seed, step, reach));
-                let (_, _, tr) = super::loss::decode_outputs(&cfg, &mixed);
+                let mix = Mix::draw(chunk.len(), opts.seed, step, reach, &device);
+                let mixed = net.decode(mix.apply(&z.clone().detach()));
+                let (mx, my, tr) = super::loss::decode_outputs(&cfg, &mixed);
                 if let Some(tr) = tr {
                     let terms = super::loss::physics_terms(&tr, cfg.dt, cfg.phys_diff);
                     let phy = super::loss::weighted_physics(&terms, &cfg.phys.w);
                     l.total = l.total + phy.mul_scalar(mw * alpha * p.lambda2);
+                }
+                if let Some(wl) = opts.mix_lerp {
+                    let (x, y, _) = super::loss::decode_outputs(&cfg, &out.clone().detach());
+                    let d =
+                        super::loss::position_distance(&mx, &my, &mix.apply(&x), &mix.apply(&y));
+                    l.total = l.total + d.clone().mul_scalar(wl * alpha * p.lambda1);
+                    lerp = Some(d);
                 }
             }
             check(&l, step, epoch + 1)?;
             let k = chunk.len() as f64;
             sum_total += value(&l.total) * k;
             sum_rec += value(&l.rec) * k;
+            if let Some(d) = &lerp {
+                sum_lerp += value(d) * k;
+            }
             if let Some(p) = &l.phy {
                 for (s, t) in sum_phy.iter_mut().zip(p) {
                     *s += value(t) * k;
@@ -371,6 +409,7 @@ pub fn train(
                 total: sum_total / n,
                 rec: sum_rec / n,
                 phy: cfg.variant.is_pita().then(|| sum_phy.map(|s| s / n)),
+                lerp: opts.mix_lerp.and(opts.mix_physics).map(|_| sum_lerp / n),
                 alpha,
                 samples_per_s: n / t0.elapsed().as_secs_f64().max(1e-9),
                 validation: None,
@@ -401,6 +440,7 @@ pub fn train(
             total: last.train_total,
             rec: last.train_rec,
             phy: cfg.variant.is_pita().then(|| sum_phy.map(|s| s / n)),
+            lerp: opts.mix_lerp.and(opts.mix_physics).map(|_| sum_lerp / n),
             alpha,
             samples_per_s: n / t0.elapsed().as_secs_f64().max(1e-9),
             validation: Some((vt, vr)),
@@ -417,6 +457,7 @@ pub fn train(
             steps: step,
             mix_physics: opts.mix_physics,
             mix_reach: opts.mix_physics.and(opts.mix_reach),
+            mix_lerp: opts.mix_physics.and(opts.mix_lerp),
         });
         card.data = Some(DataInfo {
             dir: data_dir.display().to_string(),
