@@ -526,6 +526,37 @@ fn a_mix_mixes_decodes_as_it_mixes_their_codes() {
     }
     // Not the identity: some row moved.
     assert_ne!(to_vec(mix.apply(&z)), to_vec(z));
+
+    // `within` marks the rows whose weight λ lies in [−r, 1 + r). Recover λ and the
+    // partner π from the mixes of i and i² (i + λ(π − i), i² + λ(π² − i²)).
+    let n = 16;
+    let mix = Mix::draw(n, 2, 11, MIX_REACH, &dev());
+    let lin = to_vec(mix.apply(&t2(&(0..n).map(|i| vec![i as f64]).collect::<Vec<_>>())));
+    let sq = to_vec(mix.apply(&t2(
+        &(0..n).map(|i| vec![(i * i) as f64]).collect::<Vec<_>>(),
+    )));
+    let inside = to_vec(mix.within(0.0));
+    assert!(to_vec(mix.within(MIX_REACH)).iter().all(|&w| w == 1.0));
+    let (mut between, mut beyond) = (0, 0);
+    for i in 0..n {
+        let (fi, d1) = (i as f32, lin[i] - i as f32);
+        if d1.abs() < 1e-4 {
+            continue; // its own partner, or λ = 0
+        }
+        let sum = (sq[i] - fi * fi) / d1; // π + i
+        let lambda = d1 / (sum - 2.0 * fi); // d1 / (π − i)
+        let expect = (0.0..1.0).contains(&lambda);
+        assert_eq!(inside[i] == 1.0, expect, "row {i}: λ {lambda}");
+        if expect {
+            between += 1;
+        } else {
+            beyond += 1;
+        }
+    }
+    assert!(
+        between > 0 && beyond > 0,
+        "{between} between, {beyond} beyond"
+    );
 }
 
 #[test]

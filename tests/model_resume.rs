@@ -39,6 +39,7 @@ fn resume_equals_an_uninterrupted_run() {
         // The mixed codes' terms too: their draws must replay exactly on resume.
         o.mix_physics = Some(1.0);
         o.mix_lerp = Some(0.5);
+        o.mix_lerp_reach = Some(0.0);
         o
     };
     let straight = tmp.path().join("straight");

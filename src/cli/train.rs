@@ -59,6 +59,10 @@ pub struct TrainArgs {
     /// of the decodes instead of collapsing to calm, slow paths.
     #[arg(long, value_name = "W", requires = "mix_physics")]
     pub mix_lerp: Option<f64>,
+    /// With --mix-lerp: only mixes whose weight lies within R beyond the pair get that
+    /// pull (0: only between the two codes; default: every mix).
+    #[arg(long, value_name = "R", requires = "mix_lerp")]
+    pub mix_lerp_reach: Option<f64>,
     /// Stop after this epoch of the planned --epochs (continue later with --resume).
     #[arg(long)]
     pub stop_after: Option<usize>,
@@ -100,6 +104,7 @@ pub fn train(args: TrainArgs) -> Result<()> {
         mix_physics,
         mix_reach,
         mix_lerp,
+        mix_lerp_reach,
         stop_after,
         resume,
         tiny,
@@ -142,6 +147,10 @@ pub fn train(args: TrainArgs) -> Result<()> {
         bail!("--mix-lerp {w}: must be a finite number ≥ 0");
     }
     opts.mix_lerp = mix_lerp;
+    if let Some(r) = mix_lerp_reach.filter(|r| !(r.is_finite() && *r >= 0.0)) {
+        bail!("--mix-lerp-reach {r}: must be a finite number ≥ 0");
+    }
+    opts.mix_lerp_reach = mix_lerp_reach;
     opts.phys_weights = match phys_weights.as_deref() {
         None => None,
         Some(&[a, b, c, d, e, f]) => Some([a, b, c, d, e, f]),

@@ -61,6 +61,9 @@ pub struct TrainSettings {
     /// --mix-lerp`; None: off).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mix_lerp: Option<f64>,
+    /// Mixing weights beyond a pair that get that pull (`--mix-lerp-reach`; None: all).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mix_lerp_reach: Option<f64>,
 }
 
 fn one() -> f64 {

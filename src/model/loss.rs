@@ -159,7 +159,17 @@ pub fn position_distance(
     xq: &Tensor<2>,
     yq: &Tensor<2>,
 ) -> Tensor<1> {
-    sum_mean((x.clone() - xq.clone()).powi_scalar(2) + (y.clone() - yq.clone()).powi_scalar(2))
+    position_distance_rows(x, y, xq, yq).mean()
+}
+
+/// Σ_t ‖p_t − q_t‖² (m²) per row, as a column.
+pub fn position_distance_rows(
+    x: &Tensor<2>,
+    y: &Tensor<2>,
+    xq: &Tensor<2>,
+    yq: &Tensor<2>,
+) -> Tensor<2> {
+    ((x.clone() - xq.clone()).powi_scalar(2) + (y.clone() - yq.clone()).powi_scalar(2)).sum_dim(1)
 }
 
 /// The six unweighted terms of L_phy (batch means of sums over steps): the ODE

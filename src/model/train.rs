@@ -54,6 +54,10 @@ pub struct TrainOptions {
     /// positions (`pita train --mix-lerp`). The physics loss alone lets far codes collapse
     /// to calm, slow paths; this keeps the decoder's spread there. `None`: off.
     pub mix_lerp: Option<f64>,
+    /// With `mix_lerp`: only mixes whose weight lies in [−r, 1 + r) get the pull (`pita
+    /// train --mix-lerp-reach`; 0: only between the pair, where the mix of two smooth
+    /// decodes is smooth; beyond it the mix extrapolates their wiggles). `None`: every mix.
+    pub mix_lerp_reach: Option<f64>,
     /// Model folder: checkpoints and the final model are written here.
     pub out: PathBuf,
     /// Continue from the checkpoint in `out/checkpoint` (f32 weights, AdamW moments, epoch
@@ -78,6 +82,7 @@ impl TrainOptions {
             mix_physics: None,
             mix_reach: None,
             mix_lerp: None,
+            mix_lerp_reach: None,
             stop_after: None,
             out,
             resume: false,
@@ -173,6 +178,14 @@ impl Mix {
             partner: Tensor::<1, Int>::from_data(TensorData::new(partner, [n]), device),
             lambda: Tensor::<2>::from_data(TensorData::new(lambda, [n, 1]), device),
         }
+    }
+
+    /// 1 for the rows whose weight lies in [−reach, 1 + reach), else 0, as a column.
+    pub fn within(&self, reach: f64) -> Tensor<2> {
+        let l = self.lambda.clone();
+        let low = l.clone().greater_equal_elem(-reach as f32);
+        let high = l.lower_elem(1.0 + reach as f32);
+        low.bool_and(high).float()
     }
 
     /// Row i of the result: r_i + λ_i (r_π(i) − r_i).
@@ -377,8 +390,16 @@ pub fn train(
                 }
                 if let Some(wl) = opts.mix_lerp {
                     let (x, y, _) = super::loss::decode_outputs(&cfg, &out.clone().detach());
-                    let d =
-                        super::loss::position_distance(&mx, &my, &mix.apply(&x), &mix.apply(&y));
+                    let rows = super::loss::position_distance_rows(
+                        &mx,
+                        &my,
+                        &mix.apply(&x),
+                        &mix.apply(&y),
+                    );
+                    let d = match opts.mix_lerp_reach {
+                        Some(r) => (rows * mix.within(r)).mean(),
+                        None => rows.mean(),
+                    };
                     l.total = l.total + d.clone().mul_scalar(wl * alpha * p.lambda1);
                     lerp = Some(d);
                 }
@@ -458,6 +479,7 @@ pub fn train(
             mix_physics: opts.mix_physics,
             mix_reach: opts.mix_physics.and(opts.mix_reach),
             mix_lerp: opts.mix_physics.and(opts.mix_lerp),
+            mix_lerp_reach: opts.mix_physics.and(opts.mix_lerp).and(opts.mix_lerp_reach),
         });
         card.data = Some(DataInfo {
             dir: data_dir.display().to_string(),
