@@ -407,6 +407,48 @@ fn bad_arguments_are_clear_errors() {
         ),
         (
             [
+                "train",
+                "--variant",
+                "pita-phy",
+                "--data",
+                "assets/sample",
+                "--tiny",
+                "--epochs",
+                "1",
+                "--mix-physics",
+                "1",
+                "--mix-lerp=-1",
+                "--out",
+                o,
+            ]
+            .map(String::from)
+            .to_vec(),
+            vec!["--mix-lerp", "-1"],
+        ),
+        (
+            [
+                "train",
+                "--variant",
+                "pita-phy",
+                "--data",
+                "assets/sample",
+                "--tiny",
+                "--epochs",
+                "1",
+                "--mix-physics",
+                "1",
+                "--mix-lerp",
+                "0.1",
+                "--mix-lerp-reach=NaN",
+                "--out",
+                o,
+            ]
+            .map(String::from)
+            .to_vec(),
+            vec!["--mix-lerp-reach", "NaN"],
+        ),
+        (
+            [
                 "mine",
                 "--data",
                 "assets/sample",
