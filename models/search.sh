@@ -8,6 +8,10 @@
 #                                    search/eval-full
 #   bash models/search.sh --stage5   only stage 5: w1 = w2 of the PITA models at 40 epochs,
 #                                    evaluated beside the shipped ae and action into search/eval-40
+#   bash models/search.sh --sliders  pita-smooth's slider runs of 2026-12-18 (the mixed codes'
+#                                    reach, --mix-lerp), 90 epochs, evaluated on the unseen
+#                                    recordings 91–93 (data/unseen, models/README.md) into
+#                                    search/eval-sliders
 # ~6 min per ae/action run and ~8 min per PITA run on one core of this 2-core machine (stage
 # 1); ~12–20 min per 20-epoch run, two at a time (stage 2).
 set -euo pipefail
@@ -24,6 +28,25 @@ run() {
   rm -rf "$OUT/$name/checkpoint"
 }
 w() { echo "$1,$1,$1,$1,$1,$1"; }
+if [[ "${1:-}" == "--sliders" ]]; then
+  # pita-smooth's recipe with the mixed codes' reach and the pull toward the mix of the
+  # decodes (models/README.md, "How far the mixed codes reach" and "Keeping the spread out
+  # there"); ~45–75 min per run, two at a time on one core each.
+  EPOCHS=90
+  SMOOTH=(--variant pita-phy --basis spline --knot-spacing 10 --phys-diff staggered
+    --phys-weights 1e-3,1e-3,1e-3,1e-3,1e-3,1e-3 --mix-physics 1 --lr 3e-4)
+  run 90-reach0.35 "${SMOOTH[@]}" --mix-reach 0.35
+  run 90-reach0.5 "${SMOOTH[@]}" --mix-reach 0.5
+  run 90-reach0.35-lerp0.05 "${SMOOTH[@]}" --mix-reach 0.35 --mix-lerp 0.05
+  run 90-reach0.35-lerp0.3 "${SMOOTH[@]}" --mix-reach 0.35 --mix-lerp 0.3
+  run 90-reach0.35-lerp0.05-inside "${SMOOTH[@]}" --mix-reach 0.35 --mix-lerp 0.05 --mix-lerp-reach 0
+  run 90-reach0.5-lerp0.05-inside "${SMOOTH[@]}" --mix-reach 0.5 --mix-lerp 0.05 --mix-lerp-reach 0
+  for d in "$OUT"/90-*/; do
+    "$PITA" eval --models "$d" --data data/unseen --train-data data/train --recordings 91,92,93 \
+      --draws 1000 --out "$OUT/eval-sliders/$(basename "$d")"
+  done
+  exit 0
+fi
 if [[ "${1:-}" == "--stage5" ]]; then
   # Stage 5: the 40-epoch budget of the shipped models moves the front; w1 = w2 around the
   # stage-2 points (~18–20 min per run, two at a time on one core each).
