@@ -333,6 +333,27 @@ fn bad_arguments_are_clear_errors() {
         v.extend(extra.iter().map(|s| s.to_string()));
         v
     };
+    // A one-epoch tiny PITA run with mixed codes, plus the flags under test.
+    let train = |extra: &[&'static str]| -> Vec<String> {
+        let mut v: Vec<String> = [
+            "train",
+            "--variant",
+            "pita-phy",
+            "--data",
+            "assets/sample",
+            "--tiny",
+            "--epochs",
+            "1",
+            "--mix-physics",
+            "1",
+            "--out",
+            o,
+        ]
+        .map(String::from)
+        .to_vec();
+        v.extend(extra.iter().map(|s| s.to_string()));
+        v
+    };
     let cases: Vec<(Vec<String>, Vec<&str>)> = vec![
         (
             ["info", "/nonexistent/rounD"].map(String::from).to_vec(),
@@ -385,66 +406,10 @@ fn bad_arguments_are_clear_errors() {
         (gen(&["--slider", "99=1"]), vec!["slider 99", "1..=8"]),
         (gen(&["--time-shift", "100000"]), vec!["shift"]),
         (gen(&["--format", "pdf"]), vec!["pdf"]),
+        (train(&["--mix-reach=-0.5"]), vec!["--mix-reach", "-0.5"]),
+        (train(&["--mix-lerp=-1"]), vec!["--mix-lerp", "-1"]),
         (
-            [
-                "train",
-                "--variant",
-                "pita-phy",
-                "--data",
-                "assets/sample",
-                "--tiny",
-                "--epochs",
-                "1",
-                "--mix-physics",
-                "1",
-                "--mix-reach=-0.5",
-                "--out",
-                o,
-            ]
-            .map(String::from)
-            .to_vec(),
-            vec!["--mix-reach", "-0.5"],
-        ),
-        (
-            [
-                "train",
-                "--variant",
-                "pita-phy",
-                "--data",
-                "assets/sample",
-                "--tiny",
-                "--epochs",
-                "1",
-                "--mix-physics",
-                "1",
-                "--mix-lerp=-1",
-                "--out",
-                o,
-            ]
-            .map(String::from)
-            .to_vec(),
-            vec!["--mix-lerp", "-1"],
-        ),
-        (
-            [
-                "train",
-                "--variant",
-                "pita-phy",
-                "--data",
-                "assets/sample",
-                "--tiny",
-                "--epochs",
-                "1",
-                "--mix-physics",
-                "1",
-                "--mix-lerp",
-                "0.1",
-                "--mix-lerp-reach=NaN",
-                "--out",
-                o,
-            ]
-            .map(String::from)
-            .to_vec(),
+            train(&["--mix-lerp", "0.1", "--mix-lerp-reach=NaN"]),
             vec!["--mix-lerp-reach", "NaN"],
         ),
         (

@@ -148,21 +148,11 @@ pub fn reconstruction_loss(
     let t = cfg.t;
     let xt = cols(input, 0, t).mul_scalar(cfg.norm.position);
     let yt = cols(input, t, 2 * t).mul_scalar(cfg.norm.position);
-    position_distance(x, y, &xt, &yt)
+    position_distance_rows(x, y, &xt, &yt).mean()
 }
 
-/// Σ_t ‖p_t − q_t‖² (m²), batch mean: L_rec's distance between two batches of position
-/// series, also the `--mix-lerp` term's.
-pub fn position_distance(
-    x: &Tensor<2>,
-    y: &Tensor<2>,
-    xq: &Tensor<2>,
-    yq: &Tensor<2>,
-) -> Tensor<1> {
-    position_distance_rows(x, y, xq, yq).mean()
-}
-
-/// Σ_t ‖p_t − q_t‖² (m²) per row, as a column.
+/// Σ_t ‖p_t − q_t‖² (m²) per row, as a column: L_rec's distance between two batches of
+/// position series (before the batch mean), also the `--mix-lerp` term's.
 pub fn position_distance_rows(
     x: &Tensor<2>,
     y: &Tensor<2>,
