@@ -8,6 +8,9 @@
 #                                    search/eval-full
 #   bash models/search.sh --stage5   only stage 5: w1 = w2 of the PITA models at 40 epochs,
 #                                    evaluated beside the shipped ae and action into search/eval-40
+#   bash models/search.sh --stage6   only stage 6: all four at 80 epochs, then w1 = w2 of
+#                                    pita-phy and pita-rec's lr there, evaluated on the unseen
+#                                    recordings 91–93 into search/eval-80
 #   bash models/search.sh --sliders  pita-smooth's slider runs of 2026-12-18 (the mixed codes'
 #                                    reach, --mix-lerp), 90 epochs, evaluated on the unseen
 #                                    recordings 91–93 (data/unseen, models/README.md) into
@@ -44,6 +47,22 @@ if [[ "${1:-}" == "--sliders" ]]; then
   for d in "$OUT"/90-*/; do
     "$PITA" eval --models "$d" --data data/unseen --train-data data/train --recordings 91,92,93 \
       --draws 1000 --out "$OUT/eval-sliders/$(basename "$d")"
+  done
+  exit 0
+fi
+if [[ "${1:-}" == "--stage6" ]]; then
+  # Stage 6: the shipped recipes at 80 epochs (27–45 min per run, two at a time on one core
+  # each), then pita-phy's w1 = w2 and pita-rec's lr at that budget.
+  EPOCHS=80
+  run 80-ae --variant ae --lr 3e-4
+  run 80-action --variant action --lr 3e-4
+  run 80-rec-w2e-3-lr6e-4 --variant pita-rec --lr 6e-4 --phys-weights 2e-3,2e-3,$STATE
+  run 80-rec-w2e-3 --variant pita-rec --lr 3e-4 --phys-weights 2e-3,2e-3,$STATE
+  for W in 3e-4 7e-4 1e-3; do run 80-phy-w$W-lr6e-4 --variant pita-phy --lr 6e-4 --phys-weights $W,$W,$STATE; done
+  run 80-phy-w7e-4 --variant pita-phy --lr 3e-4 --phys-weights 7e-4,7e-4,$STATE
+  for d in "$OUT"/80-*/; do
+    "$PITA" eval --models "$d" --data data/unseen --recordings 91,92,93 --draws 0 \
+      --out "$OUT/eval-80/$(basename "$d")"
   done
   exit 0
 fi
