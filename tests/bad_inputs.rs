@@ -328,14 +328,15 @@ fn bad_arguments_are_clear_errors() {
     std::fs::create_dir(&out).unwrap();
     let o = out.join("x.json");
     let o = s(&o);
-    let gen = |extra: &[&'static str]| -> Vec<String> {
-        let mut v = generate_args("pita-phy", o);
+    // A base command line plus the flags under test.
+    let plus = |mut v: Vec<String>, extra: &[&str]| -> Vec<String> {
         v.extend(extra.iter().map(|s| s.to_string()));
         v
     };
+    let gen = |extra: &[&str]| plus(generate_args("pita-phy", o), extra);
     // A one-epoch tiny PITA run with mixed codes, plus the flags under test.
-    let train = |extra: &[&'static str]| -> Vec<String> {
-        let mut v: Vec<String> = [
+    let train = |extra: &[&str]| {
+        let base = [
             "train",
             "--variant",
             "pita-phy",
@@ -348,11 +349,8 @@ fn bad_arguments_are_clear_errors() {
             "1",
             "--out",
             o,
-        ]
-        .map(String::from)
-        .to_vec();
-        v.extend(extra.iter().map(|s| s.to_string()));
-        v
+        ];
+        plus(base.map(String::from).to_vec(), extra)
     };
     let cases: Vec<(Vec<String>, Vec<&str>)> = vec![
         (

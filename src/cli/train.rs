@@ -139,18 +139,9 @@ pub fn train(args: TrainArgs) -> Result<()> {
     opts.resume = resume;
     opts.stop_after = stop_after;
     opts.mix_physics = mix_physics;
-    if let Some(r) = mix_reach.filter(|r| !(r.is_finite() && *r >= 0.0)) {
-        bail!("--mix-reach {r}: must be a finite number ≥ 0");
-    }
-    opts.mix_reach = mix_reach;
-    if let Some(w) = mix_lerp.filter(|w| !(w.is_finite() && *w >= 0.0)) {
-        bail!("--mix-lerp {w}: must be a finite number ≥ 0");
-    }
-    opts.mix_lerp = mix_lerp;
-    if let Some(r) = mix_lerp_reach.filter(|r| !(r.is_finite() && *r >= 0.0)) {
-        bail!("--mix-lerp-reach {r}: must be a finite number ≥ 0");
-    }
-    opts.mix_lerp_reach = mix_lerp_reach;
+    opts.mix_reach = non_negative("--mix-reach", mix_reach)?;
+    opts.mix_lerp = non_negative("--mix-lerp", mix_lerp)?;
+    opts.mix_lerp_reach = non_negative("--mix-lerp-reach", mix_lerp_reach)?;
     opts.phys_weights = match phys_weights.as_deref() {
         None => None,
         Some(&[a, b, c, d, e, f]) => Some([a, b, c, d, e, f]),
@@ -275,4 +266,12 @@ fn bench(
         write_atomic(p, text.as_bytes())?;
     }
     Ok(())
+}
+
+/// The value of an optional flag that must be a finite number ≥ 0, or an error naming it.
+fn non_negative(flag: &str, value: Option<f64>) -> Result<Option<f64>> {
+    match value {
+        Some(v) if !(v.is_finite() && v >= 0.0) => bail!("{flag} {v}: must be a finite number ≥ 0"),
+        _ => Ok(value),
+    }
 }
