@@ -22,6 +22,9 @@ pub mod render;
 
 pub mod synth;
 
+// What a designer edits a vehicle by: attributes in real units (needs the map, not the model).
+pub mod attributes;
+
 // The one trajectory, the models that decode it, the check that judges it.
 pub mod trajectory;
 
@@ -30,6 +33,9 @@ pub mod model;
 pub mod check;
 
 pub mod eval;
+
+// Edits by intent: the goal solver over the latent coordinates.
+pub mod goal;
 
 // What a designer gets out: scenarios, their files, the search, the editor.
 pub mod scenario;

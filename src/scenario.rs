@@ -147,6 +147,20 @@ pub struct Provenance {
     /// How far the projection moved the decoded positions (projected egos).
     #[serde(default)]
     pub projection: Option<ProjectionReport>,
+    /// What the edit was solved for and how the written ego meets it (absent when the
+    /// edit had no goals).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub intent: Option<Intent>,
+}
+
+/// An edit by intent in a scenario's provenance: its goals as the written ego meets them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Intent {
+    /// Each goal (attribute value, position at a frame, pin) with its achieved value and
+    /// residual on the written positions.
+    pub goals: Vec<crate::goal::Achieved>,
+    /// The code's move from the encoded vehicle along every stored PCA component (σ).
+    pub delta: Vec<f64>,
 }
 
 impl Provenance {
@@ -176,7 +190,19 @@ impl Provenance {
                 OutputKind::Raw
             },
             projection: ego.projection,
+            intent: None,
         }
+    }
+
+    /// This provenance with the edit's goals as achieved (kept absent when there are none).
+    pub fn with_intent(mut self, achieved: &[crate::goal::Achieved], delta: Vec<f64>) -> Self {
+        if !achieved.is_empty() {
+            self.intent = Some(Intent {
+                goals: achieved.to_vec(),
+                delta,
+            });
+        }
+        self
     }
 }
 

@@ -20,18 +20,24 @@ fn harness() -> Harness<'static, StudioApp> {
 }
 
 fn harness_on(data: std::path::PathBuf) -> Harness<'static, StudioApp> {
+    harness_with(data, "pita-phy")
+}
+
+fn harness_with(data: std::path::PathBuf, model: &str) -> Harness<'static, StudioApp> {
     let args = AppArgs {
         data: Files::dir(data),
         models: Files::dir(Path::new(ROOT).join("models")),
         catalog: Default::default(),
-        default_model: "pita-phy".into(),
+        default_model: model.into(),
         restore: false,
         select: None,
     };
     let mut h = Harness::builder()
-        .with_size(egui::vec2(1500.0, 920.0))
+        .with_size(egui::vec2(1500.0, 1300.0))
         .build_eframe(move |cc| StudioApp::new(cc, args));
     h.state_mut().finish_jobs();
+    // The component sliders are folded by default; these tests move them.
+    h.state_mut().view.show_components = true;
     h.run_steps(3);
     h
 }
@@ -144,4 +150,57 @@ fn reader_errors_show_in_the_status_bar() {
         assert!(status.contains(part), "status {status:?} lacks {part:?}");
     }
     h.get_by_label_contains("line 5");
+}
+
+/// The Intent panel: the speed control commands the variant's mean speed (met on what is
+/// written); a drag of the path (as the scene view sends it) lands on its target; the
+/// panel and the scene with the drag's target ring are snapshotted.
+#[test]
+fn intent_panel_commands_and_a_drag() {
+    let mut h = harness_with(Path::new(ROOT).join("assets/sample"), "pita-smooth");
+    h.get_by_label_contains("track 14 ·").click();
+    h.run_steps(3);
+    let speed0 = h
+        .state()
+        .studio
+        .as_ref()
+        .unwrap()
+        .attributes()
+        .unwrap()
+        .speed;
+    h.get_by_role_and_label(Role::Slider, "speed (m/s)")
+        .set_value_accesskit(speed0 + 1.0);
+    h.run_steps(3);
+    let st = h.state().studio.as_ref().unwrap();
+    let speed1 = st.attributes().unwrap().speed;
+    assert!(
+        (speed1 - speed0 - 1.0).abs() < 0.2,
+        "asked {:.2}, written {speed1:.2}: {} {:?} dragging {}",
+        speed0 + 1.0,
+        h.state().status,
+        st.generated.as_ref().unwrap().achieved,
+        st.is_dragging_path()
+    );
+    assert!(st.generated.as_ref().unwrap().achieved[0].met);
+    // Ctrl+Z takes the command back.
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.run_steps(2);
+    assert!(h.state().studio.as_ref().unwrap().goals().is_empty());
+    // A drag 8 s into the window, 1.5 m sideways, released.
+    {
+        let st = h.state_mut().studio.as_mut().unwrap();
+        let g = st.generated.as_ref().unwrap();
+        let (first, p) = (g.ego.first_frame, g.ego.xy[200]);
+        st.drag_point(first + 200, [p[0] + 1.5, p[1]]).unwrap();
+        st.release_drag().unwrap();
+        let a = &st.generated.as_ref().unwrap().achieved;
+        assert!(a[0].met, "{a:?}");
+    }
+    h.run_steps(3);
+    if std::env::var("PITA_SKIP_SNAPSHOT").is_ok() {
+        eprintln!("SKIPPED: PITA_SKIP_SNAPSHOT set");
+        return;
+    }
+    let opts = egui_kittest::SnapshotOptions::new().max_failed_pixels(600);
+    h.snapshot_options("studio_intent", &opts);
 }

@@ -14,7 +14,17 @@ const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 const SKIPPED: [&str; 2] = ["lib.rs", "main.rs"];
 
 /// Edges inside a module that the table cannot express: (file, forbidden path, why).
-const FILE_RULES: [(&str, &str, &str); 8] = [
+const FILE_RULES: [(&str, &str, &str); 10] = [
+    (
+        "model/directions.rs",
+        "super::infer",
+        "the attribute directions know no Model (fit them in latent_fit.rs)",
+    ),
+    (
+        "model/directions.rs",
+        "crate::model",
+        "the attribute directions know no Model",
+    ),
     (
         "model/latent.rs",
         "super::infer",

@@ -150,6 +150,7 @@ fn collisions_found_are_feasible_on_road_and_distinct() {
                 method: "mine collision".into(),
                 output: pita::projection::OutputKind::Projected,
                 projection: f.ego.projection,
+                intent: None,
             },
         );
         let p = dir.path().join(format!("{i}.cr.xml"));
@@ -253,6 +254,7 @@ fn vru_near_misses_are_found_at_every_site() {
                 method: "mine near-miss".into(),
                 output: pita::projection::OutputKind::Projected,
                 projection: f.ego.projection,
+                intent: None,
             },
         );
         assert!(

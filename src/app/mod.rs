@@ -61,8 +61,17 @@ pub struct View {
     pub export_name: String,
     pub export_force: bool,
     pub overlay_all_models: bool,
-    /// The control changed last (slider index; `usize::MAX` the time shift) and when.
+    /// The control changed last (slider index; `usize::MAX` the time shift; 1000 + i
+    /// attribute i) and when.
     pub last_change: Option<(usize, f64)>,
+    /// The recording frame of the path point being dragged in the scene.
+    pub path_drag: Option<u32>,
+    /// An attribute control is being dragged this frame.
+    pub intent_dragging: bool,
+    /// The attribute controls' values while they are being moved (None: show the variant's).
+    pub intent_values: [Option<f64>; 5],
+    /// The component sliders are unfolded.
+    pub show_components: bool,
 }
 
 /// The app.
@@ -150,6 +159,10 @@ impl StudioApp {
                 export_force: false,
                 overlay_all_models: false,
                 last_change: None,
+                path_drag: None,
+                intent_dragging: false,
+                intent_values: [None; 5],
+                show_components: false,
             },
             status: String::new(),
             status_is_error: false,

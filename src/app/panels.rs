@@ -227,6 +227,8 @@ pub fn right_panel(app: &mut StudioApp, ui: &mut egui::Ui) {
         .default_size(360.0)
         .show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| {
+                intent_section(app, ui);
+                ui.separator();
                 latent_section(app, ui);
                 ui.separator();
                 check_section(app, ui);
@@ -234,6 +236,244 @@ pub fn right_panel(app: &mut StudioApp, ui: &mut egui::Ui) {
                 export_section(app, ui);
             });
         });
+}
+
+/// Beyond this many σ along a component the training codes end (the sliders' mark).
+const EXTRAPOLATED_SIGMA: f64 = 3.0;
+
+/// The controls a designer thinks in: each attribute in its unit, starting at the
+/// variant's value, the recorded distribution shaded behind it; an exit picker; the pins;
+/// how the goals are met on what is written.
+fn intent_section(app: &mut StudioApp, ui: &mut egui::Ui) {
+    use crate::attributes::CONTINUOUS;
+    use crate::goal::Goal;
+    ui.heading("Intent");
+    app.view.intent_dragging = false;
+    let Some(st) = app.studio.as_ref() else {
+        return;
+    };
+    if st.edit.is_none() {
+        ui.label("Select a vehicle to edit it by speed, offset, arrival, braking, exit or by dragging its path.");
+        return;
+    }
+    let Some(dirs) = st.model().and_then(|(_, m)| m.directions.clone()) else {
+        ui.colored_label(
+            Color32::YELLOW,
+            "This model has no attributes.json: run `pita latent`.",
+        );
+        return;
+    };
+    let now = st.attributes();
+    let recorded = st.recorded_attributes();
+    let goals = st.goals().to_vec();
+    let arms: Vec<String> = st
+        .scene
+        .as_ref()
+        .map(|s| s.road.arms.iter().map(|a| a.name.clone()).collect())
+        .unwrap_or_default();
+    let time = ui.input(|i| i.time);
+    let mut command: Option<(crate::attributes::Attribute, f64, bool)> = None;
+    let mut dragging = false;
+    let mut released_value = false;
+    for (i, a) in CONTINUOUS.into_iter().enumerate() {
+        let Some(f) = dirs.get(a) else { continue };
+        let shown = now.as_ref().and_then(|v| v.get(a));
+        let commanded = goals.iter().find_map(|g| match g {
+            Goal::Attribute { attribute, value } if *attribute == a => Some(*value),
+            _ => None,
+        });
+        let Some(shown) = shown else {
+            ui.label(format!("{}: — ({})", a.name(), undefined_why(a)))
+                .on_hover_text(a.description());
+            continue;
+        };
+        let mut v = app.view.intent_values[i].unwrap_or(shown);
+        let q = &f.quantiles;
+        let lo = q.first().copied().unwrap_or(shown).min(shown) - f.sigma;
+        let hi = q.last().copied().unwrap_or(shown).max(shown) + f.sigma;
+        let r = ui
+            .add(
+                egui::Slider::new(&mut v, lo..=hi)
+                    .text(format!("{} ({})", a.name(), a.unit()))
+                    .max_decimals(2)
+                    .clamping(egui::SliderClamping::Never),
+            )
+            .on_hover_text(format!(
+                "{}; recorded for this vehicle {}, training windows {:.2} ± {:.2} {}; {}{}",
+                a.description(),
+                recorded
+                    .as_ref()
+                    .and_then(|r| r.get(a))
+                    .map_or("—".into(), |v| format!("{v:.2}")),
+                f.mean,
+                f.sigma,
+                a.unit(),
+                if f.linear {
+                    format!(
+                        "a line in the latent space (held-out R² {:.2})",
+                        f.probe.r2_cv
+                    )
+                } else {
+                    format!("reached by the goal solver (probe R² {:.2})", f.probe.r2_cv)
+                },
+                commanded.map_or(String::new(), |c| format!("; asked {c:.2}"))
+            ));
+        shade_distribution(ui, r.rect, lo, hi, q);
+        if r.dragged() {
+            app.view.intent_values[i] = Some(v);
+            dragging = true;
+        } else if r.drag_stopped() {
+            app.view.intent_values[i] = None;
+            released_value = true;
+        } else if !r.dragged() && app.view.intent_values[i].is_some() && !r.has_focus() {
+            app.view.intent_values[i] = None;
+        }
+        if r.changed() {
+            let key = 1000 + i;
+            let coalesce = app
+                .view
+                .last_change
+                .is_some_and(|(k, t)| k == key && time - t < 0.6);
+            app.view.last_change = Some((key, time));
+            command = Some((a, v, coalesce));
+        }
+    }
+    // The exit: as the variant leaves now, or another arm.
+    let asked_exit = goals.iter().find_map(|g| match g {
+        Goal::Exit { arm } => Some(arm.clone()),
+        _ => None,
+    });
+    let current = now.as_ref().and_then(|v| v.exit.clone());
+    let mut exit_choice: Option<Option<String>> = None;
+    ui.horizontal(|ui| {
+        ui.label("exit");
+        let label = asked_exit
+            .clone()
+            .or(current.clone())
+            .unwrap_or_else(|| "none in the window".into());
+        egui::ComboBox::from_id_salt("exit")
+            .selected_text(label)
+            .show_ui(ui, |ui| {
+                if ui
+                    .selectable_label(asked_exit.is_none(), "as it drives")
+                    .clicked()
+                {
+                    exit_choice = Some(None);
+                }
+                for arm in &arms {
+                    if ui
+                        .selectable_label(asked_exit.as_deref() == Some(arm), arm)
+                        .clicked()
+                    {
+                        exit_choice = Some(Some(arm.clone()));
+                    }
+                }
+            });
+    });
+    // Pins, drags and how every goal is met on the written variant.
+    let achieved = st
+        .generated
+        .as_ref()
+        .map(|g| g.achieved.clone())
+        .unwrap_or_default();
+    let mut unpin: Option<u32> = None;
+    if achieved.is_empty() {
+        ui.weak("Drag the cyan path (or the vehicle's box) in the scene; shift-click it to pin a point.");
+    }
+    for a in &achieved {
+        ui.horizontal(|ui| {
+            let (c, word) = if a.met {
+                (Color32::from_rgb(90, 200, 90), "met")
+            } else {
+                (Color32::from_rgb(255, 120, 80), "not met")
+            };
+            let what = match &a.goal {
+                Goal::Attribute { attribute, value } => format!(
+                    "{attribute} asked {value:.2}, got {} {}",
+                    a.value.map_or("undefined".into(), |v| format!("{v:.2}")),
+                    attribute.unit()
+                ),
+                Goal::Exit { arm } => {
+                    format!(
+                        "exit asked {arm}, got {}",
+                        a.exit.as_deref().unwrap_or("none")
+                    )
+                }
+                Goal::Through { frame, .. } => format!(
+                    "drag at frame {frame}: {} m off",
+                    a.residual.map_or("—".into(), |d| format!("{d:.2}"))
+                ),
+                Goal::Pin { frame, .. } => format!(
+                    "pin at frame {frame}: {} m off",
+                    a.residual.map_or("—".into(), |d| format!("{d:.2}"))
+                ),
+            };
+            ui.colored_label(c, format!("{what} · {word}"));
+            if let Goal::Pin { frame, .. } = &a.goal {
+                if ui
+                    .small_button("remove")
+                    .on_hover_text("remove this pin")
+                    .clicked()
+                {
+                    unpin = Some(*frame);
+                }
+            }
+        });
+    }
+    app.view.intent_dragging = dragging;
+    let Some(st) = app.studio.as_mut() else {
+        return;
+    };
+    let r = if let Some((a, v, c)) = command {
+        st.dragging = dragging;
+        st.set_attribute(a, v, c).map(|_| ())
+    } else if let Some(arm) = exit_choice {
+        st.set_exit(arm).map(|_| ())
+    } else if let Some(f) = unpin {
+        st.unpin(f)
+    } else if released_value && !dragging {
+        st.dragging = false;
+        st.settle().map(|_| ())
+    } else {
+        return;
+    };
+    app.result(r);
+}
+
+/// Why an attribute has no value for the variant.
+fn undefined_why(a: crate::attributes::Attribute) -> &'static str {
+    use crate::attributes::Attribute;
+    match a {
+        Attribute::Offset => "not in the ring within the window",
+        Attribute::Arrival => "does not enter the ring within the window",
+        _ => "undefined",
+    }
+}
+
+/// The recorded distribution behind an attribute's slider rail: 5–95 % light, 25–75 %
+/// darker, the median a tick.
+fn shade_distribution(ui: &egui::Ui, rect: egui::Rect, lo: f64, hi: f64, q: &[f64]) {
+    if q.len() < 5 || hi <= lo {
+        return;
+    }
+    let w = ui.spacing().slider_width;
+    let x = |v: f64| rect.left() + ((v - lo) / (hi - lo)).clamp(0.0, 1.0) as f32 * w;
+    let y0 = rect.center().y - 3.0;
+    let y1 = rect.center().y + 3.0;
+    let band = |a: f64, b: f64, alpha: u8| {
+        ui.painter().rect_filled(
+            egui::Rect::from_x_y_ranges(x(a)..=x(b), y0..=y1),
+            1.0,
+            Color32::from_rgba_unmultiplied(120, 180, 255, alpha),
+        );
+    };
+    band(q[0], q[4], 40);
+    band(q[1], q[3], 80);
+    let m = x(q[2]);
+    ui.painter().line_segment(
+        [egui::pos2(m, y0 - 2.0), egui::pos2(m, y1 + 2.0)],
+        egui::Stroke::new(1.0, Color32::from_rgba_unmultiplied(200, 230, 255, 160)),
+    );
 }
 
 fn latent_section(app: &mut StudioApp, ui: &mut egui::Ui) {
@@ -269,26 +509,66 @@ fn latent_section(app: &mut StudioApp, ui: &mut egui::Ui) {
     let mut shift = e.time_shift;
     let mut change: Option<(usize, f64, bool)> = None;
     let mut dragging = false;
-    for (i, v) in values.iter_mut().enumerate() {
-        let explained = space.explained.get(i).copied().unwrap_or(0.0) * 100.0;
-        let r = ui
-            .add(
-                egui::Slider::new(v, -4.0..=4.0)
-                    .text(format!("PC {}", i + 1))
-                    .max_decimals(3)
-                    // Never: the encoded value may lie outside the rail and must not be
-                    // rounded or clamped just by being shown.
-                    .clamping(egui::SliderClamping::Never),
-            )
-            .on_hover_text(format!(
+    // Where the code is along every stored component (the solver moves all 32): beyond
+    // ±3 σ the training codes end and the decoder extrapolates.
+    let coords = space.coords(&e.latent(&space), space.k());
+    let outside: Vec<(usize, f64)> = coords
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| c.abs() > EXTRAPOLATED_SIGMA)
+        .map(|(i, c)| (i, *c))
+        .collect();
+    if !outside.is_empty() {
+        ui.colored_label(
+            Color32::from_rgb(255, 170, 60),
+            format!(
+                "extrapolated: {} beyond the ±{EXTRAPOLATED_SIGMA} σ the training codes cover; \
+                 the decoder has seen no such code and may drive loops or crawl",
+                outside
+                    .iter()
+                    .map(|(i, c)| format!("PC {} at {c:+.1} σ", i + 1))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        );
+    }
+    let header = egui::CollapsingHeader::new(format!("components ({})", values.len()))
+        .id_salt("components")
+        .open(Some(app.view.show_components))
+        .show(ui, |ui| {
+            for (i, v) in values.iter_mut().enumerate() {
+                let explained = space.explained.get(i).copied().unwrap_or(0.0) * 100.0;
+                let r = ui
+                    .add(
+                        egui::Slider::new(v, -4.0..=4.0)
+                            .text(format!("PC {}", i + 1))
+                            .max_decimals(3)
+                            // Never: the encoded value may lie outside the rail and must not be
+                            // rounded or clamped just by being shown.
+                            .clamping(egui::SliderClamping::Never),
+                    )
+                    .on_hover_text(format!(
                 "component {} ({explained:.1} % of the variance), σ units; starts at {:+.2}",
                 i + 1,
                 start[i]
             ));
-        if r.changed() {
-            change = Some((i, *v, false));
-        }
-        dragging |= r.dragged();
+                if v.abs() > EXTRAPOLATED_SIGMA {
+                    ui.painter().text(
+                        r.rect.right_center(),
+                        egui::Align2::RIGHT_CENTER,
+                        "extrapolated",
+                        egui::FontId::proportional(10.0),
+                        Color32::from_rgb(255, 170, 60),
+                    );
+                }
+                if r.changed() {
+                    change = Some((i, *v, false));
+                }
+                dragging |= r.dragged();
+            }
+        });
+    if header.header_response.clicked() {
+        app.view.show_components = !app.view.show_components;
     }
     let r = ui.add(egui::Slider::new(&mut shift, -100..=100).text("time shift (frames)"));
     let shift_changed = r.changed().then_some(false);
@@ -331,6 +611,7 @@ fn latent_section(app: &mut StudioApp, ui: &mut egui::Ui) {
     let Some(st) = app.studio.as_mut() else {
         return;
     };
+    let dragging = dragging || app.view.path_drag.is_some() || app.view.intent_dragging;
     st.dragging = dragging;
     let mut raw = matches!(st.output, crate::trajectory::projection::Output::Raw);
     let raw_toggled = ui

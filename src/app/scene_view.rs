@@ -2,7 +2,9 @@
 //! road user at the playback frame coloured by class with its id and trail (vehicles and
 //! bicycles as oriented boxes, a bicycle with a dot for its rider, pedestrians as discs
 //! with dotted trails), the selected vehicle's recorded and generated paths, collision and near-miss
-//! marks. Drag to pan, scroll to zoom, click a vehicle to select it.
+//! marks, the edit's pins and drag targets. Drag to pan, scroll to zoom, click a vehicle
+//! to select it; drag the generated path (or the variant's box) to move that point, shift-
+//! click it to pin the point.
 
 use egui::{Color32, Pos2, Rect, Sense, Stroke, Vec2};
 
@@ -126,11 +128,35 @@ pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
         }
         view.fit_next = false;
     }
-    if response.dragged() {
+    // Grab the generated path (or the variant's box at the playback frame) to drag it;
+    // anywhere else a drag pans.
+    if response.drag_started() && app.view.path_drag.is_none() {
+        let origin = ui.input(|i| i.pointer.press_origin());
+        app.view.path_drag = origin.and_then(|p| grab_frame(app, rect, p));
+    }
+    let view = &mut app.view.scene;
+    if let Some(f) = app.view.path_drag {
+        if response.dragged() {
+            if let Some(p) = response.interact_pointer_pos() {
+                let w = view.to_world(rect, p);
+                let r = app.studio.as_mut().map_or(Ok(()), |s| s.drag_point(f, w));
+                app.result(r);
+            }
+        }
+        if response.drag_stopped() || !ui.input(|i| i.pointer.any_down()) {
+            app.view.path_drag = None;
+            let r = app
+                .studio
+                .as_mut()
+                .map_or(Ok(()), |s| s.release_drag().map(|_| ()));
+            app.result(r);
+        }
+    } else if response.dragged() {
         let d = response.drag_delta();
         view.center[0] -= d.x as f64 / view.scale;
         view.center[1] += d.y as f64 / view.scale;
     }
+    let view = &mut app.view.scene;
     if let Some(hover) = response.hover_pos() {
         let (scroll, zoom) = ui.input(|i| (i.smooth_scroll_delta.y, i.zoom_delta()));
         let factor = zoom as f64 * (1.0 + scroll as f64 * 0.0015);
@@ -165,10 +191,16 @@ pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
     let replaced = generated.map(|g| g.ego.track_id);
     let font = egui::FontId::proportional(11.0);
     let mut clicked: Option<u32> = None;
+    let shift = ui.input(|i| i.modifiers.shift);
     let click_pos = response
         .clicked()
         .then(|| response.interact_pointer_pos())
         .flatten();
+    // Shift-click on the generated path pins that point.
+    let pin_at = click_pos
+        .filter(|_| shift)
+        .and_then(|p| grab_frame(app, rect, p));
+    let click_pos = click_pos.filter(|_| pin_at.is_none());
 
     // Road users at this frame.
     for t in &scene.recording.tracks {
@@ -371,6 +403,33 @@ pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
             ));
         }
     }
+    // Pins (orange diamonds) and drag targets (white rings) of the edit's goals.
+    for g in st.goals() {
+        match g {
+            crate::goal::Goal::Pin { at, .. } => {
+                let c = view.to_screen(rect, *at);
+                let d = 6.0;
+                painter.add(egui::Shape::convex_polygon(
+                    vec![
+                        c + Vec2::new(0.0, -d),
+                        c + Vec2::new(d, 0.0),
+                        c + Vec2::new(0.0, d),
+                        c + Vec2::new(-d, 0.0),
+                    ],
+                    Color32::from_rgb(255, 160, 40),
+                    Stroke::new(1.5, Color32::BLACK),
+                ));
+            }
+            crate::goal::Goal::Through { at, .. } => {
+                painter.circle_stroke(
+                    view.to_screen(rect, *at),
+                    6.0,
+                    Stroke::new(2.0, Color32::WHITE),
+                );
+            }
+            _ => {}
+        }
+    }
     painter.text(
         rect.left_top() + Vec2::new(8.0, 8.0),
         egui::Align2::LEFT_TOP,
@@ -378,10 +437,49 @@ pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
         egui::FontId::monospace(13.0),
         Color32::WHITE,
     );
-    if let Some(id) = clicked {
+    if let Some(f) = pin_at {
+        let r = app.studio.as_mut().map_or(Ok(()), |s| s.pin(f));
+        app.result(r);
+    } else if let Some(id) = clicked {
         let r = app.studio.as_mut().map_or(Ok(()), |s| s.select_track(id));
         app.result(r);
     }
+}
+
+/// The recording frame of the generated path's point under screen point `p` (within
+/// 10 px), or the playback frame when `p` is on the variant's box there.
+fn grab_frame(app: &StudioApp, rect: Rect, p: Pos2) -> Option<u32> {
+    let st = app.studio.as_ref()?;
+    let ego = &st.generated.as_ref()?.ego;
+    let view = &app.view.scene;
+    if let Some(k) = st
+        .frame
+        .checked_sub(ego.first_frame)
+        .map(|k| k as usize)
+        .filter(|k| *k < ego.xy.len())
+    {
+        let ob = Obb {
+            center: ego.xy[k],
+            heading: ego.heading.as_ref().map_or(0.0, |h| h[k]),
+            length: ego.length,
+            width: ego.width,
+        };
+        let pts: Vec<Pos2> = ob
+            .corners()
+            .iter()
+            .map(|q| view.to_screen(rect, *q))
+            .collect();
+        if point_in(&pts, p) {
+            return Some(st.frame);
+        }
+    }
+    let (k, d) = ego
+        .xy
+        .iter()
+        .enumerate()
+        .map(|(k, q)| (k, view.to_screen(rect, *q).distance(p)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))?;
+    (d <= 10.0).then_some(ego.first_frame + k as u32)
 }
 
 /// The overlay colour of a model (the legend in the panel uses it too).

@@ -50,13 +50,15 @@ pub fn bundled_sample() -> Files {
     )
 }
 
-/// The bundled model folder (`models/pita-smooth`: card, weights, latent space) under
+/// The bundled model folder (`models/pita-smooth`: card, weights, latent space, attribute
+/// directions) under
 /// `pita-smooth/`.
 pub fn bundled_models() -> Files {
     let files = bundled![
         "models/pita-smooth" / "card.json",
         "models/pita-smooth" / "model.safetensors",
         "models/pita-smooth" / "latent.json",
+        "models/pita-smooth" / "attributes.json",
     ];
     Files::memory(
         "bundled models",

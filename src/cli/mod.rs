@@ -166,7 +166,7 @@ fn run(cli: Cli) -> Result<()> {
         #[cfg(feature = "gui")]
         Some(Command::Gui(args)) => app::gui(args, &cat),
         Some(Command::Eval(args)) => eval::eval(&args, &cat),
-        Some(Command::Latent(args)) => scenario::latent(&args),
+        Some(Command::Latent(args)) => scenario::latent(&args, &cat),
         Some(Command::Generate(args)) => scenario::generate(&args, &cat),
         Some(Command::Export(args)) => scenario::export_scenario(&args, &cat),
         Some(Command::Mine(args)) => scenario::mine(&args, &cat),
@@ -174,7 +174,7 @@ fn run(cli: Cli) -> Result<()> {
         Some(Command::Check(args)) => check::check(args),
         Some(Command::Info(args)) => data::info_cmd(args, &cat),
         Some(Command::Synth(args)) => data::synth(args, &cat),
-        Some(Command::Train(args)) => train::train(args),
+        Some(Command::Train(args)) => train::train(args, &cat),
         Some(Command::Bench(args)) => train::bench_cmd(args),
         Some(Command::Snapshot(args)) => data::snapshot(args, &cat),
     }

@@ -7,13 +7,16 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 
+use pita::attributes::{Attribute, Roundabout};
 use pita::check::{self, CheckOptions, Safety};
 use pita::dataset::{round, Class, Recording};
 use pita::edit::{self, Edit};
 use pita::export::{self, Format};
 use pita::fsutil::guard_overwrite;
+use pita::goal::Goal;
 use pita::map::MapCatalog;
 use pita::mine::{self, Manifest, MineOptions, Shard, Target};
+use pita::model::directions::{self, Directions};
 use pita::model::infer::Model;
 use pita::model::{latent, latent_fit};
 use pita::render::DrivableMask;
@@ -27,6 +30,10 @@ pub struct LatentArgs {
     /// rounD data folder with the model's training recordings.
     #[arg(long)]
     pub data: PathBuf,
+    /// Keep each model's stored PCA (latent.json) and fit only its attribute directions
+    /// (attributes.json) on it.
+    #[arg(long)]
+    pub attributes_only: bool,
 }
 
 /// Arguments of `pita generate`.
@@ -64,6 +71,28 @@ pub struct GenerateArgs {
     /// Absolute frame where the encoded window starts [default: centred on the track].
     #[arg(long)]
     pub start_frame: Option<u32>,
+    /// An attribute at VALUE in its unit, reached by the goal solver: speed (m/s), offset
+    /// (m, + left), arrival (s), decel, lat-accel (m/s²); or exit=ARM (a compass name of
+    /// the site's exits); repeatable.
+    #[arg(
+        long = "attribute",
+        value_name = "NAME=VALUE",
+        allow_hyphen_values = true
+    )]
+    pub attributes: Vec<String>,
+    /// An attribute moved by DELTA (its unit) from the variant's own value; repeatable.
+    #[arg(
+        long = "attribute-offset",
+        value_name = "NAME=DELTA",
+        allow_hyphen_values = true
+    )]
+    pub attribute_offsets: Vec<String>,
+    /// The variant passes through X, Y (scene frame, m) at recording frame FRAME; repeatable.
+    #[arg(long = "through", value_name = "FRAME:X,Y", allow_hyphen_values = true)]
+    pub through: Vec<String>,
+    /// Keep the variant's position at recording frame FRAME while solving; repeatable.
+    #[arg(long = "pin", value_name = "FRAME")]
+    pub pins: Vec<u32>,
     /// Output formats, comma-separated: json, csv, round, commonroad, openscenario.
     #[arg(long, value_delimiter = ',', default_value = "json")]
     pub format: Vec<Format>,
@@ -244,17 +273,83 @@ fn bar(len: u64, msg: &str) -> ProgressBar {
     pb
 }
 
-/// `pita latent`: fits and stores each model's latent PCA.
-pub fn latent(args: &LatentArgs) -> Result<()> {
+/// The roundabout of every location among `recs` (what attributes are measured on).
+pub fn roundabouts(
+    recs: &[Recording],
+    catalog: &MapCatalog,
+) -> Result<std::collections::HashMap<u32, Roundabout>> {
+    let mut out = std::collections::HashMap::new();
+    for r in recs {
+        let l = r.meta.location_id;
+        if let std::collections::hash_map::Entry::Vacant(e) = out.entry(l) {
+            let map = catalog
+                .load(l)
+                .with_context(|| format!("the map of locationId {l}"))?;
+            e.insert(Roundabout::new(&map));
+        }
+    }
+    Ok(out)
+}
+
+/// Prints each attribute's recorded σ and its probe's held-out R².
+pub fn print_directions(d: &Directions, path: &Path) {
+    println!(
+        "wrote {}: attribute probes on {} training windows (held-out R² by recording; linear from R² {}):",
+        path.display(),
+        d.windows,
+        directions::LINEAR_R2
+    );
+    for f in &d.attributes {
+        println!(
+            "  {:<10} σ {:>6.3} {:<5} mean {:>7.3}  R² {:.3} (fit {:.3})  {}",
+            f.attribute.name(),
+            f.sigma,
+            f.unit,
+            f.mean,
+            f.probe.r2_cv,
+            f.probe.r2_fit,
+            if f.linear {
+                format!("linear, {:.3} {} per σ of its direction", f.gain, f.unit)
+            } else {
+                "by the goal solver".to_string()
+            }
+        );
+    }
+}
+
+/// `pita latent`: fits and stores each model's latent PCA and attribute directions.
+pub fn latent(args: &LatentArgs, catalog: &MapCatalog) -> Result<()> {
     let recs = round::read_dir(&args.data)
         .with_context(|| format!("reading recordings in {}", args.data.display()))?;
+    let roads = roundabouts(&recs, catalog)?;
     for name in &args.model {
         let (dir, label) = pita::model::catalog::resolve(name)?;
         let model =
             Model::load(&dir).with_context(|| format!("loading model {}", dir.display()))?;
         let pb = bar(0, &label);
-        let space = latent_fit::fit_model(&model, &recs, &|n| pb.inc(n as u64))
-            .with_context(|| format!("fitting the latent PCA of {}", dir.display()))?;
+        if args.attributes_only {
+            let space = model.latent.as_ref().with_context(|| {
+                format!(
+                    "--attributes-only: {} has no latent.json to keep",
+                    dir.display()
+                )
+            })?;
+            let dirs =
+                latent_fit::fit_directions(&model, space, &recs, &roads, &|n| pb.inc(n as u64))
+                    .with_context(|| format!("fitting the attributes of {}", dir.display()))?;
+            pb.finish_and_clear();
+            match dirs {
+                Some(d) => {
+                    d.save(&dir)?;
+                    print_directions(&d, &Directions::path(&dir));
+                }
+                None => println!("{label}: no window on a known roundabout, nothing written"),
+            }
+            continue;
+        }
+        let (space, dirs) =
+            latent_fit::fit_with_attributes(&model, &recs, &roads, &|n| pb.inc(n as u64))
+                .with_context(|| format!("fitting the latent PCA of {}", dir.display()))?;
         pb.finish_and_clear();
         space.save(&dir)?;
         let top: f64 = space.explained.iter().take(latent::DEFAULT_SLIDERS).sum();
@@ -269,6 +364,10 @@ pub fn latent(args: &LatentArgs) -> Result<()> {
             100.0 * top,
             space.sigma.first().copied().unwrap_or(0.0)
         );
+        if let Some(d) = dirs {
+            d.save(&dir)?;
+            print_directions(&d, &Directions::path(&dir));
+        }
     }
     Ok(())
 }
@@ -367,7 +466,34 @@ pub fn generate(args: &GenerateArgs, catalog: &MapCatalog) -> Result<()> {
     e.time_shift = args.time_shift;
     let opts = args.output.check_options()?;
     let others = check::others(&rec, Some(args.track));
-    let g = e.generate(&model, space, &rec, &others, &opts, &output(args.raw))?;
+    let mut g = e.generate(&model, space, &rec, &others, &opts, &output(args.raw))?;
+    let intent = !(args.attributes.is_empty()
+        && args.attribute_offsets.is_empty()
+        && args.through.is_empty()
+        && args.pins.is_empty());
+    if intent {
+        let map = catalog
+            .load(rec.meta.location_id)
+            .with_context(|| format!("the map of locationId {}", rec.meta.location_id))?;
+        let road = Roundabout::new(&map);
+        let goals = parse_goals(args, &road, &g.ego)?;
+        let sol = e.solve(
+            &model,
+            space,
+            &road,
+            &goals,
+            pita::goal::Settings::default(),
+        )?;
+        g = e.generate(&model, space, &rec, &others, &opts, &output(args.raw))?;
+        e.measure_goals(&model, &road, &mut g);
+        println!(
+            "goal solver: {} iterations, {} decodes, cost {:.3} → {:.3}",
+            sol.iterations, sol.decodes, sol.initial_cost, sol.cost
+        );
+        for a in &g.achieved {
+            println!("  {}", describe_achieved(a));
+        }
+    }
     let s = e.scenario(&model, &label, space, &rec, &g);
     let written = args.output.write(&args.format, &s, &rec, catalog)?;
     let v = &g.verdict;
@@ -407,6 +533,128 @@ pub fn generate(args: &GenerateArgs, catalog: &MapCatalog) -> Result<()> {
         println!("wrote {}", p.display());
     }
     Ok(())
+}
+
+/// The goals of `generate`'s intent flags; attribute offsets and pins are measured on
+/// `ego` (the variant as written before the solve).
+fn parse_goals(
+    args: &GenerateArgs,
+    road: &Roundabout,
+    ego: &pita::check::EgoTrajectory,
+) -> Result<Vec<Goal>> {
+    let own = pita::attributes::measure(road, &ego.xy);
+    let mut goals = Vec::new();
+    let split = |s: &str, flag: &str| -> Result<(String, String)> {
+        let (n, v) = s
+            .split_once('=')
+            .with_context(|| format!("{flag} {s:?}: expected NAME=VALUE, e.g. speed=8"))?;
+        Ok((n.trim().to_string(), v.trim().to_string()))
+    };
+    let number = |v: &str, s: &str, flag: &str| -> Result<f64> {
+        let x: f64 = v
+            .parse()
+            .with_context(|| format!("{flag} {s:?}: {v:?} is not a number"))?;
+        if !x.is_finite() {
+            bail!("{flag} {s:?}: the value must be finite");
+        }
+        Ok(x)
+    };
+    for s in &args.attributes {
+        let (name, v) = split(s, "--attribute")?;
+        if name.eq_ignore_ascii_case("exit") {
+            let arm = road.arm_by_name(&v).with_context(|| {
+                format!(
+                    "--attribute {s:?}: no exit arm {v:?} at {} (its arms: {})",
+                    road.map,
+                    road.arms
+                        .iter()
+                        .map(|a| a.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )
+            })?;
+            goals.push(Goal::Exit {
+                arm: road.arms[arm].name.clone(),
+            });
+            continue;
+        }
+        let attribute: Attribute = name
+            .parse()
+            .map_err(|e: String| anyhow::anyhow!("--attribute {s:?}: {e}"))?;
+        goals.push(Goal::Attribute {
+            attribute,
+            value: number(&v, s, "--attribute")?,
+        });
+    }
+    for s in &args.attribute_offsets {
+        let (name, v) = split(s, "--attribute-offset")?;
+        let attribute: Attribute = name
+            .parse()
+            .map_err(|e: String| anyhow::anyhow!("--attribute-offset {s:?}: {e}"))?;
+        let d = number(&v, s, "--attribute-offset")?;
+        let base = own.get(attribute).with_context(|| {
+            format!(
+                "--attribute-offset {s:?}: the variant has no {attribute} to move ({})",
+                attribute.description()
+            )
+        })?;
+        goals.push(Goal::Attribute {
+            attribute,
+            value: base + d,
+        });
+    }
+    let first = ego.first_frame as i64;
+    let last = first + ego.xy.len() as i64 - 1;
+    for s in &args.through {
+        let bad = || format!("--through {s:?}: expected FRAME:X,Y, e.g. 850:12.5,-30");
+        let (f, xy) = s.split_once(':').with_context(bad)?;
+        let (x, y) = xy.split_once(',').with_context(bad)?;
+        let frame: u32 = f.trim().parse().with_context(bad)?;
+        let at = [
+            number(x.trim(), s, "--through")?,
+            number(y.trim(), s, "--through")?,
+        ];
+        if (frame as i64) < first || frame as i64 > last {
+            bail!(
+                "--through {s:?}: frame {frame} is outside the variant's frames {first}..={last}"
+            );
+        }
+        goals.push(Goal::Through { frame, at });
+    }
+    for &frame in &args.pins {
+        if (frame as i64) < first || frame as i64 > last {
+            bail!("--pin {frame}: the frame is outside the variant's frames {first}..={last}");
+        }
+        let at = ego.xy[(frame as i64 - first) as usize];
+        goals.push(Goal::Pin { frame, at });
+    }
+    Ok(goals)
+}
+
+/// One line of a goal as achieved.
+fn describe_achieved(a: &pita::goal::Achieved) -> String {
+    let verdict = if a.met { "met" } else { "NOT met" };
+    match &a.goal {
+        Goal::Attribute { attribute, value } => match a.value {
+            Some(v) => format!(
+                "{attribute}: asked {value:.3}, written {v:.3} {} (off by {:.3}): {verdict}",
+                attribute.unit(),
+                (v - value).abs()
+            ),
+            None => format!(
+                "{attribute}: asked {value:.3}, undefined for the written variant ({}): {verdict}",
+                attribute.description()
+            ),
+        },
+        Goal::Exit { arm } => format!(
+            "exit: asked {arm}, written {}: {verdict}",
+            a.exit.as_deref().unwrap_or("none within the window")
+        ),
+        g => format!(
+            "{g}: written {} m away: {verdict}",
+            a.residual.map_or("—".into(), |d| format!("{d:.3}"))
+        ),
+    }
 }
 
 /// `pita mine`: edge-case search, scenarios and a ranked manifest.

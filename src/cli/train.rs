@@ -87,7 +87,7 @@ pub struct TrainArgs {
 }
 
 /// `pita train`.
-pub fn train(args: TrainArgs) -> Result<()> {
+pub fn train(args: TrainArgs, catalog: &pita::map::MapCatalog) -> Result<()> {
     pita::model::optim::reuse_freed_buffers();
     let TrainArgs {
         variant,
@@ -192,15 +192,22 @@ pub fn train(args: TrainArgs) -> Result<()> {
         l.validation_total,
         l.validation_rec
     );
-    // The latent PCA the sliders need, from the model just written.
+    // The latent PCA the sliders need and the attribute directions beside it, from the
+    // model just written.
     let model = pita::model::infer::Model::load(&out)?;
-    let space = pita::model::latent_fit::fit_model(&model, &recs, &|_| {})?;
+    let roads = super::scenario::roundabouts(&recs, catalog)?;
+    let (space, dirs) =
+        pita::model::latent_fit::fit_with_attributes(&model, &recs, &roads, &|_| {})?;
     space.save(&out)?;
     println!(
         "wrote {} (PCA of {} training codes)",
         pita::model::latent::LatentSpace::path(&out).display(),
         space.fit.codes
     );
+    if let Some(d) = dirs {
+        d.save(&out)?;
+        super::scenario::print_directions(&d, &pita::model::directions::Directions::path(&out));
+    }
     Ok(())
 }
 

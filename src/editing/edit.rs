@@ -4,9 +4,11 @@
 
 use web_time::Instant;
 
+use crate::attributes::{Attribute, Roundabout};
 use crate::check::{self, Actor, CheckError, CheckOptions, EgoTrajectory, Verdict};
 use crate::dataset::windows::{select_window, Window, WindowError};
 use crate::dataset::Recording;
+use crate::goal::{self, Achieved, Goal, GoalError, Solution};
 use crate::model::infer::{InferError, Model};
 use crate::model::latent::{self, LatentSpace, Sliders};
 use crate::scenario::{Provenance, Scenario};
@@ -27,6 +29,8 @@ pub enum EditError {
     Infer(#[from] InferError),
     #[error(transparent)]
     Check(#[from] CheckError),
+    #[error(transparent)]
+    Goal(#[from] GoalError),
 }
 
 /// One decoded, placed (projected unless raw) and checked variant.
@@ -40,6 +44,9 @@ pub struct Generated {
     pub decode_ms: f64,
     pub project_ms: f64,
     pub check_ms: f64,
+    /// The edit's goals as the written series meets them ([`Edit::measure_goals`]; empty
+    /// when it has none).
+    pub achieved: Vec<Achieved>,
 }
 
 /// How an edit's slider base came about. Written (provenance, session) as today's strings:
@@ -109,6 +116,11 @@ pub struct Edit {
     /// How the sliders' base came about.
     pub method: Method,
     pub seed: Option<u64>,
+    /// The goal solver's move along the stored components beyond the sliders' (σ; empty
+    /// when it has not moved them): the code is the base moved by the sliders, then this.
+    pub extra: Vec<f64>,
+    /// What the variant was last solved for (attribute commands, pins, drags).
+    pub goals: Vec<Goal>,
 }
 
 impl Edit {
@@ -135,6 +147,8 @@ impl Edit {
             time_shift: 0,
             method: Method::Encoded,
             seed: None,
+            extra: Vec::new(),
+            goals: Vec::new(),
         })
     }
 
@@ -146,6 +160,13 @@ impl Edit {
         self.sliders = Sliders::new(space, z, self.sliders.values.len());
         self.method = Method::Sample;
         self.seed = Some(seed);
+        self.clear_intent();
+    }
+
+    /// Forgets the goal solver's move and goals (the sliders' base changed).
+    pub fn clear_intent(&mut self) {
+        self.extra.clear();
+        self.goals.clear();
     }
 
     /// Replaces the sliders' base by the code a fraction `t` of the way from this track's
@@ -154,11 +175,104 @@ impl Edit {
         let z = latent::interpolate(&self.encoded, other, t);
         self.sliders = Sliders::new(space, z, self.sliders.values.len());
         self.method = Method::Interpolate(t);
+        self.clear_intent();
     }
 
     /// The code the edit stands for.
     pub fn latent(&self, space: &LatentSpace) -> Vec<f32> {
-        self.sliders.latent(space)
+        if self.extra.is_empty() {
+            return self.sliders.latent(space);
+        }
+        space.shift(&self.sliders.base, &self.delta(space))
+    }
+
+    /// The move from the base along every stored component (σ): the sliders', then the
+    /// goal solver's beyond them.
+    pub fn delta(&self, space: &LatentSpace) -> Vec<f64> {
+        let mut d = self.sliders.delta();
+        d.resize(space.k().max(d.len()), 0.0);
+        let k = self.sliders.values.len();
+        for (i, e) in self.extra.iter().enumerate() {
+            if let Some(v) = d.get_mut(k + i) {
+                *v += e;
+            }
+        }
+        d
+    }
+
+    /// Sets the move from the base along every stored component: the sliders take the
+    /// first ones, [`Edit::extra`] the rest.
+    pub fn set_delta(&mut self, delta: &[f64]) {
+        let k = self.sliders.values.len();
+        for (i, v) in self.sliders.values.iter_mut().enumerate() {
+            *v = self.sliders.start[i] + delta.get(i).copied().unwrap_or(0.0);
+        }
+        self.extra = delta.iter().skip(k).copied().collect();
+        if self.extra.iter().all(|v| *v == 0.0) {
+            self.extra.clear();
+        }
+    }
+
+    /// Recording frame of the variant's first sample.
+    pub fn first_frame(&self) -> i64 {
+        self.window.start_frame as i64 + self.time_shift
+    }
+
+    /// The goal solver's problem for this edit on `road`.
+    pub fn goal_context<'a>(
+        &'a self,
+        model: &'a Model,
+        space: &'a LatentSpace,
+        road: &'a Roundabout,
+    ) -> goal::Context<'a> {
+        goal::Context {
+            model,
+            space,
+            directions: model.directions.as_ref(),
+            road,
+            pose: self.window.pose,
+            first_frame: self.first_frame(),
+            base: &self.sliders.base,
+        }
+    }
+
+    /// Solves for `goals` from where the edit is now (keeping what its decode has outside
+    /// the edited span), moves the edit there and remembers the goals. The caller
+    /// generates, projects and checks the variant as for any edit.
+    pub fn solve(
+        &mut self,
+        model: &Model,
+        space: &LatentSpace,
+        road: &Roundabout,
+        goals: &[Goal],
+        settings: goal::Settings,
+    ) -> Result<Solution, EditError> {
+        let delta = self.delta(space);
+        let ctx = self.goal_context(model, space, road);
+        let reference = ctx.decode(std::slice::from_ref(&delta))?.remove(0);
+        let sol = goal::solve(&ctx, goals, &delta, &reference, settings)?;
+        self.set_delta(&sol.delta);
+        self.goals = goals.to_vec();
+        Ok(sol)
+    }
+
+    /// Measures the edit's goals on the series `g` writes (its projected positions) into
+    /// `g.achieved`.
+    pub fn measure_goals(&self, model: &Model, road: &Roundabout, g: &mut Generated) {
+        let sigma = |a: Attribute| {
+            model
+                .directions
+                .as_ref()
+                .and_then(|d| d.get(a))
+                .map_or(1.0, |f| f.sigma)
+        };
+        g.achieved = goal::achieved(
+            &self.goals,
+            &g.ego.xy,
+            g.ego.first_frame as i64,
+            road,
+            &sigma,
+        );
     }
 
     /// Decodes, places, projects (unless `output` is raw) and checks the variant against
@@ -198,6 +312,7 @@ impl Edit {
             decode_ms,
             project_ms,
             check_ms: t2.elapsed().as_secs_f64() * 1e3,
+            achieved: Vec::new(),
         })
     }
 
@@ -223,7 +338,8 @@ impl Edit {
                 self.seed,
                 self.method.to_string(),
                 &g.ego,
-            ),
+            )
+            .with_intent(&g.achieved, self.delta(space)),
         )
     }
 }

@@ -73,6 +73,8 @@ pub struct Scene {
     /// Every vehicle as a check actor (the edited one is excluded at check time).
     pub actors: Vec<Actor>,
     pub drivable: DrivableMask,
+    /// The map's ring, gates and arms: what the attributes are measured on.
+    pub road: crate::attributes::Roundabout,
 }
 
 impl Scene {
@@ -83,6 +85,7 @@ impl Scene {
         let drivable = DrivableMask::standard(&map);
         Ok(Scene {
             actors: check::others(&recording, None),
+            road: crate::attributes::Roundabout::new(&map),
             recording,
             map,
             drivable,
@@ -97,6 +100,12 @@ pub struct EditState {
     pub time_shift: i64,
     pub method: edit::Method,
     pub seed: Option<u64>,
+    /// The goal solver's move beyond the sliders (σ).
+    #[serde(default)]
+    pub extra: Vec<f64>,
+    /// The goals the edit was solved for: attribute commands, pins, the last drag.
+    #[serde(default)]
+    pub goals: Vec<crate::goal::Goal>,
 }
 
 impl EditState {
@@ -106,6 +115,8 @@ impl EditState {
             time_shift: e.time_shift,
             method: e.method,
             seed: e.seed,
+            extra: e.extra.clone(),
+            goals: e.goals.clone(),
         }
     }
 
@@ -114,6 +125,8 @@ impl EditState {
         e.time_shift = self.time_shift;
         e.method = self.method;
         e.seed = self.seed;
+        e.extra = self.extra;
+        e.goals = self.goals;
     }
 }
 
@@ -164,6 +177,47 @@ pub struct Studio {
     redo: Vec<EditState>,
     /// Playback position (absolute frame).
     pub frame: u32,
+    /// The drag of a path point or an attribute control in progress: its linearisation,
+    /// reused for every move.
+    drag: Option<ControlDrag>,
+    /// The goal solver's settings for intent edits.
+    pub goal_settings: crate::goal::Settings,
+}
+
+/// What is being dragged.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum DragKey {
+    /// The variant's point at this recording frame.
+    Point(u32),
+    /// An attribute's control.
+    Attribute(crate::attributes::Attribute),
+}
+
+/// A drag in progress: the solver's linearisation at the drag's start, for the goals it
+/// was built for.
+#[derive(Debug, Clone)]
+struct ControlDrag {
+    key: DragKey,
+    linearization: crate::goal::Linearization,
+    /// The decode at the drag's start: what the rest is kept to when it converges.
+    reference: Vec<crate::geometry::P2>,
+}
+
+/// The goals of a drag of frame `frame` to `at`: the kept goals without earlier drags
+/// within one second of it, then this drag.
+fn drag_goals(
+    kept: &[crate::goal::Goal],
+    frame: u32,
+    at: crate::geometry::P2,
+) -> Vec<crate::goal::Goal> {
+    use crate::goal::Goal;
+    let mut goals: Vec<Goal> = kept
+        .iter()
+        .filter(|g| !matches!(g, Goal::Through { frame: f, .. } if f.abs_diff(frame) <= 25))
+        .cloned()
+        .collect();
+    goals.push(Goal::Through { frame, at });
+    goals
 }
 
 /// The drag budget of [`Studio::drag_budget`]: 12 trial rollouts bound a projection to
@@ -195,6 +249,8 @@ impl Studio {
             undo: Vec::new(),
             redo: Vec::new(),
             frame: 0,
+            drag: None,
+            goal_settings: crate::goal::Settings::default(),
         })
     }
 
@@ -275,6 +331,7 @@ impl Studio {
         self.generated = None;
         self.undo.clear();
         self.redo.clear();
+        self.drag = None;
         if let Some((name, m)) = &self.model {
             let e = Edit::new(
                 m,
@@ -296,9 +353,14 @@ impl Studio {
         self.generate_with(self.output, false)
     }
 
-    /// Finishes a projection that a drag left on its budget (call when no control is being
-    /// dragged); true when it regenerated.
+    /// Finishes what a drag left: converges the solve of a path or attribute drag, or a
+    /// projection left on its budget (call when no control is being dragged); true when it
+    /// regenerated.
     pub fn settle(&mut self) -> Result<bool, StudioError> {
+        if self.drag.is_some() {
+            self.release_drag()?;
+            return Ok(true);
+        }
         if !self.unsettled {
             return Ok(false);
         }
@@ -350,7 +412,10 @@ impl Studio {
             (r, _) => r,
         };
         match result {
-            Ok(g) => {
+            Ok(mut g) => {
+                if !e.goals.is_empty() {
+                    e.measure_goals(m, &scene.road, &mut g);
+                }
                 self.generated = Some(g);
                 Ok(())
             }
@@ -402,6 +467,213 @@ impl Studio {
         }
     }
 
+    /// The attributes of the variant shown, measured on what is written (its projected
+    /// positions).
+    pub fn attributes(&self) -> Option<crate::attributes::Values> {
+        let (g, scene) = (self.generated.as_ref()?, self.scene.as_ref()?);
+        Some(crate::attributes::measure(&scene.road, &g.ego.xy))
+    }
+
+    /// The attributes of the selected vehicle as recorded (the controls' start values).
+    pub fn recorded_attributes(&self) -> Option<crate::attributes::Values> {
+        let (e, scene) = (self.edit.as_ref()?, self.scene.as_ref()?);
+        Some(crate::attributes::measure(
+            &scene.road,
+            &e.window.scene_xy(),
+        ))
+    }
+
+    /// The goals kept across edits (attribute commands, pins, an exit, earlier drags).
+    pub fn goals(&self) -> &[crate::goal::Goal] {
+        self.edit.as_ref().map_or(&[], |e| e.goals.as_slice())
+    }
+
+    /// Solves the edit for `goals` (replacing its kept goals) and regenerates; one undo
+    /// step unless `coalesce` (the ticks of one control drag are one step).
+    pub fn solve_goals(
+        &mut self,
+        goals: Vec<crate::goal::Goal>,
+        coalesce: bool,
+    ) -> Result<Option<crate::goal::Solution>, StudioError> {
+        let (Some((name, m)), Some(scene)) = (&self.model, &self.scene) else {
+            return Ok(None);
+        };
+        let Some(space) = m.latent.clone() else {
+            return Err(edit::EditError::NoLatentSpace(name.clone()).into());
+        };
+        let Some(mut e) = self.edit.clone() else {
+            return Ok(None);
+        };
+        let sol = e.solve(m, &space, &scene.road, &goals, self.goal_settings)?;
+        self.drag = None;
+        self.change(coalesce, move |x| *x = e)?;
+        Ok(Some(sol))
+    }
+
+    /// Commands attribute `a` at `value` (its unit), keeping the other commands and pins.
+    /// While [`Studio::dragging`] (its control is being dragged) each call takes one step
+    /// of the solver linearised at the drag's start and projects on the drag budget; the
+    /// solve converges in [`Studio::settle`]. Otherwise it converges at once. One undo
+    /// step unless `coalesce`.
+    pub fn set_attribute(
+        &mut self,
+        a: crate::attributes::Attribute,
+        value: f64,
+        coalesce: bool,
+    ) -> Result<Option<crate::goal::Solution>, StudioError> {
+        use crate::goal::Goal;
+        let mut goals: Vec<Goal> = self
+            .goals()
+            .iter()
+            .filter(|g| !matches!(g, Goal::Attribute { attribute, .. } if *attribute == a))
+            .filter(|g| !matches!(g, Goal::Through { .. }))
+            .cloned()
+            .collect();
+        goals.push(Goal::Attribute {
+            attribute: a,
+            value,
+        });
+        if self.dragging {
+            self.drag_step(DragKey::Attribute(a), goals)?;
+            return Ok(None);
+        }
+        self.solve_goals(goals, coalesce)
+    }
+
+    /// Asks for exit arm `arm` (None: no exit command).
+    pub fn set_exit(
+        &mut self,
+        arm: Option<String>,
+    ) -> Result<Option<crate::goal::Solution>, StudioError> {
+        use crate::goal::Goal;
+        let mut goals: Vec<Goal> = self
+            .goals()
+            .iter()
+            .filter(|g| !matches!(g, Goal::Exit { .. } | Goal::Through { .. }))
+            .cloned()
+            .collect();
+        goals.extend(arm.map(|arm| Goal::Exit { arm }));
+        self.solve_goals(goals, false)
+    }
+
+    /// Drops the command of attribute `a` (the variant stays where it is).
+    pub fn clear_attribute(&mut self, a: crate::attributes::Attribute) -> Result<(), StudioError> {
+        use crate::goal::Goal;
+        self.change(false, |e| {
+            e.goals
+                .retain(|g| !matches!(g, Goal::Attribute { attribute, .. } if *attribute == a))
+        })
+    }
+
+    /// Pins the variant's written position at recording frame `frame`: later drags and
+    /// commands keep it.
+    pub fn pin(&mut self, frame: u32) -> Result<(), StudioError> {
+        let Some(g) = self.generated.as_ref() else {
+            return Ok(());
+        };
+        let j = frame as i64 - g.ego.first_frame as i64;
+        let Some(at) = usize::try_from(j)
+            .ok()
+            .and_then(|j| g.ego.xy.get(j))
+            .copied()
+        else {
+            return Ok(());
+        };
+        self.change(false, |e| {
+            e.goals
+                .retain(|x| !matches!(x, crate::goal::Goal::Pin { frame: f, .. } if *f == frame));
+            e.goals.push(crate::goal::Goal::Pin { frame, at });
+        })
+    }
+
+    /// Removes the pin at `frame`.
+    pub fn unpin(&mut self, frame: u32) -> Result<(), StudioError> {
+        self.change(false, |e| {
+            e.goals
+                .retain(|x| !matches!(x, crate::goal::Goal::Pin { frame: f, .. } if *f == frame))
+        })
+    }
+
+    /// Drags the variant's point at recording frame `frame` to `at` (scene frame): while
+    /// the drag lasts, each call takes one step of the solver linearised at the drag's
+    /// start and projects on the drag budget; [`Studio::release_drag`] (or
+    /// [`Studio::settle`]) converges it. The whole drag is one undo step.
+    pub fn drag_point(&mut self, frame: u32, at: crate::geometry::P2) -> Result<(), StudioError> {
+        let goals = drag_goals(self.goals(), frame, at);
+        self.drag_step(DragKey::Point(frame), goals)
+    }
+
+    /// One linearised step of a drag towards `goals`: the linearisation is built at the
+    /// drag's first step (the first change pushes the undo step, later ones coalesce).
+    fn drag_step(
+        &mut self,
+        key: DragKey,
+        goals: Vec<crate::goal::Goal>,
+    ) -> Result<(), StudioError> {
+        use crate::goal::Linearization;
+        let (Some((name, m)), Some(scene), Some(e)) = (&self.model, &self.scene, &self.edit) else {
+            return Ok(());
+        };
+        let Some(space) = m.latent.as_ref() else {
+            return Err(edit::EditError::NoLatentSpace(name.clone()).into());
+        };
+        let fresh = self.drag.as_ref().is_none_or(|d| d.key != key);
+        if fresh {
+            let delta = e.delta(space);
+            let ctx = e.goal_context(m, space, &scene.road);
+            let reference = ctx
+                .decode(std::slice::from_ref(&delta))
+                .map_err(edit::EditError::from)?
+                .remove(0);
+            let linearization =
+                Linearization::new(&ctx, &goals, &delta, &reference, self.goal_settings)
+                    .map_err(edit::EditError::from)?;
+            self.drag = Some(ControlDrag {
+                key,
+                linearization,
+                reference,
+            });
+        }
+        let d = self.drag.as_ref().map(|d| d.linearization.step(&goals));
+        let Some(d) = d else { return Ok(()) };
+        let was = self.dragging;
+        self.dragging = true;
+        let r = self.change(!fresh, |e| {
+            e.set_delta(&d);
+            e.goals = goals;
+        });
+        self.dragging = was;
+        r
+    }
+
+    /// Ends a drag (of a path point or an attribute control): the solve converges from
+    /// where the drag left the variant, keeping what the variant had at the drag's start.
+    pub fn release_drag(&mut self) -> Result<Option<crate::goal::Solution>, StudioError> {
+        let Some(drag) = self.drag.take() else {
+            return Ok(None);
+        };
+        let (Some((name, m)), Some(scene), Some(e)) = (&self.model, &self.scene, &self.edit) else {
+            return Ok(None);
+        };
+        let Some(space) = m.latent.as_ref() else {
+            return Err(edit::EditError::NoLatentSpace(name.clone()).into());
+        };
+        let goals = e.goals.clone();
+        let mut e2 = e.clone();
+        let ctx = e2.goal_context(m, space, &scene.road);
+        let now = e2.delta(space);
+        let sol = crate::goal::solve(&ctx, &goals, &now, &drag.reference, self.goal_settings)
+            .map_err(edit::EditError::from)?;
+        e2.set_delta(&sol.delta);
+        self.change(true, move |x| *x = e2)?;
+        Ok(Some(sol))
+    }
+
+    /// Whether a drag of a path point or an attribute control waits for its release.
+    pub fn is_dragging_path(&self) -> bool {
+        self.drag.is_some()
+    }
+
     /// Sets slider `i` (0-based) to `value` σ.
     pub fn set_slider(&mut self, i: usize, value: f64, coalesce: bool) -> Result<(), StudioError> {
         self.change(coalesce, |e| {
@@ -424,6 +696,7 @@ impl Studio {
             e.time_shift = 0;
             e.method = edit::Method::Encoded;
             e.seed = None;
+            e.clear_intent();
         })
     }
 
@@ -472,6 +745,7 @@ impl Studio {
     }
 
     fn step_history(&mut self, back: bool) -> Result<(), StudioError> {
+        self.drag = None;
         let Some(e) = self.edit.as_mut() else {
             return Ok(());
         };

@@ -40,6 +40,8 @@ pub struct Model {
     pub card: ModelCard,
     /// The PCA of its training latents (`latent.json`), when fitted.
     pub latent: Option<LatentSpace>,
+    /// The attribute directions of that PCA (`attributes.json`), when fitted.
+    pub directions: Option<super::directions::Directions>,
     device: Device,
     /// The decoder as plain numbers for single codes (None: burn's path only).
     dense: Option<DenseMlp>,
@@ -57,6 +59,7 @@ impl Model {
         let (net, card) = io::load_from(files, &device)?;
         let mut m = Model::on_device(net, card, device);
         m.latent = LatentSpace::load_from(files)?;
+        m.directions = super::directions::Directions::load_from(files)?;
         Ok(m)
     }
 
@@ -67,6 +70,7 @@ impl Model {
             net,
             card,
             latent: None,
+            directions: None,
             device,
             dense,
         }
@@ -85,6 +89,7 @@ impl Model {
         card.config = state.config;
         let mut m = Model::on_device(net, card, device);
         m.latent = LatentSpace::load(dir)?;
+        m.directions = super::directions::Directions::load_from(&crate::files::Files::dir(dir))?;
         Ok(m)
     }
 

@@ -35,6 +35,8 @@ pub enum ModelIoError {
     },
     #[error(transparent)]
     Latent(#[from] super::latent::LatentError),
+    #[error(transparent)]
+    Directions(#[from] super::directions::DirectionsError),
 }
 
 /// Training settings recorded in the card.

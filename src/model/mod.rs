@@ -6,6 +6,7 @@
 pub mod bench;
 pub mod catalog;
 pub mod config;
+pub mod directions;
 pub mod infer;
 pub mod io;
 pub mod latent;

@@ -1,0 +1,318 @@
+//! The measurements of the issue "edit by intent", on recordings of a data folder with one
+//! model: attribute commands, exits and scripted drags, each solved by the goal solver,
+//! projected and checked as `pita generate` does, measured on the written series.
+//!
+//! 1. **Attributes**: for every vehicle window (one per track, centred), each continuous
+//!    attribute commanded at −2, −1, +1, +2 σ from the vehicle's own value (`speed` also at
+//!    ±1, ±2 m/s): per window, the line of achieved against commanded change (slope, R²);
+//!    the share of windows with slope 0.8–1.2 and R² ≥ 0.9; the other attributes' mean
+//!    move per commanded σ (coupled pairs left out).
+//! 2. **Exit**: every other arm reachable from where the window is in the ring: the share
+//!    that lands on it.
+//!    Attributes and exits are measured on every `STRIDE`-th vehicle (default 10).
+//! 3. **Drags**: `DRAGS` per recording (one site each), seeded, spread over all vehicles: a window, a frame 2–12 s in, a target ±3 m
+//!    across or ±10 m along the path; targets a KBM cannot reach within 4 m/s² from the
+//!    window's start (along: |Δs| ≤ 2 t²) are skipped. Within 0.5 m of the target; outside
+//!    ±3 s of it ≤ 0.3 m RMS (along-path drags: distance to the previous path's polyline);
+//!    the first second ≤ 0.1 m.
+//! 4. Every edit: not infeasible, on the drivable area (no more frames off it than the
+//!    unedited variant), projection ≤ 0.3 m RMS.
+//!
+//! ```sh
+//! cargo run --release --example intent_eval -- models/pita-smooth data/train 1,13,23 [DRAGS [STRIDE]]
+//! ```
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use pita::attributes::{self, Attribute, Roundabout, CONTINUOUS};
+use pita::check::kinematics::Tier;
+use pita::check::{self, CheckOptions};
+use pita::dataset::round;
+use pita::edit::{self, Edit, Generated};
+use pita::goal::{self, Goal};
+use pita::map::MapCatalog;
+use pita::model::infer::Model;
+use pita::projection::Output;
+use pita::render::DrivableMask;
+use rand::{Rng, SeedableRng};
+
+#[derive(Default)]
+struct Guard {
+    edits: usize,
+    ok: usize,
+}
+
+impl Guard {
+    fn add(&mut self, g: &Generated, base_off: usize, mask: &DrivableMask) {
+        self.edits += 1;
+        let feasible = g.verdict.feasibility != Tier::Infeasible;
+        let on_road = mask.count_off(&g.ego.xy) <= base_off;
+        let close = g.ego.projection.is_some_and(|p| p.displacement_rmse <= 0.3);
+        self.ok += usize::from(feasible && on_road && close);
+    }
+}
+
+fn line(xs: &[f64], ys: &[f64]) -> (f64, f64) {
+    let n = xs.len() as f64;
+    let mx = xs.iter().sum::<f64>() / n;
+    let my = ys.iter().sum::<f64>() / n;
+    let sxx: f64 = xs.iter().map(|x| (x - mx).powi(2)).sum();
+    let sxy: f64 = xs.iter().zip(ys).map(|(x, y)| (x - mx) * (y - my)).sum();
+    let syy: f64 = ys.iter().map(|y| (y - my).powi(2)).sum();
+    let slope = sxy / sxx.max(1e-12);
+    let r2 = if syy > 0.0 {
+        sxy * sxy / (sxx * syy).max(1e-300)
+    } else {
+        0.0
+    };
+    (slope, r2)
+}
+
+fn distance_to_polyline(p: [f64; 2], poly: &[[f64; 2]]) -> f64 {
+    poly.windows(2)
+        .map(|w| pita::geometry::point_segment_distance(p, w[0], w[1]))
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn main() -> Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let model_dir = Path::new(args.first().context("MODEL")?);
+    let data = Path::new(args.get(1).context("DATA")?);
+    let ids: Vec<u32> = args
+        .get(2)
+        .context("RECORDINGS")?
+        .split(',')
+        .map(|s| s.parse().context("a recording id"))
+        .collect::<Result<_>>()?;
+    let drags: usize = args.get(3).map_or(Ok(200), |s| s.parse())?;
+    let stride: usize = args.get(4).map_or(Ok(10), |s| s.parse())?;
+    let model = Model::load(model_dir)?;
+    let name = model_dir.file_name().unwrap().to_string_lossy().to_string();
+    let space = edit::space(&model, &name)?.clone();
+    let dirs = model.directions.clone().context("attributes.json")?;
+    let sigma = |a: Attribute| dirs.get(a).map_or(1.0, |f| f.sigma);
+    let opts = CheckOptions::default();
+    let settings = goal::Settings::default();
+    let catalog = MapCatalog::default();
+
+    // Per attribute: windows meeting the line, windows measured; cross moves per σ.
+    let mut lines = [(0usize, 0usize); 6];
+    let mut cross = [(0.0f64, 0usize); 5];
+    let mut guard_attr = Guard::default();
+    let mut exits = (0usize, 0usize);
+    let mut guard_exit = Guard::default();
+    let mut drag_hits = [0usize; 4]; // target, outside, head, all three
+    let mut drag_n = 0usize;
+    let mut guard_drag = Guard::default();
+    let t0 = std::time::Instant::now();
+
+    for &id in &ids {
+        let rec = round::read_recording(data, id)?;
+        let map = catalog.load(rec.meta.location_id)?;
+        let road = Roundabout::new(&map);
+        let mask = DrivableMask::standard(&map);
+        let vehicles: Vec<u32> = rec
+            .tracks
+            .iter()
+            .filter(|t| t.meta.class.is_vehicle() && t.frames.len() >= model.config().t)
+            .map(|t| t.meta.track_id)
+            .collect();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(id as u64);
+        let mut todo_drags = drags;
+        for (ti, &tid) in vehicles.iter().enumerate() {
+            let Ok(base) = Edit::new(&model, &name, &rec, tid, None, 8) else {
+                continue;
+            };
+            let others = check::others(&rec, Some(tid));
+            let gen = |e: &Edit| {
+                e.generate(&model, &space, &rec, &others, &opts, &Output::default())
+                    .ok()
+            };
+            let Some(g0) = gen(&base) else { continue };
+            let base_off = mask.count_off(&g0.ego.xy);
+            let own = attributes::measure(&road, &g0.ego.xy);
+            let solve_gen = |goals: &[Goal]| -> Option<Generated> {
+                let mut e = base.clone();
+                e.solve(&model, &space, &road, goals, settings).ok()?;
+                gen(&e)
+            };
+            // 1. Attributes (every `stride`-th vehicle).
+            let measured = ti % stride.max(1) == 0;
+            for (slot, (a, steps)) in CONTINUOUS
+                .iter()
+                .map(|a| (*a, vec![-2.0, -1.0, 1.0, 2.0]))
+                .chain([(Attribute::Speed, vec![-2.0, -1.0, 1.0, 2.0])])
+                .enumerate()
+                .filter(|_| measured)
+            {
+                let Some(v0) = own.get(a) else { continue };
+                let unit = if slot == 5 { 1.0 } else { sigma(a) };
+                let (mut xs, mut ys) = (vec![0.0], vec![0.0]);
+                for s in steps {
+                    let target = v0 + s * unit;
+                    let Some(g) = solve_gen(&[Goal::Attribute {
+                        attribute: a,
+                        value: target,
+                    }]) else {
+                        continue;
+                    };
+                    guard_attr.add(&g, base_off, &mask);
+                    let got = attributes::measure(&road, &g.ego.xy);
+                    let Some(v) = got.get(a) else { continue };
+                    xs.push(s * unit);
+                    ys.push(v - v0);
+                    if slot < 5 {
+                        for b in CONTINUOUS {
+                            if b == a || a.coupled(b) {
+                                continue;
+                            }
+                            if let (Some(b0), Some(b1)) = (own.get(b), got.get(b)) {
+                                cross[a.index()].0 += ((b1 - b0) / sigma(b)).abs() / s.abs();
+                                cross[a.index()].1 += 1;
+                            }
+                        }
+                    }
+                }
+                if xs.len() >= 4 {
+                    let (slope, r2) = line(&xs, &ys);
+                    lines[slot].1 += 1;
+                    lines[slot].0 += usize::from((0.8..=1.2).contains(&slope) && r2 >= 0.9);
+                }
+            }
+            // 2. Exits (the same vehicles).
+            if measured && own.offset.is_some() {
+                for arm in &road.arms {
+                    if Some(&arm.name) == own.exit.as_ref() {
+                        continue;
+                    }
+                    let mut e = base.clone();
+                    let goals = [Goal::Exit {
+                        arm: arm.name.clone(),
+                    }];
+                    if e.solve(&model, &space, &road, &goals, settings).is_err() {
+                        continue; // not reachable from where it is in the ring
+                    }
+                    let Some(g) = gen(&e) else { continue };
+                    guard_exit.add(&g, base_off, &mask);
+                    exits.1 += 1;
+                    exits.0 += usize::from(
+                        attributes::measure(&road, &g.ego.xy).exit.as_ref() == Some(&arm.name),
+                    );
+                }
+            }
+            // 3. Drags, spread over the recording's vehicles.
+            let left = vehicles.len() - ti;
+            let here = todo_drags.div_ceil(left.max(1));
+            for _ in 0..here {
+                let j = rng.gen_range(50..=300usize);
+                let t = j as f64 * pita::kbm::DT;
+                let heading = g0.ego.headings()[j];
+                let p = g0.ego.xy[j];
+                let across = rng.gen_bool(0.5);
+                let d: f64 = if across {
+                    rng.gen_range(-3.0..=3.0)
+                } else {
+                    rng.gen_range(-10.0..=10.0)
+                };
+                if !across && d.abs() > 2.0 * t * t {
+                    continue;
+                }
+                let at = if across {
+                    [p[0] - d * heading.sin(), p[1] + d * heading.cos()]
+                } else {
+                    [p[0] + d * heading.cos(), p[1] + d * heading.sin()]
+                };
+                let frame = g0.ego.first_frame + j as u32;
+                let Some(g) = solve_gen(&[Goal::Through { frame, at }]) else {
+                    continue;
+                };
+                todo_drags = todo_drags.saturating_sub(1);
+                drag_n += 1;
+                guard_drag.add(&g, base_off, &mask);
+                let q = g.ego.xy[j];
+                let hit = (q[0] - at[0]).hypot(q[1] - at[1]) <= 0.5;
+                let outside: Vec<usize> = (0..g.ego.xy.len())
+                    .filter(|k| (*k as i64 - j as i64).abs() > 75)
+                    .collect();
+                let moved = if across {
+                    outside
+                        .iter()
+                        .map(|&k| {
+                            let (a, b) = (g.ego.xy[k], g0.ego.xy[k]);
+                            (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)
+                        })
+                        .sum::<f64>()
+                } else {
+                    outside
+                        .iter()
+                        .map(|&k| distance_to_polyline(g.ego.xy[k], &g0.ego.xy).powi(2))
+                        .sum::<f64>()
+                };
+                let moved = (moved / outside.len().max(1) as f64).sqrt();
+                let head = ((0..25)
+                    .map(|k| {
+                        let (a, b) = (g.ego.xy[k], g0.ego.xy[k]);
+                        (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)
+                    })
+                    .sum::<f64>()
+                    / 25.0)
+                    .sqrt();
+                let (o, h) = (moved <= 0.3, head <= 0.1);
+                drag_hits[0] += usize::from(hit);
+                drag_hits[1] += usize::from(o);
+                drag_hits[2] += usize::from(h);
+                drag_hits[3] += usize::from(hit && o && h);
+            }
+        }
+        eprintln!(
+            "recording {id:02}: {} vehicles done, {:.0} s",
+            vehicles.len(),
+            t0.elapsed().as_secs_f64()
+        );
+    }
+    let pct = |a: usize, b: usize| 100.0 * a as f64 / b.max(1) as f64;
+    println!("model {name}, recordings {ids:?}");
+    println!("| attribute | windows on the line (slope 0.8–1.2, R² ≥ 0.9) | others' move per σ |");
+    println!("|---|---:|---:|");
+    for (slot, label) in CONTINUOUS
+        .iter()
+        .map(|a| a.name().to_string())
+        .chain(["speed (m/s steps)".to_string()])
+        .enumerate()
+    {
+        let (ok, n) = lines[slot];
+        let c = if slot < 5 {
+            let (s, k) = cross[slot];
+            format!("{:.3} σ", s / k.max(1) as f64)
+        } else {
+            "—".into()
+        };
+        println!("| {label} | {:.1} % of {n} | {c} |", pct(ok, n));
+    }
+    println!(
+        "exit: {:.1} % of {} asks landed on the asked arm",
+        pct(exits.0, exits.1),
+        exits.1
+    );
+    println!(
+        "drags: {drag_n}: within 0.5 m {:.1} %, outside ±3 s ≤ 0.3 m {:.1} %, first second ≤ 0.1 m {:.1} %, all three {:.1} %",
+        pct(drag_hits[0], drag_n),
+        pct(drag_hits[1], drag_n),
+        pct(drag_hits[2], drag_n),
+        pct(drag_hits[3], drag_n)
+    );
+    for (label, g) in [
+        ("attribute edits", &guard_attr),
+        ("exit edits", &guard_exit),
+        ("drags", &guard_drag),
+    ] {
+        println!(
+            "{label}: {:.1} % of {} not infeasible, on the drivable area and projected ≤ 0.3 m RMS",
+            pct(g.ok, g.edits),
+            g.edits
+        );
+    }
+    println!("wall time {:.0} s", t0.elapsed().as_secs_f64());
+    Ok(())
+}

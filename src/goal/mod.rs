@@ -1,0 +1,753 @@
+//! The goal solver: every edit by intent (an attribute's value, a point of the path dragged
+//! to a place, a pinned point) is one least-squares problem over the whitened coordinates
+//! of the code along the PCA's stored components, solved with Levenberg–Marquardt.
+//!
+//! Cost, all terms squared residuals:
+//! - **goals**: an attribute's miss in units of its recorded σ over
+//!   [`Settings::attribute_tolerance`]; a position's miss (m) over
+//!   [`Settings::position_tolerance`];
+//! - an **exit**: from the variant's first frame in the ring on, every 5th frame's target
+//!   is the point as far along the route to that arm (at the variant's own lateral offset)
+//!   as the variant had driven: the same car, the same timing, another way out;
+//! - **keep the rest** (DragGAN's mask term): with position goals only, the positions of
+//!   every 5th frame more than [`Settings::free_span`] frames from every dragged frame stay
+//!   where the variant had them before the edit, and so do the first second's (weighted
+//!   so that an RMS move of [`Settings::keep_rms`] costs as much as one tolerance of a
+//!   goal; the first second three times as much); with attribute goals, the other attributes are held instead
+//!   (InterFaceGAN's conditional edit), except those physics couples to a commanded one
+//!   ([`Attribute::coupled`]);
+//! - **prior**: the Mahalanobis distance of the code (its whitened coordinates) at a small
+//!   weight, and a wall beyond ±[`Settings::range`] σ on any coordinate, just inside the
+//!   ±3 σ where the training codes end and decodes extrapolate.
+//!
+//! The Jacobian comes from one batched decode of k + 1 codes (forward differences; the
+//! decoder is piecewise linear). What the solver returns is a code; the caller places,
+//! projects and checks it as every variant, and [`achieved`] measures the goals on what
+//! is written. Residuals that cannot be met are reported, never hidden.
+
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+
+use crate::attributes::{self, Attribute, Roundabout, CONTINUOUS};
+use crate::dataset::windows::StartPose;
+use crate::geometry::P2;
+use crate::model::directions::Directions;
+use crate::model::infer::{InferError, Model};
+use crate::model::latent::LatentSpace;
+
+/// One thing a designer asks of a variant.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum Goal {
+    /// A continuous attribute at `value` (its unit).
+    Attribute { attribute: Attribute, value: f64 },
+    /// Pass through `at` (scene frame, m) at recording frame `frame` (a drag).
+    Through { frame: u32, at: P2 },
+    /// Keep the position `at` at recording frame `frame` (a pin: later edits keep it).
+    Pin { frame: u32, at: P2 },
+    /// Leave the ring by exit arm `arm` (its compass name): from the first frame in the
+    /// ring on, the variant retraces its own speed profile along the route to that arm.
+    Exit { arm: String },
+}
+
+impl Goal {
+    /// The recording frame of a position goal.
+    pub fn frame(&self) -> Option<u32> {
+        match self {
+            Goal::Through { frame, .. } | Goal::Pin { frame, .. } => Some(*frame),
+            Goal::Attribute { .. } | Goal::Exit { .. } => None,
+        }
+    }
+}
+
+impl std::fmt::Display for Goal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Goal::Attribute { attribute, value } => {
+                write!(f, "{attribute} = {value:.3} {}", attribute.unit())
+            }
+            Goal::Through { frame, at } => {
+                write!(f, "through ({:.2}, {:.2}) at frame {frame}", at[0], at[1])
+            }
+            Goal::Pin { frame, at } => {
+                write!(f, "pinned at ({:.2}, {:.2}) at frame {frame}", at[0], at[1])
+            }
+            Goal::Exit { arm } => write!(f, "exit = {arm}"),
+        }
+    }
+}
+
+/// A goal as met by a trajectory.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Achieved {
+    pub goal: Goal,
+    /// The attribute's value (attribute goals), or the distance to the target (m).
+    pub value: Option<f64>,
+    /// The miss: |value − target| in the attribute's unit, or the distance (m); None where
+    /// the attribute is undefined for the trajectory (e.g. no ring entry).
+    pub residual: Option<f64>,
+    /// Exit goals: the arm the trajectory leaves by (None: by none within the window).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exit: Option<String>,
+    /// Within [`MET_POSITION`] m or [`MET_SIGMA`] σ; for an exit, on the asked arm.
+    pub met: bool,
+}
+
+/// The window's first second (frames): kept by every drag, at three times the weight.
+const HEAD: usize = 25;
+
+/// An exit's route template goes on this far (m) past the map's last lanelet, straight.
+const ROUTE_BEYOND: f64 = 5.0;
+
+/// An exit's line must lie this far (m) before the end of what the reference drives.
+const EXIT_MARGIN: f64 = 5.0;
+
+/// A position goal counts as met within this distance (m).
+pub const MET_POSITION: f64 = 0.5;
+/// An attribute goal counts as met within this many of its σ.
+pub const MET_SIGMA: f64 = 0.1;
+
+/// Why a solve could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum GoalError {
+    #[error(
+        "frame {frame} is outside the variant's frames {first}..={last}: a goal's frame must \
+         lie in the edited window"
+    )]
+    FrameOutside { frame: u32, first: i64, last: i64 },
+    #[error("no exit arm {arm:?} at {map} (its arms: {known})")]
+    UnknownArm {
+        arm: String,
+        map: String,
+        known: String,
+    },
+    #[error(
+        "exit {arm}: the variant is never in the ring within its window, so no route to \
+         another exit starts in it"
+    )]
+    NotInRing { arm: String },
+    #[error("exit {arm} cannot be reached from where the variant enters the ring")]
+    Unreachable { arm: String },
+    #[error(
+        "exit {arm} lies {along:.0} m along the ring from where the variant enters it, beyond \
+         the {driven:.0} m it drives from there within its window"
+    )]
+    BeyondWindow {
+        arm: String,
+        along: f64,
+        driven: f64,
+    },
+    #[error(transparent)]
+    Infer(#[from] InferError),
+}
+
+/// The solver's weights and limits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Settings {
+    /// Levenberg–Marquardt iterations at most.
+    pub max_iterations: usize,
+    /// Forward-difference step of the Jacobian (σ).
+    pub step: f64,
+    /// A position goal's miss that costs one unit (m).
+    pub position_tolerance: f64,
+    /// An attribute goal's miss that costs one unit (σ of the attribute).
+    pub attribute_tolerance: f64,
+    /// A held attribute's move that costs one unit (σ).
+    pub hold_tolerance: f64,
+    /// An exit route's miss per sampled frame that costs one unit (m).
+    pub route_tolerance: f64,
+    /// The RMS move of the kept positions that costs one unit (m).
+    pub keep_rms: f64,
+    /// Frames either side of a dragged frame that are free to move.
+    pub free_span: u32,
+    /// Weight of the Mahalanobis prior (per σ).
+    pub prior: f64,
+    /// Coordinates beyond ±range σ hit a wall (inside the ±3 σ the training codes cover,
+    /// so that an answer pressed against it is not an extrapolation).
+    pub range: f64,
+    /// The wall's weight (per σ beyond the range).
+    pub wall: f64,
+    /// Stop when an iteration lowers the cost by less than this fraction.
+    pub tolerance: f64,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            max_iterations: 12,
+            step: 0.02,
+            position_tolerance: 0.05,
+            attribute_tolerance: 0.02,
+            hold_tolerance: 0.25,
+            route_tolerance: 0.5,
+            keep_rms: 0.1,
+            free_span: 75,
+            prior: 0.01,
+            range: 2.75,
+            wall: 3.0,
+            tolerance: 1e-4,
+        }
+    }
+}
+
+/// What a solve works on: the model and its spaces, the road, where the decode is placed.
+pub struct Context<'a> {
+    pub model: &'a Model,
+    pub space: &'a LatentSpace,
+    pub directions: Option<&'a Directions>,
+    pub road: &'a Roundabout,
+    /// The window's start pose (the decode's frame in the scene).
+    pub pose: StartPose,
+    /// Recording frame of the decode's first sample (window start + time shift).
+    pub first_frame: i64,
+    /// The code the coordinates move (the edit's base).
+    pub base: &'a [f32],
+}
+
+/// A solve's answer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Solution {
+    /// The move from the base along every stored component (σ).
+    pub delta: Vec<f64>,
+    /// Iterations run, decodes spent.
+    pub iterations: usize,
+    pub decodes: usize,
+    /// Cost before and after.
+    pub initial_cost: f64,
+    pub cost: f64,
+    /// The goals on the raw decode of the answer (the caller measures them again on what
+    /// it writes).
+    pub achieved: Vec<Achieved>,
+}
+
+impl<'a> Context<'a> {
+    /// Number of coordinates solved for.
+    pub fn k(&self) -> usize {
+        self.space.k()
+    }
+
+    /// Scene positions of the decodes of `deltas`, one batch.
+    pub fn decode(&self, deltas: &[Vec<f64>]) -> Result<Vec<Vec<P2>>, InferError> {
+        let codes: Vec<Vec<f32>> = deltas
+            .iter()
+            .map(|d| self.space.shift(self.base, d))
+            .collect();
+        Ok(self
+            .model
+            .decode_batch(&codes)?
+            .into_iter()
+            .map(|r| r.xy.iter().map(|p| self.pose.denormalize(*p)).collect())
+            .collect())
+    }
+
+    fn sigma(&self, a: Attribute) -> f64 {
+        self.directions
+            .and_then(|d| d.get(a))
+            .map_or(1.0, |f| f.sigma.max(1e-6))
+    }
+}
+
+/// The residual vector's recipe for one problem: goals, what is kept and held.
+struct Residuals<'c> {
+    ctx: &'c Context<'c>,
+    goals: Vec<Goal>,
+    settings: Settings,
+    /// Coordinates of the base (σ), for the prior.
+    start: Vec<f64>,
+    /// Kept frames (indices into the decode) with their reference positions and weights.
+    keep: Vec<(usize, P2, f64)>,
+    /// Held attributes with their values before the edit.
+    hold: Vec<(Attribute, f64)>,
+    /// An exit goal's route template: decode index and target position.
+    route: Vec<(usize, P2)>,
+}
+
+impl<'c> Residuals<'c> {
+    fn new(
+        ctx: &'c Context<'c>,
+        goals: &[Goal],
+        reference: &[P2],
+        settings: Settings,
+    ) -> Result<Residuals<'c>, GoalError> {
+        let n = reference.len();
+        let first = ctx.first_frame;
+        let last = first + n as i64 - 1;
+        for g in goals {
+            if let Some(frame) = g.frame() {
+                if (frame as i64) < first || frame as i64 > last {
+                    return Err(GoalError::FrameOutside { frame, first, last });
+                }
+            }
+        }
+        let commanded: Vec<Attribute> = goals
+            .iter()
+            .filter_map(|g| match g {
+                Goal::Attribute { attribute, .. } => Some(*attribute),
+                _ => None,
+            })
+            .collect();
+        let dragged: Vec<i64> = goals
+            .iter()
+            .filter_map(|g| match g {
+                Goal::Through { frame, .. } => Some(*frame as i64 - first),
+                _ => None,
+            })
+            .collect();
+        let mut keep = Vec::new();
+        let mut hold = Vec::new();
+        let mut route = Vec::new();
+        // An exit: free from the first frame in the ring on, following the route template.
+        let mut free_from = n;
+        for g in goals {
+            if let Goal::Exit { arm } = g {
+                let (j0, template) = exit_template(ctx.road, arm, reference)?;
+                free_from = free_from.min(j0);
+                route = template;
+            }
+        }
+        if commanded.is_empty() {
+            let span = settings.free_span as i64;
+            let frames: Vec<usize> = (0..n)
+                .step_by(5)
+                .filter(|&j| j < HEAD || dragged.iter().all(|d| (j as i64 - d).abs() > span))
+                .filter(|&j| j < free_from)
+                .collect();
+            let w = 1.0 / (settings.keep_rms * (frames.len().max(1) as f64).sqrt());
+            keep = frames
+                .into_iter()
+                .map(|j| (j, reference[j], if j < HEAD { 3.0 * w } else { w }))
+                .collect();
+        } else {
+            let before = attributes::measure(ctx.road, reference);
+            for a in CONTINUOUS {
+                if commanded.contains(&a) || commanded.iter().any(|c| c.coupled(a)) {
+                    continue;
+                }
+                if let Some(v) = before.get(a) {
+                    hold.push((a, v));
+                }
+            }
+        }
+        Ok(Residuals {
+            ctx,
+            goals: goals.to_vec(),
+            settings,
+            start: ctx.space.coords(ctx.base, ctx.k()),
+            keep,
+            hold,
+            route,
+        })
+    }
+
+    /// First residual row of each goal in [`Residuals::eval`]'s vector.
+    fn goal_rows(&self) -> Vec<usize> {
+        let mut row = 0;
+        self.goals
+            .iter()
+            .map(|g| {
+                let r = row;
+                row += match g {
+                    Goal::Attribute { .. } => 1,
+                    Goal::Through { .. } | Goal::Pin { .. } => 2,
+                    Goal::Exit { .. } => 2 * self.route.len(),
+                };
+                r
+            })
+            .collect()
+    }
+
+    /// The residuals of a decode `xy` at coordinates `delta`.
+    fn eval(&self, delta: &[f64], xy: &[P2]) -> Vec<f64> {
+        let s = &self.settings;
+        let mut r = Vec::new();
+        let needs_attributes = !self.hold.is_empty()
+            || self
+                .goals
+                .iter()
+                .any(|g| matches!(g, Goal::Attribute { .. }));
+        let values = needs_attributes.then(|| attributes::measure(self.ctx.road, xy));
+        for g in &self.goals {
+            match g {
+                Goal::Attribute { attribute, value } => {
+                    let v = values.as_ref().and_then(|v| v.get(*attribute));
+                    let sigma = self.ctx.sigma(*attribute);
+                    r.push(v.map_or(0.0, |v| (v - value) / sigma / s.attribute_tolerance));
+                }
+                Goal::Through { frame, at } | Goal::Pin { frame, at } => {
+                    let j = (*frame as i64 - self.ctx.first_frame) as usize;
+                    let p = xy[j.min(xy.len() - 1)];
+                    r.push((p[0] - at[0]) / s.position_tolerance);
+                    r.push((p[1] - at[1]) / s.position_tolerance);
+                }
+                Goal::Exit { .. } => {
+                    for (j, q) in &self.route {
+                        let p = xy[*j];
+                        r.push((p[0] - q[0]) / s.route_tolerance);
+                        r.push((p[1] - q[1]) / s.route_tolerance);
+                    }
+                }
+            }
+        }
+        for (j, p0, w) in &self.keep {
+            let p = xy[*j];
+            r.push(w * (p[0] - p0[0]));
+            r.push(w * (p[1] - p0[1]));
+        }
+        for (a, v0) in &self.hold {
+            let v = values.as_ref().and_then(|v| v.get(*a));
+            let sigma = self.ctx.sigma(*a);
+            r.push(v.map_or(0.0, |v| (v - v0) / sigma / s.hold_tolerance));
+        }
+        for (d, c) in delta.iter().zip(&self.start) {
+            let z = c + d;
+            r.push(s.prior * z);
+            r.push(s.wall * (z.abs() - s.range).max(0.0));
+        }
+        r
+    }
+}
+
+fn cost(r: &[f64]) -> f64 {
+    r.iter().map(|v| v * v).sum()
+}
+
+/// A linearisation of one problem at one point, owning what it needs: what a drag reuses
+/// for every mouse move (only position targets move, so the Jacobian and every other
+/// residual stay).
+#[derive(Debug, Clone)]
+pub struct Linearization {
+    goals: Vec<Goal>,
+    /// First residual row of each goal.
+    rows: Vec<usize>,
+    delta: Vec<f64>,
+    /// The decode at `delta`.
+    xy: Vec<P2>,
+    first_frame: i64,
+    position_tolerance: f64,
+    attribute_tolerance: f64,
+    /// The attributes at the point and each attribute's σ (attribute goals' rows).
+    values: attributes::Values,
+    sigmas: [f64; 5],
+    residuals: Vec<f64>,
+    jacobian: DMatrix<f64>,
+    /// Decodes spent building it.
+    pub decodes: usize,
+}
+
+impl Linearization {
+    /// Linearises the problem `goals` at `delta` (the edit's coordinates now, whose decode
+    /// `reference` is what the keep-the-rest term keeps).
+    pub fn new(
+        ctx: &Context,
+        goals: &[Goal],
+        delta: &[f64],
+        reference: &[P2],
+        settings: Settings,
+    ) -> Result<Linearization, GoalError> {
+        let res = Residuals::new(ctx, goals, reference, settings)?;
+        let (jacobian, residuals, xy, decodes) = jacobian(&res, delta)?;
+        Ok(Linearization {
+            values: attributes::measure(ctx.road, &xy),
+            sigmas: CONTINUOUS.map(|a| ctx.sigma(a)),
+            attribute_tolerance: settings.attribute_tolerance,
+            rows: res.goal_rows(),
+            goals: goals.to_vec(),
+            delta: delta.to_vec(),
+            xy,
+            first_frame: ctx.first_frame,
+            position_tolerance: settings.position_tolerance,
+            residuals,
+            jacobian,
+            decodes,
+        })
+    }
+
+    /// The goals it was built for.
+    pub fn goals(&self) -> &[Goal] {
+        &self.goals
+    }
+
+    /// One damped Gauss–Newton step from the linearisation point towards `goals` (those it
+    /// was built for, with position targets and attribute values moved): the new
+    /// coordinates, without decoding.
+    pub fn step(&self, goals: &[Goal]) -> Vec<f64> {
+        let mut r = self.residuals.clone();
+        for (g, &row) in goals.iter().zip(&self.rows) {
+            match g {
+                Goal::Through { frame, at } | Goal::Pin { frame, at } => {
+                    let j = (*frame as i64 - self.first_frame).clamp(0, self.xy.len() as i64 - 1);
+                    let p = self.xy[j as usize];
+                    r[row] = (p[0] - at[0]) / self.position_tolerance;
+                    r[row + 1] = (p[1] - at[1]) / self.position_tolerance;
+                }
+                Goal::Attribute { attribute, value } => {
+                    if let Some(v) = self.values.get(*attribute) {
+                        r[row] =
+                            (v - value) / self.sigmas[attribute.index()] / self.attribute_tolerance;
+                    }
+                }
+                Goal::Exit { .. } => {}
+            }
+        }
+        let mut d = self.delta.clone();
+        if let Some(step) = lm_step(&self.jacobian, &r, 1e-2) {
+            d.iter_mut().zip(step.iter()).for_each(|(a, b)| *a += b);
+        }
+        d
+    }
+}
+
+/// The Jacobian's value: the matrix, the residuals and the decode at the point, and the
+/// decodes spent.
+type Jacobian = (DMatrix<f64>, Vec<f64>, Vec<P2>, usize);
+
+/// Forward-difference Jacobian of the residuals at `delta`.
+fn jacobian(res: &Residuals, delta: &[f64]) -> Result<Jacobian, GoalError> {
+    let k = delta.len();
+    let h = res.settings.step;
+    let mut batch = Vec::with_capacity(k + 1);
+    batch.push(delta.to_vec());
+    for i in 0..k {
+        let mut d = delta.to_vec();
+        d[i] += h;
+        batch.push(d);
+    }
+    let mut xy = res.ctx.decode(&batch)?;
+    let r0 = res.eval(delta, &xy[0]);
+    let mut j = DMatrix::<f64>::zeros(r0.len(), k);
+    for i in 0..k {
+        let ri = res.eval(&batch[i + 1], &xy[i + 1]);
+        for (row, (a, b)) in ri.iter().zip(&r0).enumerate() {
+            j[(row, i)] = (a - b) / h;
+        }
+    }
+    Ok((j, r0, xy.swap_remove(0), k + 1))
+}
+
+/// The damped Gauss–Newton step (Levenberg–Marquardt, Marquardt's scaling).
+fn lm_step(j: &DMatrix<f64>, r: &[f64], mu: f64) -> Option<DVector<f64>> {
+    let rv = DVector::from_column_slice(r);
+    let mut a = j.transpose() * j;
+    let g = j.transpose() * rv;
+    for i in 0..a.nrows() {
+        a[(i, i)] += mu * (a[(i, i)] + 1e-6);
+    }
+    a.cholesky().map(|c| -c.solve(&g))
+}
+
+/// Solves for `goals` from the coordinates `delta0` (the edit now), keeping what its
+/// decode `reference` has outside the edited span.
+pub fn solve(
+    ctx: &Context,
+    goals: &[Goal],
+    delta0: &[f64],
+    reference: &[P2],
+    settings: Settings,
+) -> Result<Solution, GoalError> {
+    let res = Residuals::new(ctx, goals, reference, settings)?;
+    let mut delta = delta0.to_vec();
+    // A first guess along the conditional directions for attributes with a line.
+    let mut decodes = 0;
+    let mut xy = ctx.decode(std::slice::from_ref(&delta))?.remove(0);
+    decodes += 1;
+    let mut r = res.eval(&delta, &xy);
+    let initial_cost = cost(&r);
+    if let Some(dirs) = ctx.directions {
+        let before = attributes::measure(ctx.road, &xy);
+        let mut guess = delta.clone();
+        for g in goals {
+            if let Goal::Attribute { attribute, value } = g {
+                if let (Some(f), Some(v)) = (dirs.get(*attribute), before.get(*attribute)) {
+                    if f.linear {
+                        let t = (value - v) / f.gain;
+                        guess
+                            .iter_mut()
+                            .zip(&f.direction)
+                            .for_each(|(d, n)| *d += t * n);
+                    }
+                }
+            }
+        }
+        if guess != delta {
+            let gx = ctx.decode(std::slice::from_ref(&guess))?.remove(0);
+            decodes += 1;
+            let gr = res.eval(&guess, &gx);
+            if cost(&gr) < cost(&r) {
+                (delta, xy, r) = (guess, gx, gr);
+            }
+        }
+    }
+    let mut mu = 1e-3;
+    let mut iterations = 0;
+    while iterations < settings.max_iterations {
+        iterations += 1;
+        let (j, r0, x0, n) = jacobian(&res, &delta)?;
+        decodes += n;
+        (r, xy) = (r0, x0);
+        let c0 = cost(&r);
+        let mut improved = false;
+        for _ in 0..8 {
+            let Some(step) = lm_step(&j, &r, mu) else {
+                mu *= 10.0;
+                continue;
+            };
+            let trial: Vec<f64> = delta.iter().zip(step.iter()).map(|(a, b)| a + b).collect();
+            let tx = ctx.decode(std::slice::from_ref(&trial))?.remove(0);
+            decodes += 1;
+            let tr = res.eval(&trial, &tx);
+            if cost(&tr) < c0 {
+                (delta, xy, r) = (trial, tx, tr);
+                mu = (mu / 3.0).max(1e-7);
+                improved = true;
+                break;
+            }
+            mu *= 4.0;
+        }
+        let c1 = cost(&r);
+        if !improved || c0 - c1 < settings.tolerance * c0 || c1 < 1e-6 {
+            break;
+        }
+    }
+    let sigma = |a: Attribute| ctx.sigma(a);
+    Ok(Solution {
+        achieved: achieved(goals, &xy, ctx.first_frame, ctx.road, &sigma),
+        delta,
+        iterations,
+        decodes,
+        initial_cost,
+        cost: cost(&r),
+    })
+}
+
+/// How `goals` are met by positions `xy` whose first sample is recording frame
+/// `first_frame`; `sigma` gives each attribute's σ (what "met" is measured in).
+pub fn achieved(
+    goals: &[Goal],
+    xy: &[P2],
+    first_frame: i64,
+    road: &Roundabout,
+    sigma: &dyn Fn(Attribute) -> f64,
+) -> Vec<Achieved> {
+    let values = attributes::measure(road, xy);
+    goals
+        .iter()
+        .map(|g| match g {
+            Goal::Attribute { attribute, value } => {
+                let v = values.get(*attribute);
+                let residual = v.map(|v| (v - value).abs());
+                Achieved {
+                    goal: g.clone(),
+                    value: v,
+                    residual,
+                    exit: None,
+                    met: residual.is_some_and(|e| e <= MET_SIGMA * sigma(*attribute)),
+                }
+            }
+            Goal::Through { frame, at } | Goal::Pin { frame, at } => {
+                let j = *frame as i64 - first_frame;
+                let d = (j >= 0 && (j as usize) < xy.len()).then(|| {
+                    let p = xy[j as usize];
+                    (p[0] - at[0]).hypot(p[1] - at[1])
+                });
+                Achieved {
+                    goal: g.clone(),
+                    value: d,
+                    residual: d,
+                    exit: None,
+                    met: d.is_some_and(|d| d <= MET_POSITION),
+                }
+            }
+            Goal::Exit { arm } => Achieved {
+                goal: g.clone(),
+                value: None,
+                residual: None,
+                met: values.exit.as_deref() == Some(arm.as_str()),
+                exit: values.exit.clone(),
+            },
+        })
+        .collect()
+}
+
+/// The route template of an exit goal on `reference`: from its first frame in the ring
+/// on, every 5th frame's target is the point as far along the route to `arm` as the
+/// reference has driven since (beyond the route's end, straight on along its last
+/// heading). Returns that first frame and the template.
+fn exit_template(
+    road: &Roundabout,
+    arm: &str,
+    reference: &[P2],
+) -> Result<(usize, Vec<(usize, P2)>), GoalError> {
+    let a = road.arm_by_name(arm).ok_or_else(|| GoalError::UnknownArm {
+        arm: arm.to_string(),
+        map: road.map.clone(),
+        known: road
+            .arms
+            .iter()
+            .map(|a| a.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", "),
+    })?;
+    let (j0, lanelet) = reference
+        .iter()
+        .enumerate()
+        .find_map(|(j, p)| road.ring_lanelet_at(*p).map(|i| (j, i)))
+        .ok_or_else(|| GoalError::NotInRing {
+            arm: arm.to_string(),
+        })?;
+    let path = road
+        .route_to_arm(lanelet, a)
+        .ok_or_else(|| GoalError::Unreachable {
+            arm: arm.to_string(),
+        })?;
+    let foot = path.project(reference[j0], 0.0, f64::INFINITY);
+    let (s0, lateral) = (foot.s, foot.lateral);
+    // Where the route crosses the arm's exit line, and how far the reference drives after
+    // entering the ring: an exit beyond that is not reached within the window.
+    let gate = road
+        .exits
+        .iter()
+        .filter(|g| g.arm == a)
+        .map(|g| {
+            let m = [(g.a[0] + g.b[0]) / 2.0, (g.a[1] + g.b[1]) / 2.0];
+            path.project(m, 0.0, f64::INFINITY)
+        })
+        .min_by(|x, y| x.dist2.total_cmp(&y.dist2))
+        .map_or(path.length(), |p| p.s);
+    let total: f64 = reference[j0..]
+        .windows(2)
+        .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+        .sum();
+    if s0 + total < gate + EXIT_MARGIN {
+        return Err(GoalError::BeyondWindow {
+            arm: arm.to_string(),
+            along: gate - s0,
+            driven: total,
+        });
+    }
+    let mut driven = 0.0;
+    let mut template = Vec::new();
+    for j in j0..reference.len() {
+        if j > j0 {
+            let (p, q) = (reference[j - 1], reference[j]);
+            driven += (q[0] - p[0]).hypot(q[1] - p[1]);
+        }
+        if (j - j0) % 5 != 0 {
+            continue;
+        }
+        let s = s0 + driven;
+        let end = path.length();
+        if s > end + ROUTE_BEYOND {
+            // The map ends here: where the arm goes on is not known.
+            break;
+        }
+        // The route at the reference's own lateral offset from it where it entered.
+        let (p, h, _) = path.sample(s.min(end));
+        let ahead = (s - end).max(0.0);
+        let target = [
+            p[0] + ahead * h.cos() - lateral * h.sin(),
+            p[1] + ahead * h.sin() + lateral * h.cos(),
+        ];
+        template.push((j, target));
+    }
+    Ok((j0, template))
+}

@@ -1,0 +1,375 @@
+//! Edits by intent on the bundled product model and sample: attribute commands, drags of a
+//! path point, pins and exits, solved by the goal solver, then projected and checked as
+//! every variant; what is asked is measured on what is written.
+
+use std::path::Path;
+use std::process::Command;
+use std::sync::OnceLock;
+
+use pita::attributes::{self, Attribute, Roundabout};
+use pita::check::{self, CheckOptions};
+use pita::dataset::{round, Recording};
+use pita::edit::{self, Edit, Generated};
+use pita::goal::{self, Goal};
+use pita::map::MapCatalog;
+use pita::model::infer::Model;
+use pita::projection::Output;
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+const TRACK: u32 = 14;
+
+fn recording() -> &'static Recording {
+    static R: OnceLock<Recording> = OnceLock::new();
+    R.get_or_init(|| round::read_recording(&Path::new(ROOT).join("assets/sample"), 0).unwrap())
+}
+
+fn road() -> &'static Roundabout {
+    static R: OnceLock<Roundabout> = OnceLock::new();
+    R.get_or_init(|| {
+        let map = MapCatalog::default()
+            .load(recording().meta.location_id)
+            .unwrap();
+        Roundabout::new(&map)
+    })
+}
+
+fn model() -> &'static Model {
+    static M: OnceLock<Model> = OnceLock::new();
+    M.get_or_init(|| {
+        Model::load(
+            &Path::new(ROOT)
+                .join("models")
+                .join(pita::model::DEFAULT_MODEL),
+        )
+        .unwrap()
+    })
+}
+
+fn edit() -> Edit {
+    Edit::new(model(), "pita-smooth", recording(), TRACK, None, 8).unwrap()
+}
+
+fn generate(e: &Edit) -> Generated {
+    generate_track(e, TRACK)
+}
+
+fn solve(e: &mut Edit, goals: &[Goal]) -> goal::Solution {
+    let m = model();
+    let space = edit::space(m, "pita-smooth").unwrap();
+    e.solve(m, space, road(), goals, goal::Settings::default())
+        .unwrap()
+}
+
+fn rms(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
+    let n = a.len().max(1) as f64;
+    (a.iter()
+        .zip(b)
+        .map(|(p, q)| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2))
+        .sum::<f64>()
+        / n)
+        .sqrt()
+}
+
+#[test]
+fn the_bundled_model_ships_its_attribute_directions() {
+    let d = model()
+        .directions
+        .as_ref()
+        .expect("models/pita-smooth/attributes.json");
+    let space = model().latent.as_ref().unwrap();
+    assert_eq!(d.components, space.k());
+    for a in attributes::CONTINUOUS {
+        let f = d.get(a).unwrap_or_else(|| panic!("{a} fitted"));
+        assert!(f.sigma > 0.0 && f.windows > 1000, "{a}: {f:?}");
+        assert_eq!(
+            f.linear,
+            f.probe.r2_cv >= pita::model::directions::LINEAR_R2
+        );
+    }
+    // Mean speed is what the first components mostly are: its probe is a line.
+    assert!(d.get(Attribute::Speed).unwrap().linear);
+}
+
+#[test]
+fn a_speed_command_is_met_on_the_written_variant_and_holds_the_rest() {
+    let base = edit();
+    let g0 = generate(&base);
+    let own = attributes::measure(road(), &g0.ego.xy);
+    for dv in [-1.0, 1.5] {
+        let mut e = base.clone();
+        let target = own.speed + dv;
+        let sol = solve(
+            &mut e,
+            &[Goal::Attribute {
+                attribute: Attribute::Speed,
+                value: target,
+            }],
+        );
+        assert!(sol.cost < sol.initial_cost, "{sol:?}");
+        let g = generate(&e);
+        let got = attributes::measure(road(), &g.ego.xy);
+        assert!(
+            (got.speed - target).abs() < 0.15,
+            "asked {target:.3} m/s, written {:.3}",
+            got.speed
+        );
+        let a = &g.achieved[0];
+        assert_eq!(
+            a.value,
+            Some(got.speed),
+            "achieved is measured on what is written"
+        );
+        assert!(g.verdict.feasibility != pita::check::kinematics::Tier::Infeasible);
+        // The scenario records the command and what was achieved.
+        let space = edit::space(model(), "pita-smooth").unwrap();
+        let s = e.scenario(model(), "pita-smooth", space, recording(), &g);
+        let intent = s
+            .provenance
+            .intent
+            .as_ref()
+            .expect("intent in the provenance");
+        assert_eq!(intent.goals, g.achieved);
+        assert_eq!(intent.delta.len(), space.k());
+    }
+}
+
+#[test]
+fn a_drag_moves_the_point_and_keeps_the_rest() {
+    let base = edit();
+    let g0 = generate(&base);
+    let first = g0.ego.first_frame as i64;
+    // Frame 6 s into the window, 2 m to the left of the path.
+    let j = 150usize;
+    let h = g0.ego.headings()[j];
+    let p = g0.ego.xy[j];
+    let at = [p[0] - 2.0 * h.sin(), p[1] + 2.0 * h.cos()];
+    let frame = (first + j as i64) as u32;
+    let mut e = base.clone();
+    solve(&mut e, &[Goal::Through { frame, at }]);
+    let g = generate(&e);
+    let q = g.ego.xy[j];
+    let miss = (q[0] - at[0]).hypot(q[1] - at[1]);
+    assert!(miss < 0.5, "written {miss:.3} m from the target");
+    assert!(g.achieved[0].met && (g.achieved[0].residual.unwrap() - miss).abs() < 1e-12);
+    let outside: Vec<usize> = (0..g.ego.xy.len())
+        .filter(|k| (*k as i64 - j as i64).abs() > 75)
+        .collect();
+    let a: Vec<_> = outside.iter().map(|&k| g.ego.xy[k]).collect();
+    let b: Vec<_> = outside.iter().map(|&k| g0.ego.xy[k]).collect();
+    let moved = rms(&a, &b);
+    assert!(moved < 0.3, "outside ±3 s the path moved {moved:.3} m RMS");
+    let head = rms(&g.ego.xy[..25], &g0.ego.xy[..25]);
+    assert!(head < 0.1, "the first second moved {head:.3} m RMS");
+
+    // A target 60 m off cannot be met: reported, not hidden.
+    let far = [p[0] - 60.0 * h.sin(), p[1] + 60.0 * h.cos()];
+    let mut e = base.clone();
+    solve(&mut e, &[Goal::Through { frame, at: far }]);
+    let g = generate(&e);
+    assert!(!g.achieved[0].met && g.achieved[0].residual.unwrap() > 5.0);
+    // A frame outside the window is refused with the window's frames named.
+    let mut e = base.clone();
+    let space = edit::space(model(), "pita-smooth").unwrap();
+    let err = e
+        .solve(
+            model(),
+            space,
+            road(),
+            &[Goal::Through { frame: 1, at }],
+            goal::Settings::default(),
+        )
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("frame 1 is outside"), "{err}");
+}
+
+#[test]
+fn a_pin_holds_while_a_nearby_point_is_dragged() {
+    let base = edit();
+    let g0 = generate(&base);
+    let first = g0.ego.first_frame as i64;
+    let (jp, jd) = (140usize, 200usize);
+    let pin = Goal::Pin {
+        frame: (first + jp as i64) as u32,
+        at: g0.ego.xy[jp],
+    };
+    let h = g0.ego.headings()[jd];
+    let p = g0.ego.xy[jd];
+    let drag = Goal::Through {
+        frame: (first + jd as i64) as u32,
+        at: [p[0] + 1.5 * h.sin(), p[1] - 1.5 * h.cos()],
+    };
+    let mut e = base.clone();
+    solve(&mut e, &[pin, drag]);
+    let g = generate(&e);
+    assert!(g.achieved.iter().all(|a| a.met), "{:?}", g.achieved);
+    let held = g.achieved[0].residual.unwrap();
+    assert!(held < 0.25, "the pin moved {held:.3} m");
+}
+
+#[test]
+fn the_studio_drags_pins_and_commands_as_undo_steps_and_restores_them() {
+    use pita::files::Files;
+    use pita::studio::Studio;
+    let root = Path::new(ROOT);
+    let mut s = Studio::new(
+        Files::dir(root.join("assets/sample")),
+        Files::dir(root.join("models")),
+    )
+    .unwrap();
+    s.select_model("pita-smooth").unwrap();
+    s.open_recording(0).unwrap();
+    s.select_track(TRACK).unwrap();
+    let start = s.generated.as_ref().unwrap().ego.xy.clone();
+    let first = s.generated.as_ref().unwrap().ego.first_frame;
+    let own = s.attributes().unwrap();
+    // A speed command: one undo step, met on what is shown.
+    s.set_attribute(Attribute::Speed, own.speed + 1.0, false)
+        .unwrap();
+    let now = s.attributes().unwrap();
+    assert!((now.speed - own.speed - 1.0).abs() < 0.15, "{now:?}");
+    s.undo().unwrap();
+    assert_eq!(s.generated.as_ref().unwrap().ego.xy, start);
+    assert!(s.goals().is_empty());
+    // Pin at 4 s, drag the point at 8 s in three moves, release: one undo step.
+    s.pin(first + 100).unwrap();
+    let j = 200usize;
+    let p = start[j];
+    for k in 1..=3 {
+        s.drag_point(first + j as u32, [p[0] + 0.5 * k as f64, p[1]])
+            .unwrap();
+        assert!(s.is_dragging_path());
+    }
+    let sol = s.release_drag().unwrap().expect("a converged solve");
+    assert!(!s.is_dragging_path() && !s.is_unsettled());
+    let g = s.generated.as_ref().unwrap();
+    assert_eq!(g.achieved.len(), 2, "{:?}", g.achieved);
+    assert!(g.achieved.iter().all(|a| a.met), "{:?} {sol:?}", g.achieved);
+    let solved = g.ego.xy.clone();
+    let session = s.session();
+    s.undo().unwrap();
+    assert_eq!(s.goals().len(), 1, "undo takes back the drag, not the pin");
+    s.undo().unwrap();
+    assert!(s.goals().is_empty());
+    // The session restores goals and the solved code.
+    s.restore(&session).unwrap();
+    assert_eq!(s.goals().len(), 2);
+    assert_eq!(s.generated.as_ref().unwrap().ego.xy, solved);
+}
+
+#[test]
+fn another_exit_is_reached_and_unreachable_ones_are_named() {
+    let m = model();
+    let space = edit::space(m, "pita-smooth").unwrap();
+    // Track 18 enters from the north and leaves north within its window; the south-west
+    // exit lies along the ring from there.
+    let base = Edit::new(m, "pita-smooth", recording(), 18, None, 8).unwrap();
+    let own = attributes::measure(road(), &generate_track(&base, 18).ego.xy);
+    assert_ne!(own.exit.as_deref(), Some("south-west"), "{own:?}");
+    let mut e = base.clone();
+    let goals = [Goal::Exit {
+        arm: "south-west".into(),
+    }];
+    e.solve(m, space, road(), &goals, goal::Settings::default())
+        .unwrap();
+    let g = generate_track(&e, 18);
+    let written = attributes::measure(road(), &g.ego.xy).exit;
+    assert_eq!(g.achieved[0].exit, written, "achieved is what is written");
+    assert_eq!(written.as_deref(), Some("south-west"), "{:?}", g.achieved);
+    assert!(g.achieved[0].met);
+    // Track 14 enters late: the east exit is beyond what it drives in its window, and
+    // the ring's lanelets do not lead back north: both refused, saying why.
+    let mut e = edit();
+    for (arm, says) in [("east", "beyond the"), ("north", "cannot be reached")] {
+        let err = e
+            .solve(
+                m,
+                space,
+                road(),
+                &[Goal::Exit { arm: arm.into() }],
+                goal::Settings::default(),
+            )
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains(arm) && err.contains(says), "{err}");
+    }
+}
+
+/// [`generate`] for another track.
+fn generate_track(e: &Edit, track: u32) -> Generated {
+    let m = model();
+    let space = edit::space(m, "pita-smooth").unwrap();
+    let others = check::others(recording(), Some(track));
+    let mut g = e
+        .generate(
+            m,
+            space,
+            recording(),
+            &others,
+            &CheckOptions::default(),
+            &Output::default(),
+        )
+        .unwrap();
+    e.measure_goals(m, road(), &mut g);
+    g
+}
+
+#[test]
+fn generate_takes_intent_flags_and_records_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("v.json");
+    let o = Command::new(env!("CARGO_BIN_EXE_pita"))
+        .args(["generate", "--data"])
+        .arg(Path::new(ROOT).join("assets/sample"))
+        .args([
+            "--recording",
+            "0",
+            "--track",
+            "14",
+            "--attribute-offset",
+            "speed=1",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{text}");
+    assert!(
+        text.contains("speed: asked") && text.contains(": met"),
+        "{text}"
+    );
+    let s = pita::scenario::Scenario::read_json(&out).unwrap();
+    let intent = s.provenance.intent.expect("intent recorded");
+    assert!(matches!(
+        intent.goals[0].goal,
+        Goal::Attribute {
+            attribute: Attribute::Speed,
+            ..
+        }
+    ));
+    // Bad flags are refused before anything is written, naming the flag.
+    for (flag, value, says) in [
+        ("--attribute", "sped=3", "unknown attribute"),
+        ("--attribute", "speed=fast", "is not a number"),
+        ("--attribute", "exit=nowhere", "no exit arm"),
+        ("--through", "12:3", "expected FRAME:X,Y"),
+        ("--pin", "1", "outside the variant's frames"),
+    ] {
+        let bad = dir.path().join("bad.json");
+        let o = Command::new(env!("CARGO_BIN_EXE_pita"))
+            .args(["generate", "--data"])
+            .arg(Path::new(ROOT).join("assets/sample"))
+            .args(["--recording", "0", "--track", "14", flag, value, "--out"])
+            .arg(&bad)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{flag} {value}");
+        assert!(
+            err.contains(says) && err.contains(flag),
+            "{flag} {value}: {err}"
+        );
+        assert!(!bad.exists());
+    }
+}
