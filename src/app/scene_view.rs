@@ -379,18 +379,7 @@ pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
             }
         }
         // The variant's box at this frame.
-        if let Some(k) = frame
-            .checked_sub(ego.first_frame)
-            .map(|k| k as usize)
-            .filter(|k| *k < ego.xy.len())
-        {
-            let heading = ego.heading.as_ref().map_or(0.0, |h| h[k]);
-            let ob = Obb {
-                center: ego.xy[k],
-                heading,
-                length: ego.length,
-                width: ego.width,
-            };
+        if let Some(ob) = ego_box(ego, frame) {
             let pts: Vec<Pos2> = ob
                 .corners()
                 .iter()
@@ -452,18 +441,7 @@ fn grab_frame(app: &StudioApp, rect: Rect, p: Pos2) -> Option<u32> {
     let st = app.studio.as_ref()?;
     let ego = &st.generated.as_ref()?.ego;
     let view = &app.view.scene;
-    if let Some(k) = st
-        .frame
-        .checked_sub(ego.first_frame)
-        .map(|k| k as usize)
-        .filter(|k| *k < ego.xy.len())
-    {
-        let ob = Obb {
-            center: ego.xy[k],
-            heading: ego.heading.as_ref().map_or(0.0, |h| h[k]),
-            length: ego.length,
-            width: ego.width,
-        };
+    if let Some(ob) = ego_box(ego, st.frame) {
         let pts: Vec<Pos2> = ob
             .corners()
             .iter()
@@ -502,4 +480,15 @@ fn point_in(poly: &[Pos2], p: Pos2) -> bool {
         }
     }
     inside
+}
+
+/// The variant's box at recording frame `frame`, if the variant is there then.
+fn ego_box(ego: &crate::trajectory::EgoTrajectory, frame: u32) -> Option<Obb> {
+    let k = frame.checked_sub(ego.first_frame)? as usize;
+    Some(Obb {
+        center: *ego.xy.get(k)?,
+        heading: ego.heading.as_ref().map_or(0.0, |h| h[k]),
+        length: ego.length,
+        width: ego.width,
+    })
 }
