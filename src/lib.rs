@@ -44,6 +44,8 @@ pub mod export;
 
 pub mod mine;
 
+pub mod search;
+
 pub mod editing;
 
 #[cfg(feature = "gui")]

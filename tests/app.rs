@@ -204,3 +204,91 @@ fn intent_panel_commands_and_a_drag() {
     let opts = egui_kittest::SnapshotOptions::new().max_failed_pixels(600);
     h.snapshot_options("studio_intent", &opts);
 }
+
+/// The Find panel: pick the road user in the scene's list, press Find, candidates appear
+/// while the UI keeps drawing; clicking one loads it (its verdict is the listed one) as one
+/// undo step; a second search cancelled stops promptly. Frame times of the UI while the
+/// search runs, and the cancel's latency, are printed (docs/benchmarks.md).
+#[test]
+fn find_panel_searches_lists_and_loads_a_candidate() {
+    let mut h = harness_with(Path::new(ROOT).join("assets/sample"), "pita-smooth");
+    h.get_by_label_contains("track 14 ·").click();
+    h.run_steps(3);
+    h.state_mut().view.find.other = Some(56);
+    h.run_steps(2);
+    h.get_by_role_and_label(Role::Button, "Find").click();
+    let t0 = std::time::Instant::now();
+    let mut frames = Vec::new();
+    loop {
+        let f0 = std::time::Instant::now();
+        h.step();
+        frames.push(f0.elapsed().as_secs_f64() * 1e3);
+        if !h.state().view.find.is_running() || t0.elapsed().as_secs() > 120 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    let f = &h.state().view.find;
+    assert!(!f.is_running(), "the search did not finish in 120 s");
+    assert!(!f.candidates.is_empty(), "{:?} {:?}", f.progress, f.error);
+    frames.sort_by(f64::total_cmp);
+    eprintln!(
+        "UI frames while searching: {} frames, median {:.1} ms, p99 {:.1} ms, max {:.1} ms; search {:.2} s",
+        frames.len(),
+        frames[frames.len() / 2],
+        frames[(frames.len() * 99 / 100).min(frames.len() - 1)],
+        frames[frames.len() - 1],
+        f.elapsed
+    );
+    let listed = f.candidates[0].clone();
+    h.get_by_label_contains("1. collides").click();
+    h.run_steps(3);
+    let st = h.state().studio.as_ref().unwrap();
+    assert_eq!(st.generated.as_ref().unwrap().verdict, listed.verdict);
+    assert!(
+        h.state().status.contains("loaded candidate 1"),
+        "{}",
+        h.state().status
+    );
+    // The snapshot: fixed figures where the clock shows.
+    h.state_mut().view.find.elapsed = 0.0;
+    h.run_steps(2);
+    if std::env::var("PITA_SKIP_SNAPSHOT").is_err() {
+        let opts = egui_kittest::SnapshotOptions::new().max_failed_pixels(600);
+        h.snapshot_options("studio_find", &opts);
+    }
+    // Undo goes back to the unedited variant.
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.run_steps(2);
+    assert_ne!(
+        h.state()
+            .studio
+            .as_ref()
+            .unwrap()
+            .generated
+            .as_ref()
+            .unwrap()
+            .verdict,
+        listed.verdict
+    );
+    // A long search, cancelled.
+    h.state_mut().view.find.seconds = 60.0;
+    h.state_mut().view.find.kind = 2;
+    h.run_steps(1);
+    h.get_by_role_and_label(Role::Button, "Find").click();
+    h.run_steps(1);
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    h.run_steps(1);
+    h.get_by_role_and_label(Role::Button, "Cancel").click();
+    let t1 = std::time::Instant::now();
+    while h.state().view.find.is_running() && t1.elapsed().as_secs() < 30 {
+        h.step();
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    let f = &h.state().view.find;
+    assert!(!f.is_running());
+    eprintln!(
+        "cancel: the worker stopped {:.0} ms after Cancel",
+        f.cancel_latency.unwrap() * 1e3
+    );
+}

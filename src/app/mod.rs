@@ -2,6 +2,7 @@
 //! holds only view state (pan, zoom, playback speed, panel inputs); everything it shows it
 //! queries from the studio, and every change goes through the studio's methods.
 
+pub mod find;
 mod panels;
 mod plots;
 mod scene_view;
@@ -72,6 +73,8 @@ pub struct View {
     pub intent_values: [Option<f64>; 5],
     /// The component sliders are unfolded.
     pub show_components: bool,
+    /// The Find panel: the road user aimed at, the target, the search and its candidates.
+    pub find: find::FindState,
 }
 
 /// The app.
@@ -163,6 +166,7 @@ impl StudioApp {
                 intent_dragging: false,
                 intent_values: [None; 5],
                 show_components: false,
+                find: find::FindState::default(),
             },
             status: String::new(),
             status_is_error: false,
@@ -419,6 +423,7 @@ impl StudioApp {
 impl eframe::App for StudioApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         self.poll_jobs();
+        find::poll(self, ui.ctx());
         self.dropped_files(ui);
         if self.pending > 0 {
             ui.ctx()

@@ -229,6 +229,8 @@ pub fn right_panel(app: &mut StudioApp, ui: &mut egui::Ui) {
             egui::ScrollArea::vertical().show(ui, |ui| {
                 intent_section(app, ui);
                 ui.separator();
+                super::find::find_section(app, ui);
+                ui.separator();
                 latent_section(app, ui);
                 ui.separator();
                 check_section(app, ui);

@@ -311,6 +311,37 @@ pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
             painter.add(egui::Shape::dashed_line(&pts, stroke, 5.0, 3.0));
         }
     }
+    // The Find panel's road user (yellow dashes) and the hovered candidate (orange).
+    if let Some(t) = app.view.find.other.and_then(|id| scene.recording.track(id)) {
+        let f = &t.frames;
+        let pts: Vec<Pos2> = (0..f.len())
+            .map(|k| view.to_screen(rect, [f.x[k], f.y[k]]))
+            .collect();
+        painter.add(egui::Shape::dashed_line(
+            &pts,
+            Stroke::new(1.5, Color32::from_rgb(255, 220, 60)),
+            5.0,
+            3.0,
+        ));
+    }
+    if let Some(c) = app.view.find.previewed() {
+        let pts: Vec<Pos2> = c.ego.xy.iter().map(|p| view.to_screen(rect, *p)).collect();
+        painter.add(egui::Shape::line(
+            pts,
+            Stroke::new(2.5, Color32::from_rgb(255, 140, 0)),
+        ));
+        if let Some(obb) = ego_box(&c.ego, c.event_frame) {
+            let pts: Vec<Pos2> = obb
+                .corners()
+                .iter()
+                .map(|p| view.to_screen(rect, *p))
+                .collect();
+            painter.add(egui::Shape::closed_line(
+                pts,
+                Stroke::new(2.0, Color32::from_rgb(255, 140, 0)),
+            ));
+        }
+    }
     if let Some(g) = generated {
         let ego = &g.ego;
         // The raw decode the projection was fitted to: thin and faint, for comparison.
@@ -430,8 +461,16 @@ pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
         let r = app.studio.as_mut().map_or(Ok(()), |s| s.pin(f));
         app.result(r);
     } else if let Some(id) = clicked {
-        let r = app.studio.as_mut().map_or(Ok(()), |s| s.select_track(id));
-        app.result(r);
+        if app.view.find.picking {
+            // The Find panel's pick: the road user to aim at, not a new ego.
+            app.view.find.picking = false;
+            if Some(id) != app.studio.as_ref().and_then(|s| s.track) {
+                app.view.find.other = Some(id);
+            }
+        } else {
+            let r = app.studio.as_mut().map_or(Ok(()), |s| s.select_track(id));
+            app.result(r);
+        }
     }
 }
 

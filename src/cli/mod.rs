@@ -9,6 +9,7 @@ mod check;
 mod data;
 mod eval;
 mod scenario;
+mod search;
 mod train;
 
 use anyhow::Result;
@@ -62,6 +63,10 @@ enum Command {
     /// Search the latent space for edge cases (collision, near miss, TTC below a bound)
     /// within the hard limits; writes each found scenario and a ranked manifest.
     Mine(scenario::MineArgs),
+    /// Search one vehicle's variants for a collision (front, side or rear), a near miss at
+    /// a distance, a TTC or a PET against one chosen road user; writes each candidate's
+    /// scenario and a manifest, printing when each was found.
+    Search(search::SearchArgs),
     /// Join the manifests of `pita mine --shard I/N` runs.
     Merge(scenario::MergeArgs),
     /// Measure training samples/s of each variant at the paper's size and the one-sample
@@ -170,6 +175,7 @@ fn run(cli: Cli) -> Result<()> {
         Some(Command::Generate(args)) => scenario::generate(&args, &cat),
         Some(Command::Export(args)) => scenario::export_scenario(&args, &cat),
         Some(Command::Mine(args)) => scenario::mine(&args, &cat),
+        Some(Command::Search(args)) => search::search(&args, &cat),
         Some(Command::Merge(args)) => scenario::merge(&args),
         Some(Command::Check(args)) => check::check(args),
         Some(Command::Info(args)) => data::info_cmd(args, &cat),

@@ -175,7 +175,7 @@ pub struct MineArgs {
     /// Model name under models/ or a model folder.
     #[arg(long, default_value = pita::model::DEFAULT_MODEL)]
     pub model: String,
-    /// collision, near-miss or ttc:SECONDS.
+    /// collision, near-miss, ttc:SECONDS or pet:SECONDS.
     #[arg(long, default_value = "collision")]
     pub target: Target,
     /// Aim the target at these classes only, comma-separated (e.g. pedestrian,bicycle;
@@ -744,6 +744,7 @@ pub fn mine(args: &MineArgs, catalog: &MapCatalog) -> Result<()> {
         &opts,
         &label,
         model.config().variant.as_str(),
+        &format!("mine {}", opts.target),
         &args.format,
         &args.out,
         catalog,

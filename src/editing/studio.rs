@@ -4,6 +4,7 @@
 //! draws this state and calls these methods; the tests drive it directly.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
@@ -42,6 +43,10 @@ pub enum StudioError {
     NoTrack(u32),
     #[error("nothing to export: select a vehicle")]
     NothingToExport,
+    #[error("select a vehicle (and a model with a latent PCA) first")]
+    NoSelection,
+    #[error(transparent)]
+    Search(#[from] crate::search::SearchError),
 }
 
 /// One model's reconstruction of the selected window, for the all-models overlay.
@@ -68,13 +73,14 @@ pub enum OverlayForm {
 /// A loaded recording with what drawing and checking it need.
 #[derive(Debug)]
 pub struct Scene {
-    pub recording: Recording,
+    /// Shared (as what follows) with a pair search running beside the editor.
+    pub recording: Arc<Recording>,
     pub map: LaneletMap,
     /// Every vehicle as a check actor (the edited one is excluded at check time).
-    pub actors: Vec<Actor>,
-    pub drivable: DrivableMask,
+    pub actors: Arc<Vec<Actor>>,
+    pub drivable: Arc<DrivableMask>,
     /// The map's ring, gates and arms: what the attributes are measured on.
-    pub road: crate::attributes::Roundabout,
+    pub road: Arc<crate::attributes::Roundabout>,
 }
 
 impl Scene {
@@ -84,12 +90,40 @@ impl Scene {
         let map = catalog.load(recording.meta.location_id)?;
         let drivable = DrivableMask::standard(&map);
         Ok(Scene {
-            actors: check::others(&recording, None),
-            road: crate::attributes::Roundabout::new(&map),
-            recording,
+            actors: Arc::new(check::others(&recording, None)),
+            road: Arc::new(crate::attributes::Roundabout::new(&map)),
+            recording: Arc::new(recording),
             map,
-            drivable,
+            drivable: Arc::new(drivable),
         })
+    }
+
+    /// The pair search's problem for `edit` (a vehicle of this recording, as it is now)
+    /// against road user `other`.
+    pub fn search_problem(
+        &self,
+        edit: &Edit,
+        model: Arc<Model>,
+        model_name: &str,
+        other: u32,
+    ) -> crate::search::Problem {
+        let start = model
+            .latent
+            .as_ref()
+            .map_or_else(Vec::new, |space| edit.delta(space));
+        crate::search::Problem {
+            model,
+            model_name: model_name.to_string(),
+            recording: self.recording.clone(),
+            actors: self.actors.clone(),
+            drivable: self.drivable.clone(),
+            road: self.road.clone(),
+            window: edit.window.clone(),
+            base: edit.sliders.base.clone(),
+            slider_start: edit.sliders.start.clone(),
+            start,
+            other,
+        }
     }
 }
 
@@ -153,7 +187,7 @@ pub struct Studio {
     pub recordings: Vec<RecordingSummary>,
     /// Model folders found in `models_dir` (with card.json), by name.
     pub model_names: Vec<String>,
-    model: Option<(String, Model)>,
+    model: Option<(String, Arc<Model>)>,
     pub scene: Option<Scene>,
     pub track: Option<u32>,
     pub edit: Option<Edit>,
@@ -256,7 +290,7 @@ impl Studio {
 
     /// The loaded model's name and the model.
     pub fn model(&self) -> Option<(&str, &Model)> {
-        self.model.as_ref().map(|(n, m)| (n.as_str(), m))
+        self.model.as_ref().map(|(n, m)| (n.as_str(), &**m))
     }
 
     /// Loads model `name` from the models folder; the selected vehicle is re-encoded.
@@ -267,7 +301,7 @@ impl Studio {
 
     /// Uses an already loaded model (e.g. loaded off the UI thread).
     pub fn set_model(&mut self, name: &str, m: Model) -> Result<(), StudioError> {
-        self.model = Some((name.to_string(), m));
+        self.model = Some((name.to_string(), Arc::new(m)));
         if let Some(t) = self.track {
             self.select_track(t)?;
         }
@@ -727,6 +761,47 @@ impl Studio {
     }
 
     /// Whether undo / redo have something to do.
+    /// A pair search from the variant shown against road user `other`, judged as the
+    /// studio judges (its output and check options), so that a loaded candidate shows the
+    /// verdict it was listed with.
+    pub fn pair_search(
+        &self,
+        other: u32,
+        mut opts: crate::search::SearchOptions,
+    ) -> Result<crate::search::PairSearch, StudioError> {
+        let (Some((name, m)), Some(scene), Some(e)) = (&self.model, &self.scene, &self.edit) else {
+            return Err(StudioError::NoSelection);
+        };
+        opts.output = self.output;
+        opts.check = self.check_options.clone();
+        let problem = scene.search_problem(e, m.clone(), name, other);
+        Ok(crate::search::PairSearch::new(problem, opts)?)
+    }
+
+    /// Loads a pair search's candidate into the edit, as one undo step (the sliders take
+    /// its values, the solver's move the rest; goals are dropped). Refused unless the
+    /// candidate belongs to the vehicle and code being edited.
+    pub fn load_candidate(
+        &mut self,
+        problem: &crate::search::Problem,
+        c: &crate::search::Candidate,
+    ) -> Result<(), StudioError> {
+        match &self.edit {
+            Some(e)
+                if e.track_id == problem.window.track_id
+                    && e.recording_id == problem.recording.meta.recording_id
+                    && e.sliders.base == problem.base
+                    && e.sliders.start == problem.slider_start => {}
+            _ => return Err(StudioError::NoSelection),
+        }
+        self.change(false, |e| {
+            e.sliders.values.clone_from(&c.slider_values);
+            e.extra.clone_from(&c.extra);
+            e.time_shift = c.time_shift;
+            e.goals.clear();
+        })
+    }
+
     pub fn can_undo(&self) -> bool {
         !self.undo.is_empty()
     }

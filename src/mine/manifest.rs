@@ -54,8 +54,9 @@ pub fn case_dir_name(recording_id: u32, track_id: u32, n: usize) -> String {
 
 /// Writes every case of `report` into a folder of `out` in `formats` and returns the run's
 /// manifest (not yet written: [`Manifest::write`]). `model_name` and `variant` name the
-/// model in the provenance; `recordings` are the searched ones; `progress` gets each case
-/// written.
+/// model in the provenance; `recordings` are the searched ones; `method` is how the cases
+/// came about (`mine collision`, `search collision against 22`), recorded in each
+/// provenance; `progress` gets each case written.
 #[allow(clippy::too_many_arguments)]
 pub fn write_cases(
     report: &MineReport,
@@ -63,6 +64,7 @@ pub fn write_cases(
     opts: &MineOptions,
     model_name: &str,
     variant: &str,
+    method: &str,
     formats: &[Format],
     out: &Path,
     catalog: &MapCatalog,
@@ -90,7 +92,7 @@ pub fn write_cases(
                 f.latent.clone(),
                 Some(f.sliders.clone()),
                 Some(opts.seed),
-                format!("mine {}", opts.target),
+                method.to_string(),
                 &f.ego,
             ),
         );
@@ -129,6 +131,7 @@ pub fn write_cases(
         rejected: report.rejected,
         hits: report.hits,
         seconds: report.seconds,
+        search: None,
         entries,
     })
 }
@@ -249,6 +252,10 @@ pub struct Manifest {
     pub rejected: Rejections,
     pub hits: usize,
     pub seconds: f64,
+    /// For a pair search (`pita search`): the ego, the road user aimed at and the target,
+    /// e.g. `recording 0 track 14 against 22: collision:front` (None for mining).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub search: Option<String>,
     pub entries: Vec<ManifestEntry>,
 }
 

@@ -48,6 +48,8 @@ pub enum Target {
     NearMiss,
     /// No contact, and a time to collision below this (s).
     Ttc(f64),
+    /// No contact, and a post-encroachment time below this (s).
+    Pet(f64),
 }
 
 impl FromStr for Target {
@@ -57,17 +59,26 @@ impl FromStr for Target {
         match q.as_str() {
             "collision" => Ok(Target::Collision),
             "near-miss" | "nearmiss" | "near_miss" => Ok(Target::NearMiss),
-            _ => match q.strip_prefix("ttc:") {
-                Some(v) => match v.parse::<f64>() {
-                    Ok(t) if t > 0.0 && t.is_finite() => Ok(Target::Ttc(t)),
+            _ => {
+                let (make, v, what): (fn(f64) -> Target, _, _) =
+                    match (q.strip_prefix("ttc:"), q.strip_prefix("pet:")) {
+                        (Some(v), _) => (Target::Ttc, v, "ttc"),
+                        (_, Some(v)) => (Target::Pet, v, "pet"),
+                        _ => {
+                            return Err(format!(
+                                "unknown target {s:?}; one of collision, near-miss, \
+                                 ttc:SECONDS, pet:SECONDS"
+                            ))
+                        }
+                    };
+                match v.parse::<f64>() {
+                    Ok(t) if t > 0.0 && t.is_finite() => Ok(make(t)),
                     _ => Err(format!(
-                        "ttc:{v}: the TTC bound must be a positive number of seconds"
+                        "{what}:{v}: the {} bound must be a positive number of seconds",
+                        what.to_ascii_uppercase()
                     )),
-                },
-                None => Err(format!(
-                    "unknown target {s:?}; one of collision, near-miss, ttc:SECONDS"
-                )),
-            },
+                }
+            }
         }
     }
 }
@@ -78,6 +89,7 @@ impl std::fmt::Display for Target {
             Target::Collision => f.write_str("collision"),
             Target::NearMiss => f.write_str("near-miss"),
             Target::Ttc(t) => write!(f, "ttc:{t}"),
+            Target::Pet(t) => write!(f, "pet:{t}"),
         }
     }
 }
@@ -327,7 +339,7 @@ pub struct Found {
     /// Lower is more critical.
     pub loss: f64,
     /// The target's measure: relative speed at first contact (m/s) for collisions,
-    /// minimum distance (m) for near misses, TTC (s) for `ttc:`.
+    /// minimum distance (m) for near misses, TTC (s) for `ttc:`, PET (s) for `pet:`.
     pub criticality: f64,
 }
 
@@ -408,6 +420,11 @@ pub fn loss(target: Target, v: &Verdict, min_gap: f64) -> (f64, bool) {
             ttc + 0.1 * dist.min(5.0),
             v.min_ttc.is_some_and(|(_, a)| a.value < bound),
         ),
+        Target::Pet(_) if collides || dist < min_gap => (6.0 + depth + (min_gap - dist), false),
+        Target::Pet(bound) => (
+            pet + 0.1 * dist.min(5.0),
+            v.min_pet.is_some_and(|(_, a)| a.value < bound),
+        ),
     }
 }
 
@@ -421,6 +438,7 @@ pub fn criticality(target: Target, v: &Verdict) -> f64 {
             .fold(0.0, f64::max),
         Target::NearMiss => v.min_distance.map_or(f64::INFINITY, |(_, a)| a.value),
         Target::Ttc(_) => v.min_ttc.map_or(f64::INFINITY, |(_, a)| a.value),
+        Target::Pet(_) => v.min_pet.map_or(f64::INFINITY, |(_, a)| a.value),
     }
 }
 
@@ -776,6 +794,8 @@ mod tests {
         assert_eq!("collision".parse::<Target>(), Ok(Target::Collision));
         assert_eq!("near-miss".parse::<Target>(), Ok(Target::NearMiss));
         assert_eq!("ttc:1.5".parse::<Target>(), Ok(Target::Ttc(1.5)));
+        assert_eq!("pet:2".parse::<Target>(), Ok(Target::Pet(2.0)));
+        assert!("pet:0".parse::<Target>().unwrap_err().contains("PET"));
         assert!("ttc:-1".parse::<Target>().is_err());
         assert!("crash".parse::<Target>().unwrap_err().contains("near-miss"));
         assert_eq!("2/4".parse::<Shard>(), Ok(Shard { index: 2, count: 4 }));
