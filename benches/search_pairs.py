@@ -43,20 +43,24 @@ def pairs_of(pita, data, tmp, max_pairs):
                     for o in e["contacts"]})
     print(f"{data}: mine found {len(m['entries'])} cases, {len(pairs)} pairs "
           f"in {time.time() - t0:.1f} s", file=sys.stderr)
-    return pairs[:max_pairs] if max_pairs else pairs
+    if max_pairs and len(pairs) > max_pairs:
+        # Evenly over the sorted pairs: every recording of the folder is represented.
+        step = len(pairs) / max_pairs
+        pairs = [pairs[int(i * step)] for i in range(max_pairs)]
+    return pairs
 
 
 FIRST = re.compile(r"first after ([0-9.]+) s")
 CAND = re.compile(r"^candidate after ([0-9.]+) s")
 
 
-def search(pita, data, pair, target, seconds, tmp):
+def search(pita, data, pair, target, seconds, tmp, extra=()):
     r, t, o = pair
     out = Path(tmp) / f"s-{r}-{t}-{o}"
     stdout, err = run([pita, "search", "--data", data, "--recording", str(r), "--track",
                        str(t), "--against", str(o), "--target", target, "--seconds",
                        str(seconds), "--candidates", "1", "--format", "json", "--out",
-                       str(out), "--force"])
+                       str(out), "--force", *extra])
     if err:
         return {"error": err[0]}
     m = FIRST.search(stdout)
@@ -94,7 +98,8 @@ def main():
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--near-miss", type=float, default=0.5)
     ap.add_argument("--ttc", type=float, default=1.0)
-    ap.add_argument("--max-pairs", type=int, default=0, help="per folder (0: all)")
+    ap.add_argument("--max-pairs", type=int, default=0, help="per folder, evenly spread (0: all)")
+    ap.add_argument("--allow-others", action="store_true", help="pass --allow-others to search")
     ap.add_argument("--targets", default="collision,near-miss,ttc")
     ap.add_argument("--out", default="search-pairs.json")
     a = ap.parse_args()
@@ -107,7 +112,8 @@ def main():
                     spec = {"collision": "collision",
                             "near-miss": f"near-miss:{a.near_miss}",
                             "ttc": f"ttc:{a.ttc}"}[target]
-                    row[target] = search(a.pita, data, pair, spec, a.seconds, tmp)
+                    extra = ["--allow-others"] if a.allow_others else []
+                    row[target] = search(a.pita, data, pair, spec, a.seconds, tmp, extra)
                 rows.append(row)
                 print(json.dumps(row), file=sys.stderr)
     json.dump(rows, open(a.out, "w"), indent=1)

@@ -101,7 +101,7 @@ fn collisions_with_the_chosen_one_checked_as_the_edit_that_loads_them() {
         );
         assert_ne!(v.feasibility, pita::check::kinematics::Tier::Infeasible);
         assert!(v.projection.unwrap().displacement_rmse <= pita::mine::MAX_DISPLACEMENT);
-        assert_eq!(c.figures.contact.is_some(), true);
+        assert!(c.figures.contact.is_some());
         // The verdict listed is the one the loaded edit gets (and so the one it exports).
         let g = as_edit(c);
         assert_eq!(g.verdict, c.verdict, "candidate {i}");

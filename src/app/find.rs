@@ -201,21 +201,24 @@ pub fn poll(app: &mut StudioApp, ctx: &egui::Context) {
     };
     let distinct = SearchOptions::default().distinct;
     f.elapsed = r.started.elapsed().as_secs_f64();
-    let mut finished = false;
     #[cfg(not(target_arch = "wasm32"))]
-    while let Ok(m) = r.rx.try_recv() {
-        match m {
-            Msg::Found(c) => rank_into(&mut f.candidates, *c, distinct),
-            Msg::Progress(p) => f.progress = Some(p),
-            Msg::Failed(e) => f.error = Some(e),
-            Msg::Done(p) => {
-                f.progress = Some(p);
-                finished = true;
+    let finished = {
+        let mut finished = false;
+        while let Ok(m) = r.rx.try_recv() {
+            match m {
+                Msg::Found(c) => rank_into(&mut f.candidates, *c, distinct),
+                Msg::Progress(p) => f.progress = Some(p),
+                Msg::Failed(e) => f.error = Some(e),
+                Msg::Done(p) => {
+                    f.progress = Some(p);
+                    finished = true;
+                }
             }
         }
-    }
+        finished
+    };
     #[cfg(target_arch = "wasm32")]
-    {
+    let finished = {
         let t0 = Instant::now();
         while r.cancelled.is_none() && !r.search.is_done() && t0.elapsed().as_secs_f64() < 0.008 {
             match r.search.step() {
@@ -229,8 +232,8 @@ pub fn poll(app: &mut StudioApp, ctx: &egui::Context) {
             }
         }
         f.progress = Some(r.search.progress());
-        finished = r.cancelled.is_some() || r.search.is_done() || f.error.is_some();
-    }
+        r.cancelled.is_some() || r.search.is_done() || f.error.is_some()
+    };
     if finished {
         f.cancel_latency = r.cancelled.map(|t| t.elapsed().as_secs_f64());
         f.running = None;

@@ -932,7 +932,15 @@ impl PairSearch {
         j.event_frame = frame;
         j.measure = measure;
         if third && !self.opts.allow_others {
-            j.score = score.max(0.0) + 100.0;
+            // Behind every clean variant, but graded by how deep the third road users are
+            // touched, so that CMA-ES can move off them while it keeps the target.
+            let depth: f64 = v
+                .contacts
+                .iter()
+                .filter(|c| c.other_track_id != other)
+                .map(|c| c.max_depth + 0.2)
+                .sum();
+            j.score = 10.0 + score.max(-1.0) + depth + prior;
             return j;
         }
         j.score = score + prior;
@@ -1013,7 +1021,7 @@ impl PairSearch {
             }
             return Ok(());
         }
-        if j.score >= 100.0 {
+        if j.score >= 1000.0 {
             return Ok(());
         }
         // A continuous target close enough: refine along the speed direction.
