@@ -292,3 +292,90 @@ fn find_panel_searches_lists_and_loads_a_candidate() {
         f.cancel_latency.unwrap() * 1e3
     );
 }
+
+/// The check panel of an infeasible, colliding variant (sample track 14, PC 1 at +3.7 σ,
+/// moved in time until it collides) at 1280 px: each limit row's label, value, limit and
+/// frame link side by side, no two cells over each other; one vocabulary ("recorded:
+/// feasible, safe").
+#[test]
+fn check_panel_rows_do_not_overlap_at_1280_px() {
+    let args = AppArgs {
+        data: Files::dir(Path::new(ROOT).join("assets/sample")),
+        models: Files::dir(Path::new(ROOT).join("models")),
+        catalog: Default::default(),
+        default_model: "pita-smooth".into(),
+        restore: false,
+        select: Some((0, Some(14))),
+    };
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 1000.0))
+        .build_eframe(move |cc| StudioApp::new(cc, args));
+    h.state_mut().finish_jobs();
+    h.run_steps(3);
+    {
+        let st = h.state_mut().studio.as_mut().unwrap();
+        st.set_slider(0, 3.7, false).unwrap();
+        let mut found = false;
+        for shift in (0..=75).flat_map(|s| [s, -s]) {
+            if st.set_time_shift(shift, false).is_err() {
+                continue;
+            }
+            let v = &st.generated.as_ref().unwrap().verdict;
+            if v.feasibility == pita::check::kinematics::Tier::Infeasible
+                && v.safety == pita::check::Safety::Collides
+            {
+                found = true;
+                break;
+            }
+        }
+        assert!(found, "no shift makes PC 1 = +3.7 σ collide");
+    }
+    h.run_steps(3);
+    let (rows, recorded) = {
+        let st = h.state().studio.as_ref().unwrap();
+        let v = &st.generated.as_ref().unwrap().verdict;
+        let rows: Vec<[String; 4]> = v
+            .violations
+            .iter()
+            .map(|s| {
+                [
+                    s.quantity.label().to_string(),
+                    format!("{:.3}", s.worst),
+                    format!("limit {}", s.limit),
+                    format!("frame {}", v.first_frame + s.worst_step as u32),
+                ]
+            })
+            .collect();
+        let o = st.original.as_ref().unwrap();
+        (rows, format!("recorded: {}, {}", o.feasibility, o.safety))
+    };
+    assert!(!rows.is_empty());
+    h.get_by_label(&recorded);
+    assert!(recorded == recorded.to_lowercase(), "{recorded}");
+    let mut rects: Vec<(String, egui::Rect)> = Vec::new();
+    for row in &rows {
+        for text in row {
+            for n in h.query_all_by_label(text) {
+                let r = n.rect();
+                // The check panel is the right-hand one.
+                if r.min.x > 1280.0 * 0.6 && !rects.iter().any(|(t, q)| t == text && *q == r) {
+                    rects.push((text.clone(), r));
+                }
+            }
+        }
+    }
+    assert!(rects.len() >= 4 * rows.len().min(1), "{rects:?}");
+    for (i, (ta, a)) in rects.iter().enumerate() {
+        for (tb, b) in &rects[i + 1..] {
+            let overlap = a.intersect(*b);
+            assert!(
+                ta == tb || overlap.width() <= 0.5 || overlap.height() <= 0.5,
+                "{ta:?} at {a:?} overlaps {tb:?} at {b:?}"
+            );
+        }
+    }
+    if std::env::var("PITA_SKIP_SNAPSHOT").is_err() {
+        let opts = egui_kittest::SnapshotOptions::new().max_failed_pixels(600);
+        h.snapshot_options("studio_check_infeasible", &opts);
+    }
+}

@@ -531,3 +531,118 @@ fn a_closed_stdout_pipe_is_not_a_panic() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!stderr.contains("panicked"), "{stderr}");
 }
+
+/// `--shard auto` on a Kubernetes Indexed Job (JOB_COMPLETION_INDEX with --shards) and a
+/// Slurm array (SLURM_ARRAY_TASK_ID / _MIN / _MAX): the parts merged are the unsharded run;
+/// with neither set it refuses and says what it looked for.
+#[test]
+fn mine_shard_auto_from_slurm_and_kubernetes() {
+    const SCHEDULER_VARS: [&str; 6] = [
+        "SLURM_ARRAY_TASK_ID",
+        "SLURM_ARRAY_TASK_MIN",
+        "SLURM_ARRAY_TASK_MAX",
+        "SLURM_ARRAY_TASK_COUNT",
+        "SLURM_ARRAY_TASK_STEP",
+        "JOB_COMPLETION_INDEX",
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    let mine = |shard: &[&str], env: &[(&str, &str)], out: &str| {
+        let mut c = pita();
+        for v in SCHEDULER_VARS {
+            c.env_remove(v);
+        }
+        c.envs(env.iter().copied())
+            .arg("mine")
+            .arg("--data")
+            .arg(sample())
+            .args(["--recordings", "0", "--tracks", "12,13,27,29"])
+            .args(["--model", "pita-phy", "--target", "collision"])
+            .args(["--budget", "96", "--format", "json"])
+            .arg("--shard")
+            .args(shard)
+            .arg("--out")
+            .arg(dir.path().join(out))
+            .output()
+            .unwrap()
+    };
+    // Rank, place and sliders (to 1e-4 σ: a shard encodes its tracks in other batches, whose
+    // float sums differ in the last bits).
+    let entries = |p: std::path::PathBuf| -> Vec<(u64, u64, i64, String)> {
+        let m: serde_json::Value = serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap();
+        let mut e: Vec<_> = m["entries"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| {
+                (
+                    e["recording_id"].as_u64().unwrap(),
+                    e["track_id"].as_u64().unwrap(),
+                    e["time_shift"].as_i64().unwrap(),
+                    e["sliders"]
+                        .as_array()
+                        .unwrap()
+                        .iter()
+                        .map(|v| format!("{:.4}", v.as_f64().unwrap()))
+                        .collect::<Vec<_>>()
+                        .join(","),
+                )
+            })
+            .collect();
+        e.sort();
+        e
+    };
+    ok(&mine(&["0/1"], &[], "whole"));
+    let whole = entries(dir.path().join("whole/manifest.json"));
+    assert!(!whole.is_empty());
+    // Kubernetes: completions 2, indices 0 and 1.
+    for i in ["0", "1"] {
+        let out = mine(
+            &["auto", "--shards", "2"],
+            &[("JOB_COMPLETION_INDEX", i)],
+            &format!("k{i}"),
+        );
+        ok(&out);
+    }
+    let merged = dir.path().join("k");
+    ok(&pita()
+        .arg("merge")
+        .args([dir.path().join("k0"), dir.path().join("k1")])
+        .arg("--out")
+        .arg(&merged)
+        .output()
+        .unwrap());
+    assert_eq!(entries(merged.join("manifest.json")), whole);
+    // Slurm: --array=1-2, tasks 1 and 2 are shards 0 and 1 of 2.
+    for id in ["1", "2"] {
+        let out = mine(
+            &["auto"],
+            &[
+                ("SLURM_ARRAY_TASK_ID", id),
+                ("SLURM_ARRAY_TASK_MIN", "1"),
+                ("SLURM_ARRAY_TASK_MAX", "2"),
+            ],
+            &format!("s{id}"),
+        );
+        ok(&out);
+    }
+    let merged = dir.path().join("s");
+    ok(&pita()
+        .arg("merge")
+        .args([dir.path().join("s1"), dir.path().join("s2")])
+        .arg("--out")
+        .arg(&merged)
+        .output()
+        .unwrap());
+    assert_eq!(entries(merged.join("manifest.json")), whole);
+    // Neither scheduler: refused, naming both variables.
+    let none = mine(&["auto", "--shards", "2"], &[], "none");
+    assert!(!none.status.success());
+    let err = String::from_utf8_lossy(&none.stderr);
+    assert!(
+        err.contains("SLURM_ARRAY_TASK_ID") && err.contains("JOB_COMPLETION_INDEX"),
+        "{err}"
+    );
+    // An Indexed Job without --shards: refused.
+    let k = mine(&["auto"], &[("JOB_COMPLETION_INDEX", "0")], "nocount");
+    assert!(String::from_utf8_lossy(&k.stderr).contains("--shards N"));
+}

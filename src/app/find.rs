@@ -319,7 +319,7 @@ pub fn find_section(app: &mut StudioApp, ui: &mut egui::Ui) {
     let running = app.view.find.is_running();
     let f = &mut app.view.find;
     ui.horizontal(|ui| {
-        ui.label("against");
+        let name = ui.label("against");
         let shown = f.other.map_or("pick a road user".to_string(), |id| {
             nearest
                 .iter()
@@ -332,18 +332,23 @@ pub fn find_section(app: &mut StudioApp, ui: &mut egui::Ui) {
                 for (id, label) in &nearest {
                     ui.selectable_value(&mut f.other, Some(*id), label);
                 }
-            });
+            })
+            .response
+            .labelled_by(name.id);
         ui.toggle_value(&mut f.picking, "pick in scene")
             .on_hover_text("then click a road user in the scene");
     });
     ui.horizontal(|ui| {
+        let name = ui.label("target");
         egui::ComboBox::from_id_salt("find-kind")
             .selected_text(KINDS[f.kind])
             .show_ui(ui, |ui| {
                 for (i, k) in KINDS.iter().enumerate() {
                     ui.selectable_value(&mut f.kind, i, *k);
                 }
-            });
+            })
+            .response
+            .labelled_by(name.id);
         match f.kind {
             0 => {
                 egui::ComboBox::from_id_salt("find-zone")
@@ -353,7 +358,9 @@ pub fn find_section(app: &mut StudioApp, ui: &mut egui::Ui) {
                         for z in Zone::ALL {
                             ui.selectable_value(&mut f.zone, Some(z), z.to_string());
                         }
-                    });
+                    })
+                    .response
+                    .labelled_by(name.id);
             }
             k => {
                 let (unit, range) = if k == 1 {

@@ -348,7 +348,7 @@ fn intent_section(app: &mut StudioApp, ui: &mut egui::Ui) {
     let current = now.as_ref().and_then(|v| v.exit.clone());
     let mut exit_choice: Option<Option<String>> = None;
     ui.horizontal(|ui| {
-        ui.label("exit");
+        let name = ui.label("exit");
         let label = asked_exit
             .clone()
             .or(current.clone())
@@ -370,7 +370,9 @@ fn intent_section(app: &mut StudioApp, ui: &mut egui::Ui) {
                         exit_choice = Some(Some(arm.clone()));
                     }
                 }
-            });
+            })
+            .response
+            .labelled_by(name.id);
     });
     // Pins, drags and how every goal is met on the written variant.
     let achieved = st
@@ -718,22 +720,40 @@ fn check_section(app: &mut StudioApp, ui: &mut egui::Ui) {
         ui.label(v.safety.to_string());
     });
     if let Some(o) = &st.original {
-        ui.small(format!("recorded: {:?}, {:?}", o.feasibility, o.safety));
+        ui.small(format!("recorded: {}, {}", o.feasibility, o.safety));
     }
     let mut jump = None;
-    egui::Grid::new("limits").striped(true).show(ui, |ui| {
-        for s in &v.violations {
-            ui.colored_label(tier_color(s.tier), s.quantity.label());
-            ui.label(format!("{:.3} (limit {})", s.worst, s.limit));
-            if ui
-                .link(format!("frame {}", v.first_frame + s.worst_step as u32))
-                .clicked()
-            {
-                jump = Some(v.first_frame + s.worst_step as u32);
+    // One row per limit exceeded: label · worst value · limit · frame link, laid out left
+    // to right (wrapping onto a second line in a narrow panel, never over each other).
+    for s in &v.violations {
+        let frame = v.first_frame + s.worst_step as u32;
+        ui.horizontal_wrapped(|ui| {
+            // A left-aligned cell at least `width` wide (a longer text widens it).
+            let cell = |ui: &mut egui::Ui, text: egui::RichText, width: f32| {
+                ui.allocate_ui_with_layout(
+                    egui::vec2(width, ui.spacing().interact_size.y),
+                    egui::Layout::left_to_right(egui::Align::Center),
+                    |ui| ui.add(egui::Label::new(text).wrap_mode(egui::TextWrapMode::Extend)),
+                )
+                .inner
+            };
+            cell(
+                ui,
+                egui::RichText::new(s.quantity.label()).color(tier_color(s.tier)),
+                150.0,
+            )
+            .on_hover_text(format!("{} over {} steps", s.tier, s.steps));
+            cell(ui, egui::RichText::new(format!("{:.3}", s.worst)), 52.0);
+            cell(
+                ui,
+                egui::RichText::new(format!("limit {}", s.limit)).weak(),
+                70.0,
+            );
+            if ui.link(format!("frame {frame}")).clicked() {
+                jump = Some(frame);
             }
-            ui.end_row();
-        }
-    });
+        });
+    }
     if v.violations.is_empty() {
         ui.label("every limit held");
     }

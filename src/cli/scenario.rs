@@ -188,9 +188,15 @@ pub struct MineArgs {
     /// Output folder: one folder per edge case and manifest.json / manifest.csv.
     #[arg(long)]
     pub out: PathBuf,
-    /// This process's part of the job, I/N (0-based): tracks i with i mod N = I.
+    /// This process's part of the job, I/N (0-based): tracks i with i mod N = I; or
+    /// `auto`: from a Slurm job array (SLURM_ARRAY_TASK_ID, SLURM_ARRAY_TASK_COUNT or
+    /// _MIN/_MAX) or a Kubernetes Indexed Job (JOB_COMPLETION_INDEX, with --shards N).
     #[arg(long, default_value = "0/1")]
-    pub shard: Shard,
+    pub shard: mine::ShardSpec,
+    /// The number of shards of an `auto` job (a Kubernetes Indexed Job's completions;
+    /// checked against a Slurm array's size).
+    #[arg(long)]
+    pub shards: Option<usize>,
     /// Formats written per edge case, comma-separated.
     #[arg(
         long,
@@ -498,7 +504,7 @@ pub fn generate(args: &GenerateArgs, catalog: &MapCatalog) -> Result<()> {
     let written = args.output.write(&args.format, &s, &rec, catalog)?;
     let v = &g.verdict;
     println!(
-        "track {} of recording {:02}, frames {}..={} (shift {}), model {label}: {:?}, {:?}; \
+        "track {} of recording {:02}, frames {}..={} (shift {}), model {label}: {}, {}; \
          closest {}; {}; decode {:.2} ms, projection {:.2} ms, check {:.2} ms",
         args.track,
         args.recording,
@@ -687,7 +693,10 @@ pub fn mine(args: &MineArgs, catalog: &MapCatalog) -> Result<()> {
         max_shift: args.max_shift,
         max_per_track: args.per_track,
         seed: args.seed,
-        shard: args.shard,
+        shard: match args.shard {
+            mine::ShardSpec::Given(s) => s,
+            mine::ShardSpec::Auto => Shard::from_env(&|k| std::env::var(k).ok(), args.shards)?,
+        },
         tracks: args.tracks.clone().unwrap_or_default(),
         against: args
             .against
@@ -786,7 +795,7 @@ pub fn mine(args: &MineArgs, catalog: &MapCatalog) -> Result<()> {
     );
     for e in manifest.entries.iter().take(10) {
         println!(
-            "  #{:<3} recording {:02} track {:<5} shift {:+4} frames: {:?}, criticality {:.3}, \
+            "  #{:<3} recording {:02} track {:<5} shift {:+4} frames: {}, criticality {:.3}, \
              closest {}{}",
             e.rank,
             e.recording_id,

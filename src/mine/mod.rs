@@ -159,6 +159,120 @@ impl FromStr for Shard {
     }
 }
 
+/// Why `--shard auto` found no part to run.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ShardEnvError {
+    #[error(
+        "--shard auto: neither SLURM_ARRAY_TASK_ID (a Slurm job array) nor \
+         JOB_COMPLETION_INDEX (a Kubernetes Indexed Job) is set; give --shard I/N instead"
+    )]
+    NoScheduler,
+    #[error("--shard auto: {name}={value:?} is not a whole number")]
+    NotANumber { name: &'static str, value: String },
+    #[error(
+        "--shard auto: a Kubernetes Indexed Job gives only the index (JOB_COMPLETION_INDEX); \
+         give the job's completions as --shards N"
+    )]
+    NoCount,
+    #[error(
+        "--shard auto: SLURM_ARRAY_TASK_ID={id} is outside the array \
+         (SLURM_ARRAY_TASK_MIN={min}, step {step}, {count} tasks)"
+    )]
+    OutsideArray {
+        id: usize,
+        min: usize,
+        step: usize,
+        count: usize,
+    },
+    #[error("--shard auto: shard {index} of {count}: need 0 <= index < count")]
+    OutOfRange { index: usize, count: usize },
+    #[error("--shard auto: the Slurm array has {array} tasks but --shards says {given}")]
+    CountMismatch { array: usize, given: usize },
+}
+
+impl Shard {
+    /// This process's shard from its scheduler's environment (`var` reads a variable):
+    /// a Slurm job array (`SLURM_ARRAY_TASK_ID` less `SLURM_ARRAY_TASK_MIN`, over its
+    /// `SLURM_ARRAY_TASK_STEP`, of `SLURM_ARRAY_TASK_COUNT` tasks, or those from
+    /// `_MIN` to `_MAX`) or a Kubernetes Indexed Job (`JOB_COMPLETION_INDEX` of `shards`,
+    /// the job's `completions`). `shards`, when given with Slurm, must agree with it.
+    pub fn from_env(
+        var: &dyn Fn(&str) -> Option<String>,
+        shards: Option<usize>,
+    ) -> Result<Shard, ShardEnvError> {
+        let num = |name: &'static str| -> Result<Option<usize>, ShardEnvError> {
+            match var(name) {
+                None => Ok(None),
+                Some(v) if v.trim().is_empty() => Ok(None),
+                Some(v) => v
+                    .trim()
+                    .parse()
+                    .map(Some)
+                    .map_err(|_| ShardEnvError::NotANumber { name, value: v }),
+            }
+        };
+        let check = |index: usize, count: usize| {
+            if count == 0 || index >= count {
+                Err(ShardEnvError::OutOfRange { index, count })
+            } else {
+                Ok(Shard { index, count })
+            }
+        };
+        if let Some(id) = num("SLURM_ARRAY_TASK_ID")? {
+            let min = num("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
+            let step = num("SLURM_ARRAY_TASK_STEP")?.unwrap_or(1).max(1);
+            let count = match (num("SLURM_ARRAY_TASK_COUNT")?, num("SLURM_ARRAY_TASK_MAX")?) {
+                (Some(c), _) => c,
+                (None, Some(max)) if max >= min => (max - min) / step + 1,
+                _ => shards.ok_or(ShardEnvError::NoCount)?,
+            };
+            if let Some(given) = shards {
+                if given != count {
+                    return Err(ShardEnvError::CountMismatch {
+                        array: count,
+                        given,
+                    });
+                }
+            }
+            if id < min || (id - min) % step != 0 {
+                return Err(ShardEnvError::OutsideArray {
+                    id,
+                    min,
+                    step,
+                    count,
+                });
+            }
+            return check((id - min) / step, count);
+        }
+        if let Some(index) = num("JOB_COMPLETION_INDEX")? {
+            let count = shards.ok_or(ShardEnvError::NoCount)?;
+            return check(index, count);
+        }
+        Err(ShardEnvError::NoScheduler)
+    }
+}
+
+/// `--shard`: a part given as `I/N`, or `auto` (from the scheduler's environment:
+/// [`Shard::from_env`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ShardSpec {
+    Given(Shard),
+    Auto,
+}
+
+impl FromStr for ShardSpec {
+    type Err = String;
+    fn from_str(s: &str) -> Result<ShardSpec, String> {
+        if s.trim().eq_ignore_ascii_case("auto") {
+            Ok(ShardSpec::Auto)
+        } else {
+            s.parse::<Shard>()
+                .map(ShardSpec::Given)
+                .map_err(|e| format!("{e}, or auto (a Slurm array or Kubernetes Indexed Job)"))
+        }
+    }
+}
+
 /// Settings of a mining run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MineOptions {
@@ -803,5 +917,99 @@ mod tests {
         assert!("x".parse::<Shard>().is_err());
         let total: usize = (0..7).map(|i| task_budget(100, 7, i)).sum();
         assert_eq!(total, 100);
+        assert_eq!("auto".parse::<ShardSpec>(), Ok(ShardSpec::Auto));
+        assert_eq!(
+            "1/3".parse::<ShardSpec>(),
+            Ok(ShardSpec::Given(Shard { index: 1, count: 3 }))
+        );
+        assert!("x".parse::<ShardSpec>().unwrap_err().contains("auto"));
+    }
+
+    fn env<'a>(vars: &'a [(&'a str, &'a str)]) -> impl Fn(&str) -> Option<String> + 'a {
+        move |k| {
+            vars.iter()
+                .find(|(n, _)| *n == k)
+                .map(|(_, v)| v.to_string())
+        }
+    }
+
+    #[test]
+    fn shards_from_slurm_and_kubernetes() {
+        let s = |vars: &[(&str, &str)], n| Shard::from_env(&env(vars), n);
+        // Slurm: --array=0-3 (COUNT given), --array=1-4 (from MIN/MAX), --array=0-6:2.
+        assert_eq!(
+            s(
+                &[
+                    ("SLURM_ARRAY_TASK_ID", "2"),
+                    ("SLURM_ARRAY_TASK_COUNT", "4")
+                ],
+                None
+            ),
+            Ok(Shard { index: 2, count: 4 })
+        );
+        assert_eq!(
+            s(
+                &[
+                    ("SLURM_ARRAY_TASK_ID", "4"),
+                    ("SLURM_ARRAY_TASK_MIN", "1"),
+                    ("SLURM_ARRAY_TASK_MAX", "4")
+                ],
+                None
+            ),
+            Ok(Shard { index: 3, count: 4 })
+        );
+        assert_eq!(
+            s(
+                &[
+                    ("SLURM_ARRAY_TASK_ID", "4"),
+                    ("SLURM_ARRAY_TASK_MIN", "0"),
+                    ("SLURM_ARRAY_TASK_MAX", "6"),
+                    ("SLURM_ARRAY_TASK_STEP", "2")
+                ],
+                None
+            ),
+            Ok(Shard { index: 2, count: 4 })
+        );
+        assert_eq!(
+            s(
+                &[
+                    ("SLURM_ARRAY_TASK_ID", "2"),
+                    ("SLURM_ARRAY_TASK_COUNT", "4")
+                ],
+                Some(8)
+            ),
+            Err(ShardEnvError::CountMismatch { array: 4, given: 8 })
+        );
+        assert!(matches!(
+            s(&[("SLURM_ARRAY_TASK_ID", "x")], None),
+            Err(ShardEnvError::NotANumber {
+                name: "SLURM_ARRAY_TASK_ID",
+                ..
+            })
+        ));
+        assert!(matches!(
+            s(
+                &[("SLURM_ARRAY_TASK_ID", "0"), ("SLURM_ARRAY_TASK_MIN", "1")],
+                Some(2)
+            ),
+            Err(ShardEnvError::OutsideArray { .. })
+        ));
+        // Kubernetes: the index, and the completions from --shards.
+        assert_eq!(
+            s(&[("JOB_COMPLETION_INDEX", "1")], Some(3)),
+            Ok(Shard { index: 1, count: 3 })
+        );
+        assert_eq!(
+            s(&[("JOB_COMPLETION_INDEX", "1")], None),
+            Err(ShardEnvError::NoCount)
+        );
+        assert_eq!(
+            s(&[("JOB_COMPLETION_INDEX", "3")], Some(3)),
+            Err(ShardEnvError::OutOfRange { index: 3, count: 3 })
+        );
+        let none = s(&[], Some(3)).unwrap_err();
+        assert_eq!(none, ShardEnvError::NoScheduler);
+        assert!(none.to_string().contains("SLURM_ARRAY_TASK_ID"));
+        assert!(none.to_string().contains("JOB_COMPLETION_INDEX"));
     }
 }
