@@ -217,13 +217,17 @@ fn find_panel_searches_lists_and_loads_a_candidate() {
     h.state_mut().view.find.other = Some(56);
     h.run_steps(2);
     h.get_by_role_and_label(Role::Button, "Find").click();
+    // A fixed number of frames (the snapshot's layout must not depend on how long the
+    // search took), as long as the search runs.
     let t0 = std::time::Instant::now();
     let mut frames = Vec::new();
-    loop {
+    for _ in 0..400 {
         let f0 = std::time::Instant::now();
         h.step();
-        frames.push(f0.elapsed().as_secs_f64() * 1e3);
-        if !h.state().view.find.is_running() || t0.elapsed().as_secs() > 120 {
+        if h.state().view.find.is_running() {
+            frames.push(f0.elapsed().as_secs_f64() * 1e3);
+        }
+        if t0.elapsed().as_secs() > 120 {
             break;
         }
         std::thread::sleep(std::time::Duration::from_millis(10));
@@ -250,8 +254,9 @@ fn find_panel_searches_lists_and_loads_a_candidate() {
         "{}",
         h.state().status
     );
-    // The snapshot: fixed figures where the clock shows.
+    // The snapshot: fixed figures where the clocks show.
     h.state_mut().view.find.elapsed = 0.0;
+    h.state_mut().last_edit_ms = None;
     h.run_steps(2);
     if std::env::var("PITA_SKIP_SNAPSHOT").is_err() {
         let opts = egui_kittest::SnapshotOptions::new().max_failed_pixels(600);

@@ -26,6 +26,9 @@ fn band(name: &str, x0: f64, x1: f64, lo: f64, hi: f64, c: Color32) -> Polygon<'
     .stroke(egui::Stroke::NONE)
 }
 
+/// Height of each plot (px): the bottom panel's default size less the timeline rows.
+const PLOT_HEIGHT: f32 = 170.0;
+
 pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
     let Some(st) = app.studio.as_ref() else {
         return;
@@ -81,7 +84,9 @@ pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
     let now = (st.frame as f64) * DT;
     let (x0, x1) = (t0 * DT, (t0 + f.len() as f64) * DT);
     let width = (ui.available_width() / 4.0 - 8.0).max(120.0);
-    let height = (ui.available_height() - 8.0).max(90.0);
+    // A fixed height: the bottom panel sizes itself to its content, so a plot sized from
+    // the space left grew (or shrank) the panel on every frame, squeezing the scene away.
+    let height = PLOT_HEIGHT;
     ui.horizontal(|ui| {
         for s in &series {
             // The y range follows the data; the limit bands are clipped to it.

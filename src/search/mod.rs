@@ -595,7 +595,6 @@ impl PairSearch {
             return Ok(Vec::new());
         }
         let t0 = Instant::now();
-        let before = self.candidates.len();
         let mut added = Vec::new();
         if !self.refinements.is_empty() {
             self.refine_round(&mut added)?;
@@ -626,7 +625,6 @@ impl PairSearch {
             }
         }
         self.seconds += t0.elapsed().as_secs_f64();
-        let _ = before;
         if self.candidates.len() >= self.opts.candidates
             || self.seconds >= self.opts.seconds
             || self.opts.max_codes.is_some_and(|m| self.codes >= m)
@@ -636,8 +634,8 @@ impl PairSearch {
         Ok(added)
     }
 
-    /// Steps until done, `cancel` says stop, or `deadline` (s of steps) passes; calls
-    /// `found` with each new candidate.
+    /// Steps until done or until `cancel` says stop (checked between steps); calls `found`
+    /// with each new candidate and the progress then.
     pub fn run(
         &mut self,
         cancel: &std::sync::atomic::AtomicBool,
@@ -1030,11 +1028,9 @@ impl PairSearch {
                 PairTarget::NearMiss { .. } => (m - v).abs() < 1.5,
                 _ => (m - v).abs() < 1.0,
             };
-            let apart = (self.opts.distinct / DT).round() as i64;
             let busy =
                 self.refinements.iter().any(|r| r.shift == j.shift) || self.refinements.len() >= 4;
             if close && !busy && self.is_new(j.event_frame, None, f64::INFINITY) {
-                let _ = apart;
                 self.refinements.push(Refinement {
                     delta: j.delta.clone(),
                     shift: j.shift,
