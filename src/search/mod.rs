@@ -18,7 +18,7 @@
 //! mining's: not infeasible, on the drivable area (no more off than the unedited
 //! reconstruction), projection displacement ≤ [`mine::MAX_DISPLACEMENT`], no contact with
 //! a third road user unless allowed. A hit is decoded, placed and checked again exactly
-//! as an edit is ([`Candidate::generate`]'s path: single decode, the caller's output),
+//! as an edit is (`Edit::generate`'s path: single decode, the caller's output),
 //! and only kept if that check meets the target: the listed verdict is the exported one.
 //!
 //! Candidates are distinct when their events (first contact, or the frame of the closest
@@ -402,6 +402,8 @@ struct Judged {
     measure: Option<f64>,
     event_frame: u32,
     zone: Option<Zone>,
+    /// It touches a road user other than the chosen one.
+    third: bool,
 }
 
 /// A secant search along one direction at a fixed shift.
@@ -443,6 +445,9 @@ pub struct PairSearch {
     restarts: u64,
     /// The best judged evaluations not met (for drags, refinement and CMA's start).
     near: Vec<Judged>,
+    /// A contact with the chosen one has come with a third road user's (no clean hit yet):
+    /// the scan then checks more touching shifts.
+    crowded: bool,
     candidates: Vec<Candidate>,
     seconds: f64,
     codes: usize,
@@ -535,6 +540,7 @@ impl PairSearch {
             cma_stall: 0,
             restarts: 0,
             near: Vec::new(),
+            crowded: false,
             candidates: Vec::new(),
             seconds: t0.elapsed().as_secs_f64(),
             codes: 1,
@@ -833,6 +839,12 @@ impl PairSearch {
                 .then(a.0.abs().cmp(&b.0.abs()))
                 .then(a.0.cmp(&b.0))
         });
+        let mut touching: Vec<(i64, u32)> = scored
+            .iter()
+            .filter(|x| x.1 <= 0.0 && matches!(self.opts.target, PairTarget::Collision { .. }))
+            .map(|x| (x.0, x.2))
+            .collect();
+        touching.sort_by_key(|x| x.0);
         // The best shift per event (events ≥ `distinct` apart), at most three, and the
         // contact edges.
         let apart = (self.opts.distinct / DT).round() as i64;
@@ -856,6 +868,17 @@ impl PairSearch {
                 picked.push((s, frame));
             }
         }
+        // In a crowd (a hit so far always touched a third road user too), every touching
+        // shift of the coarse scan is checked, up to 10 spread over them: a gap in the
+        // crowd is found only by looking.
+        if self.crowded {
+            let step = touching.len().div_ceil(10).max(1);
+            for (s, frame) in touching.into_iter().step_by(step) {
+                if picked.iter().all(|(p, _)| *p != s) {
+                    picked.push((s, frame));
+                }
+            }
+        }
         picked.into_iter().map(|(s, _)| s).collect()
     }
 
@@ -869,6 +892,7 @@ impl PairSearch {
             measure: None,
             event_frame: v.first_frame,
             zone: None,
+            third: false,
         };
         let prior = 0.02 * norm(delta) + 0.02 * (shift as f64 * DT).abs();
         if v.feasibility == Tier::Infeasible {
@@ -939,6 +963,7 @@ impl PairSearch {
                 .map(|c| c.max_depth + 0.2)
                 .sum();
             j.score = 10.0 + score.max(-1.0) + depth + prior;
+            j.third = true;
             return j;
         }
         j.score = score + prior;
@@ -1021,6 +1046,9 @@ impl PairSearch {
         }
         if j.score >= 1000.0 {
             return Ok(());
+        }
+        if j.third && self.candidates.is_empty() {
+            self.crowded = true;
         }
         // A continuous target close enough: refine along the speed direction.
         if let (Some(m), Some(v)) = (j.measure, self.opts.target.value()) {
