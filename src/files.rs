@@ -141,6 +141,16 @@ impl Files {
         }
     }
 
+    /// [`Files::read`], with `Ok(None)` when there is no such file (an optional part of a
+    /// folder: a model's latent PCA, its attribute directions).
+    pub fn read_if_present(&self, name: &str) -> io::Result<Option<Bytes>> {
+        match self.read(name) {
+            Ok(b) => Ok(Some(b)),
+            Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(e),
+        }
+    }
+
     /// The sub-folder `name`.
     pub fn sub(&self, name: &str) -> Files {
         match self {

@@ -242,26 +242,6 @@ pub fn poll(app: &mut StudioApp, ctx: &egui::Context) {
     }
 }
 
-/// One line of a candidate's verdict against the other road user.
-pub fn summary(c: &Candidate) -> String {
-    let f = &c.figures;
-    let opt = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.2} s"));
-    let what = match f.contact {
-        Some((depth, speed)) => format!(
-            "collides{}: {depth:.2} m deep, {speed:.1} m/s",
-            f.zone.map_or(String::new(), |z| format!(" ({z})"))
-        ),
-        None => format!("closest {:.2} m", f.distance),
-    };
-    format!(
-        "{what} · TTC {} · PET {} · edit {:.2} σ, {:+.2} s",
-        opt(f.ttc),
-        opt(f.pet),
-        c.sigma_distance(),
-        c.time_shift as f64 * crate::kbm::DT
-    )
-}
-
 const KINDS: [&str; 4] = ["collision", "near miss", "TTC", "PET"];
 
 /// The Find panel.
@@ -420,7 +400,7 @@ pub fn find_section(app: &mut StudioApp, ui: &mut egui::Ui) {
     let mut load: Option<usize> = None;
     f.hover = None;
     for (i, c) in f.candidates.iter().enumerate() {
-        let label = RichText::new(format!("{}. {}", i + 1, summary(c))).small();
+        let label = RichText::new(format!("{}. {}", i + 1, c.summary())).small();
         let r = ui.selectable_label(false, label).on_hover_text(format!(
             "event at frame {} · found by {} after {:.2} s · {} · click to load it",
             c.event_frame, c.stage, c.found_after, c.verdict.feasibility
@@ -452,7 +432,7 @@ pub fn find_section(app: &mut StudioApp, ui: &mut egui::Ui) {
             .as_mut()
             .map_or(Ok(()), |s| s.load_candidate(&p, &c));
         if r.is_ok() {
-            app.set_status(format!("loaded candidate {}: {}", i + 1, summary(&c)));
+            app.set_status(format!("loaded candidate {}: {}", i + 1, c.summary()));
         }
         app.result(r);
     }

@@ -331,15 +331,7 @@ pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
             Stroke::new(2.5, Color32::from_rgb(255, 140, 0)),
         ));
         if let Some(obb) = ego_box(&c.ego, c.event_frame) {
-            let pts: Vec<Pos2> = obb
-                .corners()
-                .iter()
-                .map(|p| view.to_screen(rect, *p))
-                .collect();
-            painter.add(egui::Shape::closed_line(
-                pts,
-                Stroke::new(2.0, Color32::from_rgb(255, 140, 0)),
-            ));
+            outline(&painter, view, rect, &obb, Color32::from_rgb(255, 140, 0));
         }
     }
     if let Some(g) = generated {
@@ -375,15 +367,7 @@ pub fn show(app: &mut StudioApp, ui: &mut egui::Ui) {
                         length,
                         width,
                     };
-                    let pts: Vec<Pos2> = ob
-                        .corners()
-                        .iter()
-                        .map(|q| view.to_screen(rect, *q))
-                        .collect();
-                    painter.add(egui::Shape::closed_line(
-                        pts,
-                        Stroke::new(2.0, Color32::RED),
-                    ));
+                    outline(&painter, view, rect, &ob, Color32::RED);
                 }
             }
         }
@@ -522,6 +506,16 @@ fn point_in(poly: &[Pos2], p: Pos2) -> bool {
 }
 
 /// The variant's box at recording frame `frame`, if the variant is there then.
+/// A box's outline (2 px) in the scene.
+fn outline(painter: &egui::Painter, view: &SceneView, rect: Rect, obb: &Obb, color: Color32) {
+    let pts: Vec<Pos2> = obb
+        .corners()
+        .iter()
+        .map(|p| view.to_screen(rect, *p))
+        .collect();
+    painter.add(egui::Shape::closed_line(pts, Stroke::new(2.0, color)));
+}
+
 fn ego_box(ego: &crate::trajectory::EgoTrajectory, frame: u32) -> Option<Obb> {
     let k = frame.checked_sub(ego.first_frame)? as usize;
     Some(Obb {

@@ -258,7 +258,8 @@ fn read_recording(data: &Path, id: u32) -> Result<Recording> {
         .with_context(|| format!("reading recording {id:02} in {}", data.display()))
 }
 
-fn check_options(limits: Option<&Path>) -> Result<CheckOptions> {
+/// The default check options with `limits` (a JSON file of limit values) applied.
+pub(crate) fn check_options(limits: Option<&Path>) -> Result<CheckOptions> {
     let mut opts = CheckOptions::default();
     if let Some(p) = limits {
         opts.limits = check::limits::Limits::load(p)?;

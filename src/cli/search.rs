@@ -82,26 +82,14 @@ pub struct SearchArgs {
     pub force: bool,
 }
 
-/// One line per candidate: what it does to the other and how big the edit is.
+/// One line per candidate: its summary, where the event is and how it was found.
 pub fn describe(c: &Candidate) -> String {
-    let f = &c.figures;
-    let what = match f.contact {
-        Some((depth, speed)) => format!(
-            "contact {depth:.2} m deep at {speed:.1} m/s{}",
-            f.zone.map_or(String::new(), |z| format!(" ({z})"))
-        ),
-        None => format!("closest {:.2} m", f.distance),
-    };
-    let opt = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.2} s"));
     format!(
-        "{what}, TTC {}, PET {}; frame {}; edit {:.2} σ, shift {:+.2} s ({}; {})",
-        opt(f.ttc),
-        opt(f.pet),
+        "{}; frame {} ({}; {})",
+        c.summary(),
         c.event_frame,
-        c.sigma_distance(),
-        c.time_shift as f64 * pita::kbm::DT,
         c.stage,
-        c.verdict.feasibility,
+        c.verdict.feasibility
     )
 }
 
@@ -129,10 +117,7 @@ pub fn search(args: &SearchArgs, catalog: &MapCatalog) -> Result<()> {
     edit::space(&model, &label)?;
     let manifest_path = args.out.join(mine::MANIFEST_FILE);
     guard_overwrite(&manifest_path, args.force)?;
-    let mut check = pita::check::CheckOptions::default();
-    if let Some(p) = &args.limits {
-        check.limits = pita::check::limits::Limits::load(p)?;
-    }
+    let check = super::scenario::check_options(args.limits.as_deref())?;
     let opts = SearchOptions {
         target: args.target,
         candidates: args.candidates,

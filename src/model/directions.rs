@@ -164,10 +164,15 @@ impl Directions {
     /// the model has none.
     pub fn load_from(files: &crate::files::Files) -> Result<Option<Directions>, DirectionsError> {
         let path = files.path_of(DIRECTIONS_FILE);
-        let text = match files.read(DIRECTIONS_FILE) {
-            Ok(t) => t,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-            Err(source) => return Err(DirectionsError::Io { path, source }),
+        let Some(text) =
+            files
+                .read_if_present(DIRECTIONS_FILE)
+                .map_err(|source| DirectionsError::Io {
+                    path: path.clone(),
+                    source,
+                })?
+        else {
+            return Ok(None);
         };
         let d: Directions = fsutil::parse_json(&text, &path)?;
         d.validate(&path)?;

@@ -283,10 +283,14 @@ impl LatentSpace {
     /// [`LatentSpace::load`] from a model folder on disk or in memory.
     pub fn load_from(files: &crate::files::Files) -> Result<Option<LatentSpace>, LatentError> {
         let path = files.path_of(LATENT_FILE);
-        let text = match files.read(LATENT_FILE) {
-            Ok(t) => t,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-            Err(source) => return Err(LatentError::Io { path, source }),
+        let Some(text) = files
+            .read_if_present(LATENT_FILE)
+            .map_err(|source| LatentError::Io {
+                path: path.clone(),
+                source,
+            })?
+        else {
+            return Ok(None);
         };
         let space: LatentSpace = fsutil::parse_json(&text, &path)?;
         space.validate(&path)?;

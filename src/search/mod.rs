@@ -364,6 +364,27 @@ impl Candidate {
         norm(&self.delta)
     }
 
+    /// One line of what it does to the other road user and how big the edit is (the app's
+    /// list and `pita search` print it).
+    pub fn summary(&self) -> String {
+        let f = &self.figures;
+        let opt = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.2} s"));
+        let what = match f.contact {
+            Some((depth, speed)) => format!(
+                "collides{}: {depth:.2} m deep, {speed:.1} m/s",
+                f.zone.map_or(String::new(), |z| format!(" ({z})"))
+            ),
+            None => format!("closest {:.2} m", f.distance),
+        };
+        format!(
+            "{what} · TTC {} · PET {} · edit {:.2} σ, {:+.2} s",
+            opt(f.ttc),
+            opt(f.pet),
+            self.sigma_distance(),
+            self.time_shift as f64 * DT
+        )
+    }
+
     /// How big the edit is: σ distance plus the time shift in seconds (1 s counts as 1 σ).
     pub fn edit_size(&self) -> f64 {
         self.sigma_distance() + (self.time_shift as f64 * DT).abs()
@@ -904,6 +925,16 @@ impl PairSearch {
         let pair = v.pairs.iter().find(|p| p.other_track_id == other);
         let contact = v.contacts.iter().find(|c| c.other_track_id == other);
         let d = pair.map_or(50.0, |p| p.min_distance.value.min(50.0));
+        // A time target (TTC, PET): its miss, met or not, the measure and its frame.
+        let timed = |at: Option<criticality::AtFrame>, seconds: f64| match at {
+            Some(t) => (
+                (t.value - seconds).abs(),
+                (t.value - seconds).abs() <= self.opts.time_tolerance,
+                Some(t.value),
+                t.frame,
+            ),
+            None => (2.0 + 0.2 * d.min(10.0), false, None, v.first_frame),
+        };
         let (score, hit, measure, frame) = match (self.opts.target, contact) {
             (PairTarget::Collision { zone }, Some(c)) => {
                 let z = self.zone_at(ego, c.first_frame);
@@ -932,24 +963,8 @@ impl PairSearch {
                     pair.map_or(v.first_frame, |p| p.min_distance.frame),
                 )
             }
-            (PairTarget::Ttc { seconds }, None) => match pair.and_then(|p| p.min_ttc) {
-                Some(t) => (
-                    (t.value - seconds).abs(),
-                    (t.value - seconds).abs() <= self.opts.time_tolerance,
-                    Some(t.value),
-                    t.frame,
-                ),
-                None => (2.0 + 0.2 * d.min(10.0), false, None, v.first_frame),
-            },
-            (PairTarget::Pet { seconds }, None) => match pair.and_then(|p| p.pet) {
-                Some(t) => (
-                    (t.value - seconds).abs(),
-                    (t.value - seconds).abs() <= self.opts.time_tolerance,
-                    Some(t.value),
-                    t.frame,
-                ),
-                None => (2.0 + 0.2 * d.min(10.0), false, None, v.first_frame),
-            },
+            (PairTarget::Ttc { seconds }, None) => timed(pair.and_then(|p| p.min_ttc), seconds),
+            (PairTarget::Pet { seconds }, None) => timed(pair.and_then(|p| p.pet), seconds),
         };
         j.event_frame = frame;
         j.measure = measure;
