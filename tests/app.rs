@@ -23,23 +23,47 @@ fn harness_on(data: std::path::PathBuf) -> Harness<'static, StudioApp> {
     harness_with(data, "pita-phy")
 }
 
-fn harness_with(data: std::path::PathBuf, model: &str) -> Harness<'static, StudioApp> {
+/// The app on `data` with `model`, `select` opened at start, in a window of `size`, its
+/// background loading finished.
+fn harness_sized(
+    data: std::path::PathBuf,
+    model: &str,
+    select: Option<(u32, Option<u32>)>,
+    size: egui::Vec2,
+) -> Harness<'static, StudioApp> {
     let args = AppArgs {
         data: Files::dir(data),
         models: Files::dir(Path::new(ROOT).join("models")),
         catalog: Default::default(),
         default_model: model.into(),
         restore: false,
-        select: None,
+        select,
     };
     let mut h = Harness::builder()
-        .with_size(egui::vec2(1500.0, 1300.0))
+        .with_size(size)
         .build_eframe(move |cc| StudioApp::new(cc, args));
     h.state_mut().finish_jobs();
+    h
+}
+
+fn harness_with(data: std::path::PathBuf, model: &str) -> Harness<'static, StudioApp> {
+    let mut h = harness_sized(data, model, None, egui::vec2(1500.0, 1300.0));
     // The component sliders are folded by default; these tests move them.
     h.state_mut().view.show_components = true;
     h.run_steps(3);
     h
+}
+
+/// The window's snapshot `name` (rendering needs a wgpu adapter: llvmpipe/lavapipe on CI;
+/// PITA_SKIP_SNAPSHOT skips it). The status bar's timings (a few dozen pixels) differ from
+/// run to run, hence the tolerance.
+fn snapshot(h: &mut Harness<'_, StudioApp>, name: &str) {
+    if std::env::var("PITA_SKIP_SNAPSHOT").is_ok() {
+        eprintln!("SKIPPED: PITA_SKIP_SNAPSHOT set");
+        return;
+    }
+    let opts = egui_kittest::SnapshotOptions::new().max_failed_pixels(600);
+    h.snapshot_options(name, &opts);
 }
 
 fn ego_xy(h: &Harness<'_, StudioApp>) -> Vec<[f64; 2]> {
@@ -129,14 +153,7 @@ fn window_snapshot() {
     h.get_by_label_contains("track 14 ·").click();
     h.run_steps(3);
     set_slider(&mut h, "PC 2", -2.0);
-    // Rendering needs a wgpu adapter (llvmpipe/lavapipe on CI); the image is checked in.
-    if std::env::var("PITA_SKIP_SNAPSHOT").is_ok() {
-        eprintln!("SKIPPED: PITA_SKIP_SNAPSHOT set");
-        return;
-    }
-    // The status bar's timings (a few dozen pixels) differ from run to run.
-    let opts = egui_kittest::SnapshotOptions::new().max_failed_pixels(600);
-    h.snapshot_options("studio_window", &opts);
+    snapshot(&mut h, "studio_window");
 }
 
 /// The app shows a reader's error (file, line, field) in its status bar, as the CLI prints it.
@@ -197,12 +214,7 @@ fn intent_panel_commands_and_a_drag() {
         assert!(a[0].met, "{a:?}");
     }
     h.run_steps(3);
-    if std::env::var("PITA_SKIP_SNAPSHOT").is_ok() {
-        eprintln!("SKIPPED: PITA_SKIP_SNAPSHOT set");
-        return;
-    }
-    let opts = egui_kittest::SnapshotOptions::new().max_failed_pixels(600);
-    h.snapshot_options("studio_intent", &opts);
+    snapshot(&mut h, "studio_intent");
 }
 
 /// The Find panel: pick the road user in the scene's list, press Find, candidates appear
@@ -258,10 +270,7 @@ fn find_panel_searches_lists_and_loads_a_candidate() {
     h.state_mut().view.find.elapsed = 0.0;
     h.state_mut().last_edit_ms = None;
     h.run_steps(2);
-    if std::env::var("PITA_SKIP_SNAPSHOT").is_err() {
-        let opts = egui_kittest::SnapshotOptions::new().max_failed_pixels(600);
-        h.snapshot_options("studio_find", &opts);
-    }
+    snapshot(&mut h, "studio_find");
     // Undo goes back to the unedited variant.
     h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
     h.run_steps(2);
@@ -304,18 +313,12 @@ fn find_panel_searches_lists_and_loads_a_candidate() {
 /// feasible, safe").
 #[test]
 fn check_panel_rows_do_not_overlap_at_1280_px() {
-    let args = AppArgs {
-        data: Files::dir(Path::new(ROOT).join("assets/sample")),
-        models: Files::dir(Path::new(ROOT).join("models")),
-        catalog: Default::default(),
-        default_model: "pita-smooth".into(),
-        restore: false,
-        select: Some((0, Some(14))),
-    };
-    let mut h = Harness::builder()
-        .with_size(egui::vec2(1280.0, 1000.0))
-        .build_eframe(move |cc| StudioApp::new(cc, args));
-    h.state_mut().finish_jobs();
+    let mut h = harness_sized(
+        Path::new(ROOT).join("assets/sample"),
+        "pita-smooth",
+        Some((0, Some(14))),
+        egui::vec2(1280.0, 1000.0),
+    );
     h.run_steps(3);
     {
         let st = h.state_mut().studio.as_mut().unwrap();
@@ -379,8 +382,5 @@ fn check_panel_rows_do_not_overlap_at_1280_px() {
             );
         }
     }
-    if std::env::var("PITA_SKIP_SNAPSHOT").is_err() {
-        let opts = egui_kittest::SnapshotOptions::new().max_failed_pixels(600);
-        h.snapshot_options("studio_check_infeasible", &opts);
-    }
+    snapshot(&mut h, "studio_check_infeasible");
 }
