@@ -50,7 +50,6 @@ def pairs_of(pita, data, tmp, max_pairs):
     return pairs
 
 
-FIRST = re.compile(r"first after ([0-9.]+) s")
 CAND = re.compile(r"^candidate after ([0-9.]+) s")
 
 
@@ -63,8 +62,13 @@ def search(pita, data, pair, target, seconds, tmp, extra=()):
                        str(out), "--force", *extra])
     if err:
         return {"error": err[0]}
-    m = FIRST.search(stdout)
-    first = float(m.group(1)) if m else None
+    # The time to the first candidate shown (each is printed when found; a later, better
+    # one may replace it in the final list), and to the first clean one: candidates that
+    # also touch a third road user are listed after the clean ones.
+    found = [(float(c.group(1)), "also touches" not in line) for line in stdout.splitlines()
+             if (c := CAND.match(line))]
+    first = min((s for s, _ in found), default=None)
+    first_clean = min((s for s, ok in found if ok), default=None)
     figures = None
     if first is not None:
         man = json.load(open(out / "manifest.json"))
@@ -79,7 +83,7 @@ def search(pita, data, pair, target, seconds, tmp, extra=()):
             "contacts": [c["other_track_id"] for c in v["contacts"]],
             "feasibility": v["feasibility"],
         }
-    return {"first": first, "figures": figures}
+    return {"first": first, "first_clean": first_clean, "figures": figures}
 
 
 def pct(xs, q):
@@ -118,8 +122,9 @@ def main():
                 print(json.dumps(row), file=sys.stderr)
     json.dump(rows, open(a.out, "w"), indent=1)
     print(f"{len(rows)} pairs; {a.seconds} s budget each\n")
-    print("| target | solved | median first (s) | p90 first (s) | within tolerance of solved |")
-    print("|---|---|---|---|---|")
+    print("| target | solved | median first (s) | p90 first (s) | within tolerance of solved "
+          "| solved clean (no third road user touched) |")
+    print("|---|---|---|---|---|---|")
     for target in a.targets.split(","):
         res = [r[target] for r in rows if target in r]
         solved = [x for x in res if x.get("first") is not None]
@@ -133,9 +138,10 @@ def main():
             ok = [x for x in solved if x["figures"]["ttc"] is not None
                   and abs(x["figures"]["ttc"] - a.ttc) <= 0.1]
             tol = f"{len(ok)}/{len(solved)}"
+        clean = [x for x in res if x.get("first_clean") is not None]
         print(f"| {target} | {len(solved)}/{len(res)} ({100 * len(solved) / max(1, len(res)):.1f} %) "
               f"| {statistics.median(firsts) if firsts else float('nan'):.2f} "
-              f"| {pct(firsts, 0.9):.2f} | {tol} |")
+              f"| {pct(firsts, 0.9):.2f} | {tol} | {len(clean)}/{len(res)} |")
 
 
 if __name__ == "__main__":

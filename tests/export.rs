@@ -19,6 +19,7 @@ use pita::scenario::Scenario;
 
 mod common {
     pub mod commonroad;
+    pub mod opendrive;
     pub mod openscenario;
 }
 
@@ -378,6 +379,28 @@ fn openscenario_export_validates_and_reads_back() {
     let p = dir.path().join("s.xosc");
     write(Format::OpenScenario, &p, &g.scenario, false).unwrap();
     xmllint(&p, "OpenSCENARIO_1_2.xsd");
+    // The roads beside it, named by the .xosc as its road network (a relative path).
+    let roads = dir.path().join("s.xodr");
+    assert!(roads.is_file());
+    let text = std::fs::read_to_string(&p).unwrap();
+    assert!(
+        text.contains("<RoadNetwork>\n    <LogicFile filepath=\"s.xodr\"/>"),
+        "{}",
+        &text[..2000]
+    );
+    // Refused as a whole when the .xodr exists, unless forced.
+    let err = write(Format::OpenScenario, &p, &g.scenario, false).unwrap_err();
+    assert!(err.to_string().contains("s.xosc: exists"), "{err}");
+    std::fs::remove_file(&p).unwrap();
+    let err = write(Format::OpenScenario, &p, &g.scenario, false).unwrap_err();
+    assert!(err.to_string().contains("s.xodr: exists"), "{err}");
+    assert!(!p.exists());
+    write(Format::OpenScenario, &p, &g.scenario, true).unwrap();
+    common::opendrive::check(&[common::opendrive::Xodr {
+        file: roads,
+        map: None,
+        tracks: None,
+    }]);
     // ASAM's own checker: schema, entity references, data types; the scenario has
     // pedestrians (Pedestrian entities) and cyclists (vehicles of category bicycle).
     assert!(g
@@ -431,6 +454,85 @@ fn openscenario_export_validates_and_reads_back() {
     assert!((times[1] - 0.04).abs() < 1e-9 && (times[349] - 349.0 * 0.04).abs() < 1e-6);
     for (x, s) in xs.iter().zip(&g.scenario.ego.states) {
         assert!((x - s.x).abs() < 1e-4);
+    }
+}
+
+/// Every figure of the verdict can be recomputed from what the scenario writes: its ego
+/// and the other road users as written (clipped to the window) give the same distance and
+/// PET for every pair (PET is judged within the window, `CriticalityOptions::pet_window`).
+#[test]
+fn distance_and_pet_recompute_from_the_written_road_users() {
+    let g = generate(&[(1, 0.8)], -6).unwrap();
+    let s = &g.scenario;
+    let written: Vec<check::Actor> = s
+        .others
+        .iter()
+        .filter(|o| !o.states.is_empty())
+        .map(|o| {
+            let poses = o.states.iter().map(|p| [p.x, p.y, p.theta]).collect();
+            check::Actor::new(
+                o.track_id,
+                o.class,
+                o.length,
+                o.width,
+                o.states[0].frame,
+                poses,
+            )
+        })
+        .collect();
+    let again = check::check(&s.ego_trajectory(), &written, &CheckOptions::default()).unwrap();
+    assert_eq!(again.pairs.len(), s.verdict.pairs.len());
+    let mut pets = 0;
+    for (a, b) in again.pairs.iter().zip(&s.verdict.pairs) {
+        assert_eq!(a.other_track_id, b.other_track_id);
+        assert_eq!(
+            a.min_distance, b.min_distance,
+            "distance to {}",
+            a.other_track_id
+        );
+        assert_eq!(a.pet, b.pet, "PET with {}", a.other_track_id);
+        pets += usize::from(b.pet.is_some());
+    }
+    assert!(pets >= 3, "only {pets} pairs with a PET");
+    assert_eq!(again.min_pet, s.verdict.min_pet);
+}
+
+/// The OpenDRIVE of every bundled site: ASAM's checker (every check of 1.7, 0 errors, 0
+/// warnings) and pyxodr's read-back against the lanelet map and the sample's vehicles.
+#[test]
+fn opendrive_of_every_site_passes_asams_checker_and_reads_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut files = Vec::new();
+    for site in pita::map::SITES {
+        let rec = round::read_recording(&Path::new(ROOT).join("assets/sample"), site.location_id)
+            .unwrap();
+        assert_eq!(rec.meta.location_id, site.location_id);
+        let map = pita::map::builtin(site.map_name).unwrap();
+        let geo = export::opendrive::GeoReference::of(&rec.meta);
+        let x = export::opendrive::to_xodr(&map, Some(&geo), "2026-12-20");
+        assert!(x.contains("<geoReference><![CDATA[+proj=tmerc "));
+        // Every lanelet has its road, named after it.
+        for l in &map.lanelets {
+            assert!(
+                x.contains(&format!("name=\"lanelet {}\"", l.id)),
+                "{}",
+                l.id
+            );
+        }
+        let file = dir.path().join(format!("{}.xodr", site.map_name));
+        std::fs::write(&file, x).unwrap();
+        files.push(common::opendrive::Xodr {
+            file,
+            map: Some(Path::new(ROOT).join(format!("assets/maps/{}.xml", site.map_name))),
+            tracks: Some(
+                Path::new(ROOT).join(format!("assets/sample/{:02}_tracks.csv", site.location_id)),
+            ),
+        });
+    }
+    let out = common::opendrive::check(&files);
+    if !out.is_empty() {
+        assert_eq!(out.matches("0 ERROR, 0 WARNING").count(), 3, "{out}");
+        assert_eq!(out.matches("-> OK").count(), 6, "{out}");
     }
 }
 

@@ -1,5 +1,6 @@
 //! The pair search on the bundled sample and product model: every listed candidate meets
-//! its target against the chosen road user (and touches no one else), is checked exactly
+//! its target against the chosen road user (one that also touches someone else says whom,
+//! and is ranked after the clean ones), is checked exactly
 //! as the edit that loads it, and the list repeats for a seed; cancel, time-slicing and
 //! refusals; the Studio's load as one undo step; `pita search` on the command line.
 
@@ -94,11 +95,16 @@ fn collisions_with_the_chosen_one_checked_as_the_edit_that_loads_them() {
             "candidate {i} does not touch {OTHER}: {:?}",
             v.contacts
         );
-        assert!(
-            v.contacts.iter().all(|k| k.other_track_id == OTHER),
-            "candidate {i} touches a third road user: {:?}",
-            v.contacts
-        );
+        // A third road user touched is named, and only then.
+        let mut third: Vec<u32> = v
+            .contacts
+            .iter()
+            .map(|k| k.other_track_id)
+            .filter(|&id| id != OTHER)
+            .collect();
+        third.sort_unstable();
+        third.dedup();
+        assert_eq!(c.also_touches, third, "candidate {i}");
         assert_ne!(v.feasibility, pita::check::kinematics::Tier::Infeasible);
         assert!(v.projection.unwrap().displacement_rmse <= pita::mine::MAX_DISPLACEMENT);
         assert!(c.figures.contact.is_some());
@@ -107,9 +113,9 @@ fn collisions_with_the_chosen_one_checked_as_the_edit_that_loads_them() {
         assert_eq!(g.verdict, c.verdict, "candidate {i}");
         assert_eq!(g.ego, c.ego, "candidate {i}");
     }
-    // Ranked by edit size; distinct events.
+    // Ranked clean first, then by edit size; distinct events.
     for w in found.windows(2) {
-        assert!(w[0].edit_size() <= w[1].edit_size());
+        assert!(w[0].rank_key() <= w[1].rank_key());
     }
     for (i, a) in found.iter().enumerate() {
         for b in &found[i + 1..] {

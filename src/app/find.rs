@@ -199,14 +199,17 @@ pub fn poll(app: &mut StudioApp, ctx: &egui::Context) {
     let Some(r) = f.running.as_mut() else {
         return;
     };
-    let distinct = SearchOptions::default().distinct;
+    let (distinct, cap) = (
+        SearchOptions::default().distinct,
+        SearchOptions::default().candidates,
+    );
     f.elapsed = r.started.elapsed().as_secs_f64();
     #[cfg(not(target_arch = "wasm32"))]
     let finished = {
         let mut finished = false;
         while let Ok(m) = r.rx.try_recv() {
             match m {
-                Msg::Found(c) => rank_into(&mut f.candidates, *c, distinct),
+                Msg::Found(c) => rank_into(&mut f.candidates, *c, distinct, cap),
                 Msg::Progress(p) => f.progress = Some(p),
                 Msg::Failed(e) => f.error = Some(e),
                 Msg::Done(p) => {
@@ -224,7 +227,7 @@ pub fn poll(app: &mut StudioApp, ctx: &egui::Context) {
             match r.search.step() {
                 Ok(added) => added
                     .into_iter()
-                    .for_each(|c| rank_into(&mut f.candidates, c, distinct)),
+                    .for_each(|c| rank_into(&mut f.candidates, c, distinct, cap)),
                 Err(e) => {
                     f.error = Some(e.to_string());
                     break;
@@ -380,7 +383,13 @@ pub fn find_section(app: &mut StudioApp, ui: &mut egui::Ui) {
             ui.add(
                 egui::ProgressBar::new(p.fraction as f32)
                     .desired_width(150.0)
-                    .text(format!("{} · {:.1} s", p.stage, f.elapsed)),
+                    .text(if p.done {
+                        format!("done · {:.1} s", f.elapsed)
+                    } else if !running {
+                        format!("stopped · {:.1} s", f.elapsed)
+                    } else {
+                        format!("{} · {:.1} s", p.stage, f.elapsed)
+                    }),
             );
         }
     });
@@ -400,7 +409,11 @@ pub fn find_section(app: &mut StudioApp, ui: &mut egui::Ui) {
     let mut load: Option<usize> = None;
     f.hover = None;
     for (i, c) in f.candidates.iter().enumerate() {
-        let label = RichText::new(format!("{}. {}", i + 1, c.summary())).small();
+        let mut label = RichText::new(format!("{}. {}", i + 1, c.summary())).small();
+        if !c.also_touches.is_empty() {
+            // Listed after every clean candidate: it hits a third road user too.
+            label = label.color(Color32::from_rgb(230, 170, 90));
+        }
         let r = ui.selectable_label(false, label).on_hover_text(format!(
             "event at frame {} · found by {} after {:.2} s · {} · click to load it",
             c.event_frame, c.stage, c.found_after, c.verdict.feasibility

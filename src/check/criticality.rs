@@ -20,16 +20,18 @@ use crate::kbm::DT;
 pub struct CriticalityOptions {
     /// Longest time to collision looked for (s).
     pub ttc_horizon: f64,
-    /// Post-encroachment time is looked for within this time of the ego's window (s).
+    /// Post-encroachment time also looks this far (s) beyond the ego's window at the
+    /// other road users' positions. 0 by default: the exports hold the window only, so a
+    /// PET that used positions beyond it could not be recomputed from the written files.
     pub pet_window: f64,
 }
 
 impl Default for CriticalityOptions {
-    /// TTC up to 5 s, PET within ±5 s (beyond, an encroachment is not critical).
+    /// TTC up to 5 s; PET within the ego's window (the frames every export holds).
     fn default() -> Self {
         CriticalityOptions {
             ttc_horizon: 5.0,
-            pet_window: 5.0,
+            pet_window: 0.0,
         }
     }
 }

@@ -55,7 +55,8 @@ enum Command {
     /// Fit and store each model's latent PCA (latent.json: the sliders' axes and σ).
     Latent(scenario::LatentArgs),
     /// Generate one scenario: a track's encoding moved by latent sliders and a time
-    /// shift, checked, and exported (json, csv, round, commonroad, openscenario).
+    /// shift, checked, and exported (json, csv, round, commonroad, openscenario with its
+    /// OpenDRIVE roads beside it, opendrive).
     Generate(scenario::GenerateArgs),
     /// Write a scenario JSON in other formats: its ego exactly as written (no decoding),
     /// checked again against its recording.

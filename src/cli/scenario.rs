@@ -93,7 +93,8 @@ pub struct GenerateArgs {
     /// Keep the variant's position at recording frame FRAME while solving; repeatable.
     #[arg(long = "pin", value_name = "FRAME")]
     pub pins: Vec<u32>,
-    /// Output formats, comma-separated: json, csv, round, commonroad, openscenario.
+    /// Output formats, comma-separated: json, csv, round, commonroad, openscenario (with
+    /// its OpenDRIVE roads beside it), opendrive.
     #[arg(long, value_delimiter = ',', default_value = "json")]
     pub format: Vec<Format>,
     #[command(flatten)]
@@ -113,7 +114,8 @@ pub struct ExportArgs {
     /// rounD data folder with the recording the scenario was cut from.
     #[arg(long)]
     pub data: PathBuf,
-    /// Output formats, comma-separated: json, csv, round, commonroad, openscenario.
+    /// Output formats, comma-separated: json, csv, round, commonroad, openscenario (with
+    /// its OpenDRIVE roads beside it), opendrive.
     #[arg(long, value_delimiter = ',', required = true)]
     pub format: Vec<Format>,
     #[command(flatten)]

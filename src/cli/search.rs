@@ -54,9 +54,15 @@ pub struct SearchArgs {
     /// Model name under models/ or a model folder.
     #[arg(long, default_value = pita::model::DEFAULT_MODEL)]
     pub model: String,
-    /// Allow contacts with road users other than the one aimed at.
-    #[arg(long)]
+    /// Allow contacts with road users other than the one aimed at (such candidates count
+    /// like clean ones).
+    #[arg(long, conflicts_with = "refuse_others")]
     pub allow_others: bool,
+    /// Refuse candidates that also touch another road user. By default they are listed
+    /// after every clean one, saying whom they also touch, and the search goes on for clean
+    /// ones.
+    #[arg(long)]
+    pub refuse_others: bool,
     /// Allow variants whose centre leaves the drivable lanelets more often than the
     /// unedited reconstruction.
     #[arg(long)]
@@ -126,6 +132,7 @@ pub fn search(args: &SearchArgs, catalog: &MapCatalog) -> Result<()> {
         seed: args.seed,
         max_shift: args.max_shift,
         allow_others: args.allow_others,
+        refuse_others: args.refuse_others,
         stay_on_road: !args.off_road,
         output: if args.raw {
             pita::projection::Output::Raw

@@ -881,9 +881,14 @@ impl Studio {
             map_xml: &xml,
             force: true,
         };
-        let mut out = Vec::new();
+        let mut out: Vec<(String, Vec<u8>)> = Vec::new();
         for f in formats {
-            out.extend(export::to_files(*f, &s, &ctx, name)?);
+            for file in export::to_files(*f, &s, &ctx, name)? {
+                // OpenSCENARIO brings its .xodr; asked for alone as well, it comes once.
+                if !out.iter().any(|(n, _)| *n == file.0) {
+                    out.push(file);
+                }
+            }
         }
         Ok(out)
     }

@@ -1,9 +1,11 @@
 //! Writing scenarios out: scenario JSON, an ego CSV, a rounD recording folder with the
 //! ego's rows replaced, CommonRoad 2020a XML (the planner's file and, beside it, the replay
-//! with the ego as an obstacle) and ASAM OpenSCENARIO 1.2. Every file is written atomically
-//! (temporary file, then rename); an existing output is replaced only with `force`.
+//! with the ego as an obstacle), ASAM OpenSCENARIO 1.2 and, beside every .xosc, the ASAM
+//! OpenDRIVE 1.7 roads of the location it names as its `LogicFile`. Every file is written
+//! atomically (temporary file, then rename); an existing output is replaced only with `force`.
 
 pub mod commonroad;
+pub mod opendrive;
 pub mod openscenario;
 pub mod round;
 
@@ -49,18 +51,22 @@ pub enum Format {
     /// CommonRoad 2020a XML: the planner's file (ego as planning problem only) and the
     /// replay beside it (ego as dynamic obstacle), see [`commonroad::replay_file_name`].
     CommonRoad,
-    /// ASAM OpenSCENARIO 1.2 XML.
+    /// ASAM OpenSCENARIO 1.2 XML, with the location's OpenDRIVE beside it
+    /// ([`opendrive_path`]) as its road network.
     OpenScenario,
+    /// ASAM OpenDRIVE 1.7 XML of the location's lanelet map ([`opendrive`]).
+    OpenDrive,
 }
 
 impl Format {
     /// Every format, in the order they are written.
-    pub const ALL: [Format; 5] = [
+    pub const ALL: [Format; 6] = [
         Format::Json,
         Format::Csv,
         Format::Round,
         Format::CommonRoad,
         Format::OpenScenario,
+        Format::OpenDrive,
     ];
 
     /// The name on the command line.
@@ -71,6 +77,7 @@ impl Format {
             Format::Round => "round",
             Format::CommonRoad => "commonroad",
             Format::OpenScenario => "openscenario",
+            Format::OpenDrive => "opendrive",
         }
     }
 
@@ -82,6 +89,7 @@ impl Format {
             Format::Round => format!("{base}_round"),
             Format::CommonRoad => format!("{base}.cr.xml"),
             Format::OpenScenario => format!("{base}.xosc"),
+            Format::OpenDrive => format!("{base}.xodr"),
         }
     }
 
@@ -93,6 +101,7 @@ impl Format {
             Format::Round => "round",
             Format::CommonRoad => "scenario.cr.xml",
             Format::OpenScenario => "scenario.xosc",
+            Format::OpenDrive => "scenario.xodr",
         }
     }
 }
@@ -103,7 +112,11 @@ impl FromStr for Format {
         let q = s.trim().to_ascii_lowercase();
         Format::ALL
             .into_iter()
-            .find(|f| f.name() == q || (q == "xosc" && *f == Format::OpenScenario))
+            .find(|f| {
+                f.name() == q
+                    || (q == "xosc" && *f == Format::OpenScenario)
+                    || (q == "xodr" && *f == Format::OpenDrive)
+            })
             .ok_or_else(|| {
                 let names: Vec<_> = Format::ALL.iter().map(|f| f.name()).collect();
                 format!("unknown format {s:?}; one of {}", names.join(", "))
@@ -122,7 +135,7 @@ impl std::fmt::Display for Format {
 pub struct Context<'a> {
     /// The whole recording the scenario comes from (rounD export).
     pub recording: &'a Recording,
-    /// The location's CommonRoad lanelet XML (CommonRoad export).
+    /// The location's CommonRoad lanelet XML (CommonRoad and OpenDRIVE exports).
     pub map_xml: &'a str,
     /// Replace existing outputs.
     pub force: bool,
@@ -180,8 +193,16 @@ impl Plan {
             if *f == Format::CommonRoad {
                 guard_overwrite(&replay_path(p), force)?;
             }
+            if *f == Format::OpenScenario && !self.writes(&opendrive_path(p)) {
+                guard_overwrite(&opendrive_path(p), force)?;
+            }
         }
         Ok(())
+    }
+
+    /// True when one of the outputs is `path`.
+    fn writes(&self, path: &Path) -> bool {
+        self.outputs.iter().any(|(_, p)| p == path)
     }
 
     /// Writes `s` (cut from `recording`; its map from `catalog` when CommonRoad is asked
@@ -195,7 +216,12 @@ impl Plan {
         recording_id: u32,
         force: bool,
     ) -> Result<Vec<PathBuf>, ExportError> {
-        let map_xml = if self.outputs.iter().any(|(f, _)| *f == Format::CommonRoad) {
+        let map_xml = if self.outputs.iter().any(|(f, _)| {
+            matches!(
+                f,
+                Format::CommonRoad | Format::OpenScenario | Format::OpenDrive
+            )
+        }) {
             catalog.xml(s.recording.location_id)?
         } else {
             "".into()
@@ -216,11 +242,21 @@ impl Plan {
             }
             let path = match f {
                 Format::Round => round::write(p, recording, s, recording_id, force)?,
+                // The roads of an OpenDRIVE output the plan also asks for are written once.
+                Format::OpenScenario if self.writes(&opendrive_path(p)) => {
+                    write_openscenario(p, s, &ctx, false)?
+                }
                 _ => write(*f, p, s, &ctx)?,
             };
-            let replay = (*f == Format::CommonRoad).then(|| replay_path(&path));
+            let companion = match f {
+                Format::CommonRoad => Some(replay_path(&path)),
+                Format::OpenScenario if !self.writes(&opendrive_path(&path)) => {
+                    Some(opendrive_path(&path))
+                }
+                _ => None,
+            };
             written.push(path);
-            written.extend(replay);
+            written.extend(companion);
         }
         Ok(written)
     }
@@ -235,7 +271,8 @@ fn unique(formats: &[Format]) -> Vec<Format> {
 }
 
 /// Writes `s` in `format` to `path` (a file, or a folder for rounD; for CommonRoad also the
-/// replay file beside it, [`commonroad::replay_file_name`]). Returns `path`.
+/// replay file beside it, [`commonroad::replay_file_name`]; for OpenSCENARIO also its
+/// roads, [`opendrive_path`]). Returns `path`.
 pub fn write(
     format: Format,
     path: &Path,
@@ -261,6 +298,7 @@ pub fn write(
             fsutil::write_bytes_atomic(&replay, replayed.as_bytes())?;
             Ok(path.to_path_buf())
         }
+        Format::OpenScenario => write_openscenario(path, s, ctx, true),
         _ => {
             guard_overwrite(path, ctx.force)?;
             fsutil::write_bytes_atomic(path, &file_bytes(format, s, ctx)?)?;
@@ -269,9 +307,50 @@ pub fn write(
     }
 }
 
+/// The .xosc at `path`, its roads beside it first when `with_roads` (else the caller
+/// writes them).
+fn write_openscenario(
+    path: &Path,
+    s: &Scenario,
+    ctx: &Context,
+    with_roads: bool,
+) -> Result<PathBuf, ExportError> {
+    let roads = opendrive_path(path);
+    guard_overwrite(path, ctx.force)?;
+    if with_roads {
+        guard_overwrite(&roads, ctx.force)?;
+        fsutil::write_bytes_atomic(&roads, &opendrive_bytes(s, ctx)?)?;
+    }
+    let logic = file_name_of(&roads);
+    fsutil::write_bytes_atomic(
+        path,
+        openscenario::to_xml(s, &today(), Some(&logic)).as_bytes(),
+    )?;
+    Ok(path.to_path_buf())
+}
+
+/// Where the OpenDRIVE roads of the .xosc at `path` go: beside it, `NAME.xodr`.
+pub fn opendrive_path(path: &Path) -> PathBuf {
+    path.with_extension("xodr")
+}
+
+fn file_name_of(path: &Path) -> String {
+    path.file_name()
+        .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
+}
+
+/// The OpenDRIVE document of the scenario's location: its map, georeferenced by the
+/// recording's UTM origin.
+fn opendrive_bytes(s: &Scenario, ctx: &Context) -> Result<Vec<u8>, ExportError> {
+    let name = s.recording.map.as_deref().unwrap_or("map");
+    let map = crate::map::parse_lanelet_xml(ctx.map_xml, &format!("{name}.xml"))?;
+    let geo = opendrive::GeoReference::of(&ctx.recording.meta);
+    Ok(opendrive::to_xodr(&map, Some(&geo), &today()).into_bytes())
+}
+
 /// `s` in `format` as named files in memory (the browser's downloads): `<base>.<ext>`, for
-/// CommonRoad `<base>.cr.xml` and `<base>.replay.cr.xml`, for rounD the recording's files
-/// under `<base>_round/`.
+/// CommonRoad `<base>.cr.xml` and `<base>.replay.cr.xml`, for OpenSCENARIO `<base>.xosc`
+/// and its roads `<base>.xodr`, for rounD the recording's files under `<base>_round/`.
 pub fn to_files(
     format: Format,
     s: &Scenario,
@@ -294,6 +373,11 @@ pub fn to_files(
             let replay = commonroad::replay_file_name(&name);
             Ok(vec![(name, planner), (replay, replayed)])
         }
+        Format::OpenScenario => {
+            let roads = Format::OpenDrive.file_name(base);
+            let xosc = openscenario::to_xml(s, &today(), Some(&roads)).into_bytes();
+            Ok(vec![(name, xosc), (roads, opendrive_bytes(s, ctx)?)])
+        }
         _ => Ok(vec![(name, file_bytes(format, s, ctx)?)]),
     }
 }
@@ -313,7 +397,8 @@ fn file_bytes(format: Format, s: &Scenario, ctx: &Context) -> Result<Vec<u8>, Ex
         Format::Json => s.to_json(),
         Format::Csv => ego_csv(s),
         Format::CommonRoad => commonroad::to_xml(s, ctx.map_xml, &today())?.into_bytes(),
-        Format::OpenScenario => openscenario::to_xml(s, &today()).into_bytes(),
+        Format::OpenScenario => openscenario::to_xml(s, &today(), None).into_bytes(),
+        Format::OpenDrive => opendrive_bytes(s, ctx)?,
         Format::Round => unreachable!("rounD is a folder"),
     })
 }

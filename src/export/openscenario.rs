@@ -57,8 +57,9 @@ fn vehicle_category(class: Class) -> Option<&'static str> {
     })
 }
 
-/// The scenario as an OpenSCENARIO 1.2 document dated `date` (YYYY-MM-DD).
-pub fn to_xml(s: &Scenario, date: &str) -> String {
+/// The scenario as an OpenSCENARIO 1.2 document dated `date` (YYYY-MM-DD); its
+/// `RoadNetwork` names `logic_file` (the OpenDRIVE beside it, a relative path) when given.
+pub fn to_xml(s: &Scenario, date: &str, logic_file: Option<&str>) -> String {
     let t0 = s.window.first;
     let time = |f: u32| (f - t0) as f64 * DT;
     let mut entities = vec![Entity {
@@ -128,7 +129,18 @@ pub fn to_xml(s: &Scenario, date: &str) -> String {
             s.verdict.safety
         ))
     );
-    x.push_str("  <CatalogLocations/>\n  <RoadNetwork/>\n  <Entities>\n");
+    x.push_str("  <CatalogLocations/>\n");
+    match logic_file {
+        Some(f) => {
+            let _ = writeln!(
+                x,
+                "  <RoadNetwork>\n    <LogicFile filepath=\"{}\"/>\n  </RoadNetwork>",
+                xml_escape(f)
+            );
+        }
+        None => x.push_str("  <RoadNetwork/>\n"),
+    }
+    x.push_str("  <Entities>\n");
     for e in &entities {
         entity(&mut x, e, &limits);
     }

@@ -215,8 +215,15 @@ pub struct SearchOptions {
     pub time_tolerance: f64,
     /// Two candidates whose events are closer than this (s) on the same zone are one.
     pub distinct: f64,
-    /// Contacts with road users other than the chosen one are allowed.
+    /// Contacts with road users other than the chosen one are allowed: such candidates
+    /// count as any other.
     pub allow_others: bool,
+    /// Candidates that also touch another road user are refused. Otherwise (and unless
+    /// `allow_others`) they are kept, ranked after every clean candidate, named by whom
+    /// they also touch ([`Candidate::also_touches`]), and do not count towards
+    /// `candidates`: the search goes on looking for a clean one. (A pedestrian walking in a
+    /// group cannot be hit alone.)
+    pub refuse_others: bool,
     /// Reject variants whose centre leaves the drivable area more often than the unedited
     /// reconstruction's.
     pub stay_on_road: bool,
@@ -242,6 +249,7 @@ impl Default for SearchOptions {
             time_tolerance: 0.1,
             distinct: 0.5,
             allow_others: false,
+            refuse_others: false,
             stay_on_road: true,
             max_displacement: mine::MAX_DISPLACEMENT,
             output: Output::default(),
@@ -353,6 +361,9 @@ pub struct Candidate {
     pub figures: PairFigures,
     /// The recording frame of the event (first contact, or where the measure is taken).
     pub event_frame: u32,
+    /// Road users other than the chosen one it touches (track ids; empty for a clean
+    /// candidate): ranked after every clean candidate.
+    pub also_touches: Vec<u32>,
     pub stage: Stage,
     /// Seconds spent in steps when it was found.
     pub found_after: f64,
@@ -376,8 +387,14 @@ impl Candidate {
             ),
             None => format!("closest {:.2} m", f.distance),
         };
+        let also = if self.also_touches.is_empty() {
+            String::new()
+        } else {
+            let ids: Vec<String> = self.also_touches.iter().map(|i| format!("#{i}")).collect();
+            format!(" · also touches {}", ids.join(", "))
+        };
         format!(
-            "{what} · TTC {} · PET {} · edit {:.2} σ, {:+.2} s",
+            "{what}{also} · TTC {} · PET {} · edit {:.2} σ, {:+.2} s",
             opt(f.ttc),
             opt(f.pet),
             self.sigma_distance(),
@@ -388,6 +405,12 @@ impl Candidate {
     /// How big the edit is: σ distance plus the time shift in seconds (1 s counts as 1 σ).
     pub fn edit_size(&self) -> f64 {
         self.sigma_distance() + (self.time_shift as f64 * DT).abs()
+    }
+
+    /// What the list is ranked by: how many road users besides the chosen one it touches
+    /// (clean first), then the edit size.
+    pub fn rank_key(&self) -> (usize, f64) {
+        (self.also_touches.len(), self.edit_size())
     }
 }
 
@@ -425,6 +448,11 @@ struct Judged {
     zone: Option<Zone>,
     /// It touches a road user other than the chosen one.
     third: bool,
+    /// The target is met, but a road user other than the chosen one is touched too (kept
+    /// unless `refuse_others`).
+    hit_with_others: bool,
+    /// How many road users other than the chosen one it touches.
+    touches: usize,
 }
 
 /// A secant search along one direction at a fixed shift.
@@ -592,7 +620,7 @@ impl PairSearch {
             .opts
             .max_codes
             .map_or(0.0, |m| self.codes as f64 / m.max(1) as f64);
-        let f_found = self.candidates.len() as f64 / self.opts.candidates.max(1) as f64;
+        let f_found = self.counted() as f64 / self.opts.candidates.max(1) as f64;
         Progress {
             stage: self.stage,
             fraction: if self.done {
@@ -652,7 +680,7 @@ impl PairSearch {
             }
         }
         self.seconds += t0.elapsed().as_secs_f64();
-        if self.candidates.len() >= self.opts.candidates
+        if self.counted() >= self.opts.candidates
             || self.seconds >= self.opts.seconds
             || self.opts.max_codes.is_some_and(|m| self.codes >= m)
         {
@@ -914,6 +942,8 @@ impl PairSearch {
             event_frame: v.first_frame,
             zone: None,
             third: false,
+            hit_with_others: false,
+            touches: 0,
         };
         let prior = 0.02 * norm(delta) + 0.02 * (shift as f64 * DT).abs();
         if v.feasibility == Tier::Infeasible {
@@ -979,6 +1009,16 @@ impl PairSearch {
                 .sum();
             j.score = 10.0 + score.max(-1.0) + depth + prior;
             j.third = true;
+            j.hit_with_others = hit && !self.opts.refuse_others;
+            let mut ids: Vec<u32> = v
+                .contacts
+                .iter()
+                .map(|c| c.other_track_id)
+                .filter(|&id| id != other)
+                .collect();
+            ids.sort_unstable();
+            ids.dedup();
+            j.touches = ids.len();
             return j;
         }
         j.score = score + prior;
@@ -1046,23 +1086,27 @@ impl PairSearch {
         stage: Stage,
         added: &mut Vec<Candidate>,
     ) -> Result<(), SearchError> {
-        if j.hit {
-            if self.is_new(
-                j.event_frame,
-                j.zone,
-                norm(&j.delta) + (j.shift as f64 * DT).abs(),
-            ) {
+        if j.hit || j.hit_with_others {
+            let key = (j.touches, norm(&j.delta) + (j.shift as f64 * DT).abs());
+            // One that touches others is confirmed only when it would enter the list.
+            let fits = self.candidates.len() < self.opts.candidates.max(1)
+                || self.candidates.last().is_some_and(|c| c.rank_key() > key);
+            if (j.hit || fits) && self.is_new(j.event_frame, j.zone, key) {
                 if let Some(c) = self.confirm(&j, stage)? {
                     self.insert(c.clone());
                     added.push(c);
                 }
             }
-            return Ok(());
+            // A clean hit is done with; one touching others also steers the search on
+            // (a start for refinement, the crowd's scan) as any miss does.
+            if j.hit {
+                return Ok(());
+            }
         }
         if j.score >= 1000.0 {
             return Ok(());
         }
-        if j.third && self.candidates.is_empty() {
+        if j.third && self.counted() == 0 {
             self.crowded = true;
         }
         // A continuous target close enough: refine along the speed direction.
@@ -1073,7 +1117,7 @@ impl PairSearch {
             };
             let busy =
                 self.refinements.iter().any(|r| r.shift == j.shift) || self.refinements.len() >= 4;
-            if close && !busy && self.is_new(j.event_frame, None, f64::INFINITY) {
+            if close && !busy && self.is_new(j.event_frame, None, (usize::MAX, f64::INFINITY)) {
                 self.refinements.push(Refinement {
                     delta: j.delta.clone(),
                     shift: j.shift,
@@ -1088,15 +1132,24 @@ impl PairSearch {
         Ok(())
     }
 
-    /// Whether an event at `frame` on `zone` is not already a candidate with an edit no
-    /// bigger than `size`.
-    fn is_new(&self, frame: u32, zone: Option<Zone>, size: f64) -> bool {
+    /// Whether an event at `frame` on `zone` is not already a candidate ranked no lower
+    /// than `key` ([`Candidate::rank_key`]).
+    fn is_new(&self, frame: u32, zone: Option<Zone>, key: (usize, f64)) -> bool {
         let apart = (self.opts.distinct / DT).round() as i64;
         !self.candidates.iter().any(|c| {
             (c.event_frame as i64 - frame as i64).abs() < apart
                 && c.figures.zone == zone
-                && c.edit_size() <= size
+                && c.rank_key() <= key
         })
+    }
+
+    /// Candidates that count towards [`SearchOptions::candidates`]: the clean ones, or
+    /// every one when contacts with others are allowed.
+    pub fn counted(&self) -> usize {
+        self.candidates
+            .iter()
+            .filter(|c| self.opts.allow_others || c.also_touches.is_empty())
+            .count()
     }
 
     /// Decodes, places, projects and checks `j`'s variant as an edit does, and keeps it if
@@ -1124,10 +1177,18 @@ impl PairSearch {
             return Ok(None);
         };
         let again = self.judge(&j.delta, j.shift, &ego, &verdict);
-        if !again.hit {
+        if !(again.hit || again.hit_with_others) {
             return Ok(None);
         }
         let other = p.other;
+        let mut also_touches: Vec<u32> = verdict
+            .contacts
+            .iter()
+            .map(|c| c.other_track_id)
+            .filter(|&id| id != other)
+            .collect();
+        also_touches.sort_unstable();
+        also_touches.dedup();
         let pair = verdict.pairs.iter().find(|q| q.other_track_id == other);
         let figures = PairFigures {
             contact: verdict
@@ -1151,6 +1212,7 @@ impl PairSearch {
             verdict,
             figures,
             event_frame: again.event_frame,
+            also_touches,
             stage,
             found_after: self.seconds,
         }))
@@ -1158,7 +1220,12 @@ impl PairSearch {
 
     /// Adds `c` to the ranked list ([`rank_into`]).
     fn insert(&mut self, c: Candidate) {
-        rank_into(&mut self.candidates, c, self.opts.distinct);
+        rank_into(
+            &mut self.candidates,
+            c,
+            self.opts.distinct,
+            self.opts.candidates.max(1),
+        );
     }
 
     /// One secant step of every refinement, as one batch of codes at their own shifts.
@@ -1459,23 +1526,28 @@ impl PairSearch {
     }
 }
 
-/// Adds `c` to a list ranked by edit size (then event frame), dropping the candidates of
-/// the same event (closer than `distinct` s, same zone) with bigger edits: how the search
-/// keeps its list, and how a caller receiving candidates one by one keeps the same list.
-pub fn rank_into(list: &mut Vec<Candidate>, c: Candidate, distinct: f64) {
+/// Adds `c` to a list ranked by [`Candidate::rank_key`] (clean first, then by edit size,
+/// then event frame) and at most `cap` long, dropping the candidates of the same event
+/// (closer than `distinct` s, same zone) ranked lower: how the search keeps its list, and
+/// how a caller receiving candidates one by one keeps the same list.
+pub fn rank_into(list: &mut Vec<Candidate>, c: Candidate, distinct: f64, cap: usize) {
     let apart = (distinct / DT).round() as i64;
-    let size = c.edit_size();
+    let key = c.rank_key();
     list.retain(|x| {
         !((x.event_frame as i64 - c.event_frame as i64).abs() < apart
             && x.figures.zone == c.figures.zone
-            && x.edit_size() > size)
+            && x.rank_key() > key)
     });
     list.push(c);
     list.sort_by(|a, b| {
-        a.edit_size()
-            .total_cmp(&b.edit_size())
+        let (ka, kb) = (a.rank_key(), b.rank_key());
+        ka.0.cmp(&kb.0)
+            .then(ka.1.total_cmp(&kb.1))
             .then(a.event_frame.cmp(&b.event_frame))
     });
+    // At most `cap`: the search stops at `cap` clean ones, so only those touching others
+    // (ranked last) are ever dropped.
+    list.truncate(cap);
 }
 
 /// The frame a pair's measure for `target` is taken at.

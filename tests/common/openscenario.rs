@@ -1,7 +1,8 @@
 //! Runs `tests/reference/xosc_check.py` (ASAM's OpenSCENARIO XML checker,
 //! `asam-qc-openscenarioxml`, in the venv that `.ci/run` makes and names by
 //! `PITA_XOSC_PYTHON`) on exported `.xosc` files: no ERROR-level issue (schema, references,
-//! data types, parameters). Shared by tests/export.rs and tests/mine.rs.
+//! data types, parameters) and none of its checks skipped (the road network named by the
+//! `LogicFile` resolves). Shared by tests/export.rs and tests/mine.rs.
 
 use std::path::Path;
 use std::process::Command;
@@ -23,10 +24,15 @@ pub fn check(files: &[&Path]) {
         .args(files)
         .output()
         .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
     assert!(
         o.status.success(),
-        "xosc_check.py: {}{}",
-        String::from_utf8_lossy(&o.stdout),
+        "xosc_check.py: {out}{}",
         String::from_utf8_lossy(&o.stderr)
     );
+    let results: Vec<&str> = out.lines().filter(|l| l.contains(" checkers (")).collect();
+    assert_eq!(results.len(), files.len(), "{out}");
+    for line in results {
+        assert!(line.contains(", 0 skipped, 0 failed to run"), "{line}");
+    }
 }
