@@ -16,14 +16,16 @@
 //! shifts are checked in full against every road user. Near-miss, TTC and PET targets are
 //! refined by a secant search along the speed direction at a fixed shift. The guards are
 //! mining's: not infeasible, on the drivable area (no more off than the unedited
-//! reconstruction), projection displacement ≤ [`mine::MAX_DISPLACEMENT`], no contact with
-//! a third road user unless allowed. A hit is decoded, placed and checked again exactly
-//! as an edit is (`Edit::generate`'s path: single decode, the caller's output),
-//! and only kept if that check meets the target: the listed verdict is the exported one.
+//! reconstruction), projection displacement ≤ [`mine::MAX_DISPLACEMENT`]. A hit that also
+//! touches a third road user is kept (unless refused), named and ranked after every clean
+//! one, and the search goes on for a clean one. A hit is decoded, placed and checked again
+//! exactly as an edit is (`Edit::generate`'s path: single decode, the caller's output), and
+//! only kept if that check meets the target: the listed verdict is the exported one.
 //!
 //! Candidates are distinct when their events (first contact, or the frame of the closest
 //! approach, TTC or PET) are ≥ [`SearchOptions::distinct`] apart, or their contact zones
-//! differ; they are ranked by how small the edit is ([`Candidate::edit_size`]).
+//! differ; they are ranked clean first, then by how small the edit is
+//! ([`Candidate::rank_key`]).
 //! Deterministic for a seed and a number of steps.
 
 use std::sync::Arc;
