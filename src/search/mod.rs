@@ -1012,15 +1012,7 @@ impl PairSearch {
             j.score = 10.0 + score.max(-1.0) + depth + prior;
             j.third = true;
             j.hit_with_others = hit && !self.opts.refuse_others;
-            let mut ids: Vec<u32> = v
-                .contacts
-                .iter()
-                .map(|c| c.other_track_id)
-                .filter(|&id| id != other)
-                .collect();
-            ids.sort_unstable();
-            ids.dedup();
-            j.touches = ids.len();
+            j.touches = also_touched(v, other).len();
             return j;
         }
         j.score = score + prior;
@@ -1183,14 +1175,7 @@ impl PairSearch {
             return Ok(None);
         }
         let other = p.other;
-        let mut also_touches: Vec<u32> = verdict
-            .contacts
-            .iter()
-            .map(|c| c.other_track_id)
-            .filter(|&id| id != other)
-            .collect();
-        also_touches.sort_unstable();
-        also_touches.dedup();
+        let also_touches = also_touched(&verdict, other);
         let pair = verdict.pairs.iter().find(|q| q.other_track_id == other);
         let figures = PairFigures {
             contact: verdict
@@ -1550,6 +1535,19 @@ pub fn rank_into(list: &mut Vec<Candidate>, c: Candidate, distinct: f64, cap: us
     // At most `cap`: the search stops at `cap` clean ones, so only those touching others
     // (ranked last) are ever dropped.
     list.truncate(cap);
+}
+
+/// The road users other than `other` that `v` has a contact with (track ids, sorted, once).
+fn also_touched(v: &Verdict, other: u32) -> Vec<u32> {
+    let mut ids: Vec<u32> = v
+        .contacts
+        .iter()
+        .map(|c| c.other_track_id)
+        .filter(|&id| id != other)
+        .collect();
+    ids.sort_unstable();
+    ids.dedup();
+    ids
 }
 
 /// The frame a pair's measure for `target` is taken at.

@@ -47,90 +47,24 @@ import json
 import math
 import os
 import re
-import subprocess
 import sys
-import tempfile
-from xml.sax.saxutils import quoteattr
 
 BUNDLE = "xodrBundle"
-MAX_LISTED = 40
 GOALS = {"median": 0.05, "p95": 0.3, "iou": 0.97, "links": 0.99, "on_lane": 0.99}
 SNAP = 0.5  # m: map links whose ends lie farther apart are not representable (opendrive.rs)
 VEHICLES = {"car", "van", "truck", "bus", "trailer", "truck_bus", "motorcycle"}
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 try:
-    from qc_baselib import IssueSeverity, Result, StatusType
+    import asam_qc
 except ImportError as e:
     print(f"xodr_check.py: {e}: run with a python that has requirements-xodr.txt", file=sys.stderr)
     sys.exit(2)
 
 
-def location_text(loc):
-    where = []
-    for f in loc.file_location:
-        where.append(f"line {f.row} col {f.column}" if f.row is not None else f"offset {f.offset}")
-    where += [x.xpath for x in loc.xml_location]
-    where += [f"x={i.x:.2f} y={i.y:.2f}" for i in loc.inertial_location]
-    return (", ".join(where) + ": " if where else "") + loc.description
-
-
 def asam_check(path, verbose, report):
     """ASAM's OpenDRIVE checker on one file: 0, 1 or 2 as the exit status."""
-    with tempfile.TemporaryDirectory(prefix="xodr-check-") as tmp:
-        config = os.path.join(tmp, "config.xml")
-        xqar = os.path.join(tmp, "result.xqar")
-        with open(config, "w", encoding="utf-8") as f:
-            f.write(
-                '<?xml version="1.0" encoding="UTF-8"?>\n<Config>\n'
-                f'  <Param name="InputFile" value={quoteattr(path)}/>\n'
-                f'  <CheckerBundle application="{BUNDLE}">\n'
-                f'    <Param name="resultFile" value={quoteattr(xqar)}/>\n'
-                "  </CheckerBundle>\n</Config>\n"
-            )
-        run = subprocess.run(
-            [sys.executable, "-m", "qc_opendrive.main", "-c", config],
-            cwd=tmp, capture_output=True, text=True,
-        )
-        if run.returncode != 0 or not os.path.isfile(xqar):
-            print(f"{path}: the checker did not run (exit {run.returncode})")
-            print(run.stdout[-3000:] + run.stderr[-3000:], end="")
-            return 2
-        result = Result()
-        result.load_from_file(xqar)
-    status = {StatusType.COMPLETED: 0, StatusType.SKIPPED: 0, StatusType.ERROR: 0}
-    issues = {level: [] for level in IssueSeverity}
-    details, skipped = [], []
-    for bundle in result.get_checker_bundle_results():
-        for checker in bundle.checkers:
-            status[checker.status] = status.get(checker.status, 0) + 1
-            if checker.status == StatusType.SKIPPED:
-                skipped.append(checker.checker_id)
-            if checker.status == StatusType.ERROR or verbose:
-                details.append(f"  {checker.status.value.upper()} {checker.checker_id}: "
-                               f"{checker.summary.strip()}")
-            for issue in checker.issues:
-                issues[issue.level].append((checker.checker_id, issue))
-    crashed = status[StatusType.ERROR]
-    errors = len(issues[IssueSeverity.ERROR])
-    verdict = "CANNOT CHECK" if crashed else "FAIL" if errors else "OK"
-    print(f"{path}: {sum(status.values())} checkers ({status[StatusType.COMPLETED]} completed, "
-          f"{status[StatusType.SKIPPED]} skipped, {crashed} failed to run); issues: "
-          + ", ".join(f"{len(issues[lv])} {lv.name}" for lv in IssueSeverity)
-          + f" -> {verdict}")
-    if skipped:
-        print("  skipped: " + ", ".join(skipped))
-    for line in details:
-        print(line)
-    for level in (IssueSeverity.ERROR, IssueSeverity.WARNING):
-        for checker_id, issue in issues[level][:MAX_LISTED]:
-            locs = "; ".join(location_text(loc) for loc in issue.locations[:3])
-            print(f"  {level.name} {checker_id}: {issue.description}" + (f" [{locs}]" if locs else ""))
-        if len(issues[level]) > MAX_LISTED:
-            print(f"  ... and {len(issues[level]) - MAX_LISTED} more {level.name} issues")
-    report["checkers"] = {s.name.lower(): n for s, n in status.items()}
-    report["skipped"] = skipped
-    report["issues"] = {lv.name: len(issues[lv]) for lv in IssueSeverity}
-    return 2 if crashed else 1 if errors else 0
+    return asam_qc.run(path, BUNDLE, "qc_opendrive", verbose, report)
 
 
 def read_lanelets(path):
