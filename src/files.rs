@@ -10,6 +10,8 @@ use std::io;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+pub mod packed;
+
 /// A file's bytes: compiled in (`'static`) or shared.
 #[derive(Debug, Clone)]
 pub enum Bytes {

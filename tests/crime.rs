@@ -3,7 +3,9 @@
 //! `tests/reference/crime_check.py` compares every near pair's minimum distance with CriMe's
 //! distance of closest encounter (agreeing within 0.01 m, or explained by a written
 //! definition: the last shared step, a pedestrian's drawn radius) and recomputes every PET
-//! from the scenario JSON exactly. Needs `PITA_CRIME_PYTHON` (the venv `.ci/run` makes);
+//! from the scenario JSON exactly; `tests/reference/ttc_check.py` recomputes every pair's
+//! TTC from the scenario JSON with a textbook constant-velocity box test (numpy only) and
+//! must agree within 0.01 s. Needs `PITA_CRIME_PYTHON` (the venv `.ci/run` makes);
 //! skipped without it unless `PITA_REQUIRE_TOOLS=1`.
 
 use std::path::{Path, PathBuf};
@@ -88,4 +90,32 @@ fn crime_agrees_with_the_verdicts_of_mined_cases() {
         })
         .sum();
     assert!(compared >= 30, "only {compared} pairs compared: {out}");
+
+    // TTC: every pair recomputed from the written file.
+    let ttc = tmp.path().join("ttc.json");
+    let o = Command::new(std::env::var_os("PITA_CRIME_PYTHON").unwrap())
+        .arg(Path::new(ROOT).join("tests/reference/ttc_check.py"))
+        .arg("--json")
+        .arg(&ttc)
+        .args(&cases)
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    eprintln!("{out}");
+    assert!(
+        o.status.success(),
+        "ttc_check.py: {out}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&ttc).unwrap()).unwrap();
+    let with_ttc: usize = r
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|c| c["diffs"].as_array().unwrap().len())
+        .sum();
+    assert!(
+        with_ttc >= 5,
+        "only {with_ttc} pairs with a TTC compared: {out}"
+    );
 }

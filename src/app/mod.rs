@@ -108,7 +108,7 @@ pub struct StudioApp {
     pub(crate) egui_ctx: egui::Context,
 }
 
-const SESSION_KEY: &str = "pita-studio-session";
+pub(crate) const SESSION_KEY: &str = "pita-studio-session";
 const REDO: KeyboardShortcut =
     KeyboardShortcut::new(Modifiers::COMMAND.plus(Modifiers::SHIFT), Key::Z);
 const UNDO: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::Z);

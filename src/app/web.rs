@@ -1,7 +1,9 @@
-//! The browser build (wasm32): the entry point, the bundled sample and model compiled into
-//! the module, rounD files opened with the browser's file picker or dropped on the page
-//! (read lazily: a recording's tracks file only when it is opened), and exports as
-//! downloads. Everything else is the desktop app's code.
+//! The browser build (wasm32): the entry point, the bundled model and sample recording 00
+//! compiled into the module (packed by `build.rs`, unpacked here on load), sample
+//! recordings 01 and 02 fetched from `sample/` when opened, rounD files opened with the
+//! browser's file picker or dropped on the page (read lazily: a recording's tracks file
+//! only when it is opened), and exports as downloads. Everything else is the desktop app's
+//! code.
 
 use std::collections::BTreeMap;
 use std::sync::mpsc::Sender;
@@ -12,6 +14,7 @@ use wasm_bindgen::JsCast;
 use super::{AppArgs, Job, StudioApp};
 use crate::dataset::round;
 use crate::editing::studio::Scene;
+use crate::files::packed::{self, Transform};
 use crate::files::{Bytes, Files};
 
 /// The model the browser build ships (the product default, `model::DEFAULT_MODEL`).
@@ -28,44 +31,110 @@ macro_rules! bundled {
     };
 }
 
-/// The three sample recordings of `assets/sample`, as a rounD folder in memory.
-pub fn bundled_sample() -> Files {
-    let files = bundled![
+/// A file `build.rs` packed into `OUT_DIR` for the module to carry.
+macro_rules! packed_file {
+    ($name:literal) => {
+        (
+            $name,
+            include_bytes!(concat!(env!("OUT_DIR"), "/", $name)) as &'static [u8],
+        )
+    };
+}
+
+/// A file `build.rs` packed (zstd over `t`'s transform), restored to its original bytes.
+fn unpack((name, z): (&str, &[u8]), t: Option<Transform>) -> Result<Bytes, String> {
+    use std::io::Read;
+    let mut body = Vec::new();
+    ruzstd::decoding::StreamingDecoder::new(z)
+        .map_err(|e| format!("bundled {name}: {e}"))?
+        .read_to_end(&mut body)
+        .map_err(|e| format!("bundled {name}: {e}"))?;
+    match t {
+        Some(t) => packed::unpack(t, &body)
+            .map(Bytes::from)
+            .map_err(|e| format!("bundled {name}: {e}")),
+        None => Ok(body.into()),
+    }
+}
+
+/// The sample recordings the page fetches from `sample/` when they are opened, rather
+/// than carrying them: the module holds recording 00 only (the size goal counts what
+/// the page loads before its first decode).
+pub const FETCHED_RECORDINGS: [u32; 2] = [1, 2];
+
+/// The three sample recordings of `assets/sample`: the meta files and recording 00 in
+/// the module, the others' tracks and backgrounds waiting to be fetched.
+pub(crate) fn bundled_sample() -> Result<WebData, String> {
+    let mut read: BTreeMap<String, Bytes> = bundled![
         "assets/sample" / "00_recordingMeta.csv",
         "assets/sample" / "00_tracksMeta.csv",
-        "assets/sample" / "00_tracks.csv",
         "assets/sample" / "00_background.png",
         "assets/sample" / "01_recordingMeta.csv",
         "assets/sample" / "01_tracksMeta.csv",
-        "assets/sample" / "01_tracks.csv",
-        "assets/sample" / "01_background.png",
         "assets/sample" / "02_recordingMeta.csv",
         "assets/sample" / "02_tracksMeta.csv",
-        "assets/sample" / "02_tracks.csv",
-        "assets/sample" / "02_background.png",
-    ];
-    Files::memory(
-        "bundled sample",
-        files.into_iter().map(|(n, b)| (n.to_string(), b)),
-    )
+    ]
+    .into_iter()
+    .map(|(n, b)| (n.to_string(), b))
+    .collect();
+    read.insert(
+        "00_tracks.csv".into(),
+        unpack(packed_file!("00_tracks.csv.zst"), Some(Transform::Columns))?,
+    );
+    let lazy = FETCHED_RECORDINGS
+        .iter()
+        .flat_map(|&id| [round::tracks_file_name(id), round::background_file_name(id)])
+        .map(|n| (n.clone(), WebFile::Fetched(format!("sample/{n}"))))
+        .collect();
+    Ok(WebData {
+        label: "bundled sample".into(),
+        read,
+        lazy,
+    })
 }
 
 /// The bundled model folder (`models/pita-smooth`: card, weights, latent space, attribute
-/// directions) under
-/// `pita-smooth/`.
-pub fn bundled_models() -> Files {
-    let files = bundled![
+/// directions) under `pita-smooth/`; the weights and latent space as `build.rs` packed them.
+pub fn bundled_models() -> Result<Files, String> {
+    let mut files: BTreeMap<String, Bytes> = bundled![
         "models/pita-smooth" / "card.json",
-        "models/pita-smooth" / "model.safetensors",
-        "models/pita-smooth" / "latent.json",
         "models/pita-smooth" / "attributes.json",
-    ];
-    Files::memory(
+    ]
+    .into_iter()
+    .map(|(n, b)| (n.to_string(), b))
+    .collect();
+    files.insert(
+        "model.safetensors".into(),
+        unpack(
+            packed_file!("model.safetensors.zst"),
+            Some(Transform::Planes),
+        )?,
+    );
+    files.insert(
+        "latent.json".into(),
+        unpack(packed_file!("latent.json.zst"), None)?,
+    );
+    Ok(Files::memory(
         "bundled models",
         files
             .into_iter()
             .map(|(n, b)| (format!("{BUNDLED_MODEL}/{n}"), b)),
-    )
+    ))
+}
+
+/// The session the app saved in this browser (eframe keeps it in local storage), read
+/// before the app starts to know which recording it will open.
+fn saved_session() -> Option<crate::editing::studio::Session> {
+    struct Saved;
+    impl eframe::Storage for Saved {
+        fn get_string(&self, key: &str) -> Option<String> {
+            eframe::web::storage::local_storage_get(key)
+        }
+        fn set_string(&mut self, _: &str, _: String) {}
+        fn remove_string(&mut self, _: &str) {}
+        fn flush(&mut self) {}
+    }
+    eframe::get_value(&Saved, super::SESSION_KEY)
 }
 
 thread_local! {
@@ -88,34 +157,55 @@ pub fn start() {
             log::error!("PITA Studio: the page has no <canvas id=\"pita_canvas\">");
             return;
         };
+        let loading = document.get_element_by_id("loading");
+        let fail = |e: String| {
+            if let Some(l) = &loading {
+                l.set_inner_html("PITA Studio could not start: the browser console says why.");
+            }
+            log::error!("PITA Studio: starting the app: {e}");
+        };
+        let (mut sample, models) = match (bundled_sample(), bundled_models()) {
+            (Ok(s), Ok(m)) => (s, m),
+            (Err(e), _) | (_, Err(e)) => return fail(e),
+        };
+        // The recording the app opens first (the address's, or the saved session's) is
+        // fetched now if it waits: the app opens it as it starts.
+        let select = selection_from_query();
+        let first = match select {
+            Some((rec, _)) => Some(rec),
+            None => saved_session().and_then(|s| s.recording),
+        };
+        if let Some(rec) = first {
+            if let Err(e) = sample.fetch(rec).await {
+                return fail(e);
+            }
+        }
         let args = AppArgs {
-            data: bundled_sample(),
-            models: bundled_models(),
+            data: sample.files(),
+            models,
             catalog: Default::default(),
             default_model: BUNDLED_MODEL.into(),
             restore: true,
-            select: selection_from_query(),
+            select,
         };
         let started = eframe::WebRunner::new()
             .start(
                 canvas,
                 eframe::WebOptions::default(),
-                Box::new(|cc| Ok(Box::new(StudioApp::new(cc, args)))),
+                Box::new(|cc| {
+                    let mut app = StudioApp::new(cc, args);
+                    app.web_data = Some(sample);
+                    Ok(Box::new(app))
+                }),
             )
             .await;
-        let loading = document.get_element_by_id("loading");
         match started {
             Ok(()) => {
-                if let Some(l) = loading {
+                if let Some(l) = &loading {
                     l.remove();
                 }
             }
-            Err(e) => {
-                if let Some(l) = loading {
-                    l.set_inner_html("PITA Studio could not start: the browser console says why.");
-                }
-                log::error!("PITA Studio: starting the app: {e:?}");
-            }
+            Err(e) => fail(format!("{e:?}")),
         }
     });
 }
@@ -142,6 +232,8 @@ fn selection_from_query() -> Option<(u32, Option<u32>)> {
 pub(crate) enum WebFile {
     Picked(web_sys::File),
     Dropped(egui::DroppedFileHandle),
+    /// At this address, relative to the page (the sample's recordings 01 and 02).
+    Fetched(String),
 }
 
 impl WebFile {
@@ -154,6 +246,23 @@ impl WebFile {
                 Ok(js_sys::Uint8Array::new(&buf).to_vec())
             }
             WebFile::Dropped(h) => h.bytes_async().await,
+            WebFile::Fetched(url) => {
+                let js = |e: JsValue| format!("fetching {url}: {e:?}");
+                let window = web_sys::window().ok_or("no window")?;
+                let resp: web_sys::Response =
+                    wasm_bindgen_futures::JsFuture::from(window.fetch_with_str(url))
+                        .await
+                        .map_err(js)?
+                        .dyn_into()
+                        .map_err(js)?;
+                if !resp.ok() {
+                    return Err(format!("fetching {url}: HTTP {}", resp.status()));
+                }
+                let buf = wasm_bindgen_futures::JsFuture::from(resp.array_buffer().map_err(js)?)
+                    .await
+                    .map_err(js)?;
+                Ok(js_sys::Uint8Array::new(&buf).to_vec())
+            }
         }
     }
 }
@@ -169,6 +278,20 @@ impl WebData {
     /// The meta files as a rounD folder (enough to list the recordings).
     pub fn files(&self) -> Files {
         Files::memory(self.label.clone(), self.read.clone())
+    }
+
+    /// Reads recording `id`'s waiting files now (they join the files read).
+    async fn fetch(&mut self, id: u32) -> Result<(), String> {
+        for name in [round::tracks_file_name(id), round::background_file_name(id)] {
+            if let Some(f) = self.lazy.remove(&name) {
+                let b = f
+                    .bytes()
+                    .await
+                    .map_err(|e| format!("reading {name}: {e}"))?;
+                self.read.insert(name, b.into());
+            }
+        }
+        Ok(())
     }
 }
 

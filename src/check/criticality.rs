@@ -209,9 +209,10 @@ fn pair_with(
             if (-b - disc.sqrt()) / (2.0 * a) >= limit {
                 continue;
             }
-        } else if b >= 0.0 {
-            continue; // circles overlap but the boxes separate
         }
+        // Circles that overlap already: the boxes may meet even while the centres part (a
+        // car beside the ego, ahead of its middle, pulling in across its front corner), so
+        // only the cast can tell.
         let hit = query::cast_shapes(
             &pose(pe),
             Vector::new(ve[0], ve[1]),
@@ -365,4 +366,53 @@ fn pet(ego: &Actor, grid: &PathGrid, other: &Actor, opts: &CriticalityOptions) -
         }
     }
     best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dataset::Class;
+
+    /// A `length` × `width` car along +x, moving at `v` from `at` over three frames.
+    fn car(id: u32, length: f64, width: f64, at: [f64; 2], v: [f64; 2]) -> Actor {
+        let poses = (0..3)
+            .map(|k| {
+                let t = k as f64 * DT;
+                [at[0] + v[0] * t, at[1] + v[1] * t, 0.0]
+            })
+            .collect();
+        Actor::new(id, Class::Car, length, width, 0, poses)
+    }
+
+    fn ttc(ego: &Actor, other: &Actor) -> Option<f64> {
+        pair(ego, other, &CriticalityOptions::default())
+            .and_then(|p| p.min_ttc)
+            .map(|t| t.value)
+    }
+
+    #[test]
+    fn ttc_is_the_first_touch_under_constant_velocities() {
+        let ego = car(1, 4.0, 2.0, [0.0, 0.0], [10.0, 0.0]);
+        // Head-on at 20 m/s closing, 16 m of gap at the first frame: 14.4 m at the last
+        // (the smallest over the frames).
+        let t = ttc(&ego, &car(2, 4.0, 2.0, [20.0, 0.0], [-10.0, 0.0])).unwrap();
+        assert!((t - 0.72).abs() < 1e-6, "{t}");
+        // The same, one lane over: they pass.
+        assert_eq!(
+            ttc(&ego, &car(3, 4.0, 2.0, [20.0, 3.0], [-10.0, 0.0])),
+            None
+        );
+    }
+
+    #[test]
+    fn ttc_sees_a_car_that_cuts_in_while_the_centres_part() {
+        // A long ego; a small car beside it, ahead of its middle, moving forward and in:
+        // the circumscribed circles overlap and the centres move apart, yet it touches the
+        // ego's side 1 s after the first frame (its near edge, at y 2.5 − 0.5 − t, reaches
+        // y = 1), 0.92 s after the last.
+        let ego = car(1, 10.0, 2.0, [0.0, 0.0], [0.0, 0.0]);
+        let other = car(2, 1.0, 1.0, [4.0, 2.5], [1.0, -1.0]);
+        let t = ttc(&ego, &other).expect("a TTC");
+        assert!((t - 0.92).abs() < 1e-3, "{t}");
+    }
 }

@@ -19,9 +19,11 @@
 //! as in multiple shooting) and rolls out with the feedback gains; later iterations are
 //! iLQR steps with a backtracking line search on J. The speed floor's weight rises to the
 //! settings' in stages (a stiff floor from the start traps a standing vehicle at it).
-//! A converged solve that needed more than `RESTART_ITERATIONS` iterations is solved again
-//! from the tracking rollout and the better answer kept: a slow decode's inverted heading
-//! can lead the first start into a local minimum that drives a loop.
+//! A solve not converged after `RESTART_ITERATIONS` iterations is paused and solved again
+//! from the tracking rollout: a slow decode's inverted heading can lead the first start
+//! into a local minimum that drives a loop. The second answer wins outright if it ends
+//! below the paused first's J (the first would have cost a hundred more iterations);
+//! otherwise the first runs to its end and the better answer is kept.
 //! Every iterate is a rollout; a step's
 //! four RK4 stages are evaluated once per trial and their sines and cosines reused for the
 //! accepted step's Jacobian, and the answer is rolled out once more with
@@ -740,21 +742,27 @@ pub fn project_with(
     settings: &ProjectionSettings,
     reference: Option<[f64; 6]>,
 ) -> Result<Projection, ProjectionError> {
-    let first = solve(xy, first_frame, settings, reference, None);
-    let slow = match &first {
-        Ok(p) => p.report.iterations > RESTART_ITERATIONS,
-        Err(e) => !matches!(
-            e,
-            ProjectionError::NonFinite { .. } | ProjectionError::TooShort(_)
-        ),
-    };
-    // A best-effort answer keeps its budget; a fast one has not struggled.
-    if !slow || settings.rollout_budget.is_some() {
-        return first;
+    // A best-effort answer keeps its budget: one start, as before.
+    if settings.rollout_budget.is_some() {
+        return solve(xy, first_frame, settings, reference, None);
     }
+    let first = match solve_until(
+        xy,
+        first_frame,
+        settings,
+        reference,
+        None,
+        RESTART_ITERATIONS,
+    ) {
+        Ok(Solved::Done(p)) => return Ok(p),
+        Err(e @ (ProjectionError::NonFinite { .. } | ProjectionError::TooShort(_))) => {
+            return Err(e)
+        }
+        other => other,
+    };
     // A cold start that struggles may settle in a poor local minimum: a slow decode whose
     // inverted heading is off gets closed by a loop the decode never drove. The tracking
-    // rollout is a second, independent start; the answer is the better of the two.
+    // rollout is a second, independent start.
     let (guide, _) = warm_start(xy, DT);
     let (z, _, _) = tracking_rollout(&guide, DT);
     let (states, controls): (Vec<State>, Vec<Control>) = z.iter().map(state6).unzip();
@@ -765,6 +773,15 @@ pub fn project_with(
         reference,
         Some((&states, &controls)),
     );
+    // The first start, still above the second's J after its first iterations, is given
+    // up: a decode of that kind is the one that would cost a hundred more (the tail of a
+    // slider edit's time). Otherwise both run to the end and the better answer is kept.
+    let first = match (first, &second) {
+        (Ok(Solved::GaveUp { cost }), Ok(b)) if b.report.cost < cost => return second,
+        (Ok(Solved::GaveUp { .. }), _) => solve(xy, first_frame, settings, reference, None),
+        (Ok(Solved::Done(p)), _) => Ok(p),
+        (Err(e), _) => Err(e),
+    };
     match (first, second) {
         (Ok(a), Ok(b)) => Ok(if b.report.cost < a.report.cost { b } else { a }),
         (Err(_), Ok(b)) => Ok(b),
@@ -772,15 +789,17 @@ pub fn project_with(
     }
 }
 
-/// Iterations beyond which a cold start is tried again from the tracking rollout.
+/// Iterations after which an unconverged cold start is paused and the tracking rollout tried.
 const RESTART_ITERATIONS: usize = 20;
 
 /// [`project`] started from `guess`, the states and controls of an exact rollout near the
 /// answer (e.g. the projection of the previous frame of a slider drag) instead of from the
 /// positions' inversion: the same problem (its prior still refers to this series' own
 /// inversion). A guess of another length, or whose cost is not finite, is ignored; a
-/// converged solve that struggles is redone as [`project`]. Not used by the product yet:
-/// `examples/projection_warm_start.rs` measures what it would save.
+/// converged solve that struggles is redone as [`project`]. Not used by the product: its
+/// answer would depend on the guess (a non-convex problem), and the app's must depend on
+/// the decode alone so that `pita generate` with the same sliders writes the same
+/// trajectory. `examples/projection_warm_start.rs` measures what it would save.
 pub fn project_from(
     xy: &[P2],
     first_frame: u32,
@@ -809,6 +828,31 @@ fn solve(
     reference: Option<[f64; 6]>,
     guess: Option<(&[State], &[Control])>,
 ) -> Result<Projection, ProjectionError> {
+    match solve_until(xy, first_frame, settings, reference, guess, usize::MAX)? {
+        Solved::Done(p) => Ok(p),
+        Solved::GaveUp { .. } => unreachable!("a solve without a cap runs to its end"),
+    }
+}
+
+/// How a solve with a cap on its iterations ended.
+enum Solved {
+    Done(Projection),
+    /// Still short of convergence after the cap; J (with the settings' speed-floor weight)
+    /// of the iterate it stopped at.
+    GaveUp {
+        cost: f64,
+    },
+}
+
+/// [`solve`], given up after `give_up` iterations short of convergence.
+fn solve_until(
+    xy: &[P2],
+    first_frame: u32,
+    settings: &ProjectionSettings,
+    reference: Option<[f64; 6]>,
+    guess: Option<(&[State], &[Control])>,
+    give_up: usize,
+) -> Result<Solved, ProjectionError> {
     let n = xy.len();
     if let Some(i) = xy
         .iter()
@@ -874,6 +918,12 @@ fn solve(
     let mut mu = 0.0;
     loop {
         while iterations < limit && rollouts < budget {
+            if iterations >= give_up {
+                problem.s.w_speed_floor = problem.s.w_speed_floor.max(final_floor);
+                return Ok(Solved::GaveUp {
+                    cost: problem.cost(&z, &w),
+                });
+            }
             iterations += 1;
             let gn = problem.backward(&z, &w, &lin, mu);
             let mut alpha = 1.0;
@@ -997,7 +1047,7 @@ fn solve(
     }
     let states: Vec<State> = z.iter().map(|zk| state6(zk).0).collect();
     let controls: Vec<Control> = z.iter().map(|zk| state6(zk).1).collect();
-    Ok(Projection {
+    Ok(Solved::Done(Projection {
         states,
         controls,
         report: ProjectionReport {
@@ -1009,7 +1059,7 @@ fn solve(
             converged,
             settings: Some(*settings),
         },
-    })
+    }))
 }
 
 fn displacement(z: &[V6], xy: &[P2]) -> (f64, f64, usize) {

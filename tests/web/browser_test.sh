@@ -4,7 +4,9 @@
 # (?recording=0&track=14), and checks that
 #   - the console says the app is ready: recording open, variant decoded and checked;
 #   - the console shows no panic and no error from the app;
-#   - the screenshot's scene area is not blank.
+#   - the screenshot's scene area is not blank;
+# then loads it again at ?recording=1, a recording the page fetches from sample/ (not in the
+# module), and checks that it opens.
 # Needs chromium (apt) and python3. Leaves dist/ and the log and screenshot in $WEB_OUT
 # (default target/web-test).
 set -euo pipefail
@@ -56,5 +58,28 @@ if ! grep -aq 'PITA Studio ready: bundled sample, recording 00 (.* tracks), mode
 fi
 [ -s "$OUT/screenshot.png" ] || { echo "FAIL: no screenshot"; exit 1; }
 python3 tests/web/check_screenshot.py "$OUT/screenshot.png" || fail=1
-[ "$fail" = 0 ] && echo "browser test passed: screenshot $OUT/screenshot.png"
+
+# Recording 01 is fetched, not compiled in: it must open all the same.
+URL="http://127.0.0.1:$PORT/index.html?recording=1"
+echo "loading $URL in headless Chromium"
+timeout "${BROWSER_TIMEOUT:-240}" "$CHROMIUM" --headless --no-sandbox \
+    --use-angle=swiftshader --enable-unsafe-swiftshader \
+    --disable-background-networking --disable-component-update --disable-sync \
+    --no-first-run --user-data-dir="$PROFILE" \
+    --enable-logging=stderr --v=0 \
+    --window-size=1500,920 --virtual-time-budget="${VIRTUAL_TIME_MS:-60000}" \
+    --screenshot="$OUT/screenshot-01.png" "$URL" >"$OUT/chromium-01.log" 2>&1 || {
+    echo "chromium failed (exit $?); its log:"; tail -40 "$OUT/chromium-01.log"; exit 1; }
+if grep -aqi 'panicked\|RuntimeError\|could not start' "$OUT/chromium-01.log"; then
+    echo "FAIL: the console shows a panic or an error at recording 01:"
+    grep -ai -m5 'panicked\|RuntimeError\|could not start' "$OUT/chromium-01.log"
+    fail=1
+fi
+if ! grep -aq 'PITA Studio ready: bundled sample, recording 01 (.* tracks), model pita-smooth' "$OUT/chromium-01.log"; then
+    echo "FAIL: the console never said recording 01 (fetched from sample/) was open:"
+    grep -a 'CONSOLE' "$OUT/chromium-01.log" | sed 's/^.*CONSOLE[^"]*//' | tail -5 || true
+    fail=1
+fi
+grep -a 'PITA Studio ready' "$OUT/chromium-01.log" | sed 's/^.*CONSOLE[^"]*//' || true
+[ "$fail" = 0 ] && echo "browser test passed: screenshots $OUT/screenshot.png, $OUT/screenshot-01.png"
 exit "$fail"
