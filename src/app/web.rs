@@ -536,6 +536,9 @@ fn bench_edits(app: &mut StudioApp, n: usize) {
         let (mut decode, mut project, mut check, mut total) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         let mut refused = 0;
+        // (total, edit, decode, projection, check, iterations) of each edit, for the
+        // slowest ones' line.
+        let mut edits: Vec<(f64, usize, f64, f64, f64, usize)> = Vec::new();
         for i in 0..n {
             let k = i % base.len();
             // An edit whose decode cannot be projected is refused (the app shows why).
@@ -551,6 +554,15 @@ fn bench_edits(app: &mut StudioApp, n: usize) {
                 project.push(g.project_ms);
                 check.push(g.check_ms);
                 total.push(g.decode_ms + g.project_ms + g.check_ms);
+                let iterations = g.ego.projection.as_ref().map_or(0, |r| r.iterations);
+                edits.push((
+                    g.decode_ms + g.project_ms + g.check_ms,
+                    i,
+                    g.decode_ms,
+                    g.project_ms,
+                    g.check_ms,
+                    iterations,
+                ));
             }
         }
         log::info!(
@@ -563,6 +575,18 @@ fn bench_edits(app: &mut StudioApp, n: usize) {
             quantile(&mut total, 0.5),
             quantile(&mut total, 0.99)
         );
+        edits.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let slowest: Vec<String> = edits
+            .iter()
+            .take(4)
+            .map(|e| {
+                format!(
+                    "edit {} {:.1} ms (decode {:.1}, projection {:.1} in {} iterations, check {:.1})",
+                    e.1, e.0, e.2, e.3, e.5, e.4
+                )
+            })
+            .collect();
+        log::info!("bench: {label}, slowest: {}", slowest.join("; "));
     }
     st.dragging = false;
     let _ = st.reset();

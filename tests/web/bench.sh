@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Times the browser app in real time (no virtual time): loads dist/ in headless Chromium with
 # ?recording=0&track=14&bench=N and prints what the app logs: seconds from start to ready,
-# and the median decode and check time of N slider edits. Build first (tests/web/build.sh).
+# the median decode and check time of N slider edits, and the slowest edits. Build first
+# (tests/web/build.sh).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 DIST="${DIST:-dist}"
@@ -22,7 +23,7 @@ chromium --headless --no-sandbox --use-angle=swiftshader --enable-unsafe-swiftsh
     >"$LOG" 2>&1 &
 CHROME=$!
 for _ in $(seq 240); do
-    grep -aq 'bench: .*drag budget\|bench: no vehicle\|panicked' "$LOG" && break
+    grep -aq 'bench: drag budget, slowest\|bench: no vehicle\|panicked' "$LOG" && break
     sleep 0.5
 done
 kill "$CHROME" 2>/dev/null || true
