@@ -40,6 +40,31 @@ fn mine(out: &Path, extra: &[&str]) -> Vec<PathBuf> {
     dirs
 }
 
+/// Runs `tests/reference/SCRIPT --json REPORT CASES…` with `py`; its report and stdout.
+fn run(
+    py: &std::ffi::OsStr,
+    script: &str,
+    report: &Path,
+    cases: &[PathBuf],
+) -> (serde_json::Value, String) {
+    let o = Command::new(py)
+        .arg(Path::new(ROOT).join("tests/reference").join(script))
+        .arg("--json")
+        .arg(report)
+        .args(cases)
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout).into_owned();
+    eprintln!("{out}");
+    assert!(
+        o.status.success(),
+        "{script}: {out}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let r = serde_json::from_slice(&std::fs::read(report).unwrap()).unwrap();
+    (r, out)
+}
+
 #[test]
 fn crime_agrees_with_the_verdicts_of_mined_cases() {
     let Some(py) = std::env::var_os("PITA_CRIME_PYTHON") else {
@@ -61,22 +86,12 @@ fn crime_agrees_with_the_verdicts_of_mined_cases() {
         .map(|c| c.file_name().unwrap().to_string_lossy()[..3].to_string())
         .collect();
     assert_eq!(sites.len(), 3, "{cases:?}");
-    let report = tmp.path().join("crime.json");
-    let o = Command::new(py)
-        .arg(Path::new(ROOT).join("tests/reference/crime_check.py"))
-        .arg("--json")
-        .arg(&report)
-        .args(&cases)
-        .output()
-        .unwrap();
-    let out = String::from_utf8_lossy(&o.stdout);
-    eprintln!("{out}");
-    assert!(
-        o.status.success(),
-        "crime_check.py: {out}{}",
-        String::from_utf8_lossy(&o.stderr)
+    let (r, out) = run(
+        &py,
+        "crime_check.py",
+        &tmp.path().join("crime.json"),
+        &cases,
     );
-    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
     let compared: u64 = r
         .as_object()
         .unwrap()
@@ -92,22 +107,7 @@ fn crime_agrees_with_the_verdicts_of_mined_cases() {
     assert!(compared >= 30, "only {compared} pairs compared: {out}");
 
     // TTC: every pair recomputed from the written file.
-    let ttc = tmp.path().join("ttc.json");
-    let o = Command::new(std::env::var_os("PITA_CRIME_PYTHON").unwrap())
-        .arg(Path::new(ROOT).join("tests/reference/ttc_check.py"))
-        .arg("--json")
-        .arg(&ttc)
-        .args(&cases)
-        .output()
-        .unwrap();
-    let out = String::from_utf8_lossy(&o.stdout);
-    eprintln!("{out}");
-    assert!(
-        o.status.success(),
-        "ttc_check.py: {out}{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&ttc).unwrap()).unwrap();
+    let (r, out) = run(&py, "ttc_check.py", &tmp.path().join("ttc.json"), &cases);
     let with_ttc: usize = r
         .as_object()
         .unwrap()

@@ -30,18 +30,23 @@ for _ in $(seq 50); do
     sleep 0.1
 done
 
-URL="http://127.0.0.1:$PORT/index.html?recording=0&track=14"
-rm -f "$OUT/screenshot.png"
-echo "loading $URL in headless Chromium"
+# load QUERY SHOT LOG: the page with ?QUERY in headless Chromium, its screenshot and log.
+load() {
+    local url="http://127.0.0.1:$PORT/index.html?$1"
+    rm -f "$2"
+    echo "loading $url in headless Chromium"
+    timeout "${BROWSER_TIMEOUT:-240}" "$CHROMIUM" --headless --no-sandbox \
+        --use-angle=swiftshader --enable-unsafe-swiftshader \
+        --disable-background-networking --disable-component-update --disable-sync \
+        --no-first-run --user-data-dir="$PROFILE" \
+        --enable-logging=stderr --v=0 \
+        --window-size=1500,920 --virtual-time-budget="${VIRTUAL_TIME_MS:-60000}" \
+        --screenshot="$2" "$url" >"$3" 2>&1 || {
+        echo "chromium failed (exit $?); its log:"; tail -40 "$3"; exit 1; }
+}
+
 start=$(date +%s.%N)
-timeout "${BROWSER_TIMEOUT:-240}" "$CHROMIUM" --headless --no-sandbox \
-    --use-angle=swiftshader --enable-unsafe-swiftshader \
-    --disable-background-networking --disable-component-update --disable-sync \
-    --no-first-run --user-data-dir="$PROFILE" \
-    --enable-logging=stderr --v=0 \
-    --window-size=1500,920 --virtual-time-budget="${VIRTUAL_TIME_MS:-60000}" \
-    --screenshot="$OUT/screenshot.png" "$URL" >"$OUT/chromium.log" 2>&1 || {
-    echo "chromium failed (exit $?); its log:"; tail -40 "$OUT/chromium.log"; exit 1; }
+load "recording=0&track=14" "$OUT/screenshot.png" "$OUT/chromium.log"
 end=$(date +%s.%N)
 awk -v a="$start" -v b="$end" 'BEGIN { printf "chromium ran %.1f s\n", b - a }'
 
@@ -60,16 +65,7 @@ fi
 python3 tests/web/check_screenshot.py "$OUT/screenshot.png" || fail=1
 
 # Recording 01 is fetched, not compiled in: it must open all the same.
-URL="http://127.0.0.1:$PORT/index.html?recording=1"
-echo "loading $URL in headless Chromium"
-timeout "${BROWSER_TIMEOUT:-240}" "$CHROMIUM" --headless --no-sandbox \
-    --use-angle=swiftshader --enable-unsafe-swiftshader \
-    --disable-background-networking --disable-component-update --disable-sync \
-    --no-first-run --user-data-dir="$PROFILE" \
-    --enable-logging=stderr --v=0 \
-    --window-size=1500,920 --virtual-time-budget="${VIRTUAL_TIME_MS:-60000}" \
-    --screenshot="$OUT/screenshot-01.png" "$URL" >"$OUT/chromium-01.log" 2>&1 || {
-    echo "chromium failed (exit $?); its log:"; tail -40 "$OUT/chromium-01.log"; exit 1; }
+load "recording=1" "$OUT/screenshot-01.png" "$OUT/chromium-01.log"
 if grep -aqi 'panicked\|RuntimeError\|could not start' "$OUT/chromium-01.log"; then
     echo "FAIL: the console shows a panic or an error at recording 01:"
     grep -ai -m5 'panicked\|RuntimeError\|could not start' "$OUT/chromium-01.log"
