@@ -4,7 +4,10 @@
 //!
 //! 1. **Attributes**: for every vehicle window (one per track, centred), each continuous
 //!    attribute commanded at −2, −1, +1, +2 σ from the vehicle's own value (`speed` also at
-//!    ±1, ±2 m/s): per window, the line of achieved against commanded change (slope, R²);
+//!    ±1, ±2 m/s); a command outside the attribute's range (a negative speed or peak, an
+//!    arrival outside the window) is refused by the solver and counted apart. Per window
+//!    with at least two commands solved, the line of achieved against commanded change
+//!    through no change (slope, R²);
 //!    the share of windows with slope 0.8–1.2 and R² ≥ 0.9; the other attributes' mean
 //!    move per commanded σ (coupled pairs left out).
 //! 2. **Exit**: every other arm reachable from where the window is in the ring: the share
@@ -19,7 +22,7 @@
 //!    unedited variant), projection ≤ 0.3 m RMS.
 //!
 //! ```sh
-//! cargo run --release --example intent_eval -- models/pita-smooth data/train 1,13,23 [DRAGS [STRIDE]]
+//! cargo run --release --example intent_eval -- models/pita-smooth data/train 1,13,23 [DRAGS [STRIDE [CORRECTIONS]]]
 //! ```
 
 use std::path::Path;
@@ -41,6 +44,9 @@ use rand::{Rng, SeedableRng};
 struct Guard {
     edits: usize,
     ok: usize,
+    /// Edits that fail each condition: infeasible, off the road, projected > 0.3 m.
+    failed: [usize; 3],
+    beyond: usize,
 }
 
 impl Guard {
@@ -50,6 +56,18 @@ impl Guard {
         let on_road = mask.count_off(&g.ego.xy) <= base_off;
         let close = g.ego.projection.is_some_and(|p| p.displacement_rmse <= 0.3);
         self.ok += usize::from(feasible && on_road && close);
+        for (f, ok) in self.failed.iter_mut().zip([feasible, on_road, close]) {
+            *f += usize::from(!ok);
+        }
+        if !on_road {
+            // Off frames in a run that touches the window's end: driven beyond the map.
+            let off: Vec<bool> = g.ego.xy.iter().map(|p| !mask.contains(*p)).collect();
+            let tail = off.iter().rev().take_while(|o| **o).count();
+            let total = off.iter().filter(|o| **o).count();
+            if total - tail <= base_off {
+                self.beyond += 1;
+            }
+        }
     }
 }
 
@@ -93,11 +111,29 @@ fn main() -> Result<()> {
     let dirs = model.directions.clone().context("attributes.json")?;
     let sigma = |a: Attribute| dirs.get(a).map_or(1.0, |f| f.sigma);
     let opts = CheckOptions::default();
-    let settings = goal::Settings::default();
+    // Optional: the solver's correction rounds (default: the solver's own).
+    let settings = match args.get(5) {
+        Some(c) => goal::Settings {
+            corrections: c.parse().context("CORRECTIONS")?,
+            ..goal::Settings::default()
+        },
+        None => goal::Settings::default(),
+    };
+    // The drag trade-off (target against the rest of the window) can be measured with
+    // other weights: PITA_GOAL_POSITION_TOLERANCE (m), PITA_GOAL_KEEP_RMS (m).
+    let env = |k: &str, d: f64| -> Result<f64> {
+        std::env::var(k).map_or(Ok(d), |v| v.parse().with_context(|| format!("{k}={v:?}")))
+    };
+    let settings = goal::Settings {
+        position_tolerance: env("PITA_GOAL_POSITION_TOLERANCE", settings.position_tolerance)?,
+        keep_rms: env("PITA_GOAL_KEEP_RMS", settings.keep_rms)?,
+        ..settings
+    };
     let catalog = MapCatalog::default();
 
     // Per attribute: windows meeting the line, windows measured; cross moves per σ.
     let mut lines = [(0usize, 0usize); 6];
+    let mut refused = [0usize; 6];
     let mut cross = [(0.0f64, 0usize); 5];
     let mut guard_attr = Guard::default();
     let mut exits = (0usize, 0usize);
@@ -132,10 +168,14 @@ fn main() -> Result<()> {
             let Some(g0) = gen(&base) else { continue };
             let base_off = mask.count_off(&g0.ego.xy);
             let own = attributes::measure(&road, &g0.ego.xy);
-            let solve_gen = |goals: &[Goal]| -> Option<Generated> {
+            // None: refused, the command lies outside what the attribute can be.
+            let solve_gen = |goals: &[Goal]| -> Option<Option<Generated>> {
                 let mut e = base.clone();
-                e.solve(&model, &space, &road, goals, settings).ok()?;
-                gen(&e)
+                match e.solve(&model, &space, &road, goals, settings) {
+                    Err(edit::EditError::Goal(goal::GoalError::OutOfRange { .. })) => None,
+                    Err(_) => Some(None),
+                    Ok(_) => Some(gen(&e)),
+                }
             };
             // 1. Attributes (every `stride`-th vehicle).
             let measured = ti % stride.max(1) == 0;
@@ -155,8 +195,10 @@ fn main() -> Result<()> {
                         attribute: a,
                         value: target,
                     }]) else {
+                        refused[slot] += 1;
                         continue;
                     };
+                    let Some(g) = g else { continue };
                     guard_attr.add(&g, base_off, &mask);
                     let got = attributes::measure(&road, &g.ego.xy);
                     let Some(v) = got.get(a) else { continue };
@@ -174,7 +216,8 @@ fn main() -> Result<()> {
                         }
                     }
                 }
-                if xs.len() >= 4 {
+                // A line through no change and at least two commands.
+                if xs.len() >= 3 {
                     let (slope, r2) = line(&xs, &ys);
                     lines[slot].1 += 1;
                     lines[slot].0 += usize::from((0.8..=1.2).contains(&slope) && r2 >= 0.9);
@@ -224,7 +267,7 @@ fn main() -> Result<()> {
                     [p[0] + d * heading.cos(), p[1] + d * heading.sin()]
                 };
                 let frame = g0.ego.first_frame + j as u32;
-                let Some(g) = solve_gen(&[Goal::Through { frame, at }]) else {
+                let Some(Some(g)) = solve_gen(&[Goal::Through { frame, at }]) else {
                     continue;
                 };
                 todo_drags = todo_drags.saturating_sub(1);
@@ -273,8 +316,8 @@ fn main() -> Result<()> {
     }
     let pct = |a: usize, b: usize| 100.0 * a as f64 / b.max(1) as f64;
     println!("model {name}, recordings {ids:?}");
-    println!("| attribute | windows on the line (slope 0.8–1.2, R² ≥ 0.9) | others' move per σ |");
-    println!("|---|---:|---:|");
+    println!("| attribute | windows on the line (slope 0.8–1.2, R² ≥ 0.9) | others' move per σ | commands refused (outside the attribute's range) |");
+    println!("|---|---:|---:|---:|");
     for (slot, label) in CONTINUOUS
         .iter()
         .map(|a| a.name().to_string())
@@ -288,7 +331,11 @@ fn main() -> Result<()> {
         } else {
             "—".into()
         };
-        println!("| {label} | {:.1} % of {n} | {c} |", pct(ok, n));
+        println!(
+            "| {label} | {:.1} % of {n} | {c} | {} |",
+            pct(ok, n),
+            refused[slot]
+        );
     }
     println!(
         "exit: {:.1} % of {} asks landed on the asked arm",
@@ -308,9 +355,16 @@ fn main() -> Result<()> {
         ("drags", &guard_drag),
     ] {
         println!(
-            "{label}: {:.1} % of {} not infeasible, on the drivable area and projected ≤ 0.3 m RMS",
+            "{label}: {:.1} % of {} not infeasible, on the drivable area and projected ≤ 0.3 m RMS (failing: infeasible {}, off the road {}, projected > 0.3 m {})",
             pct(g.ok, g.edits),
-            g.edits
+            g.edits,
+            g.failed[0],
+            g.failed[1],
+            g.failed[2]
+        );
+        println!(
+            "  of those off the road, off only at the window's end (beyond the map's lanes): {}",
+            g.beyond
         );
     }
     println!("wall time {:.0} s", t0.elapsed().as_secs_f64());

@@ -134,6 +134,81 @@ fn a_speed_command_is_met_on_the_written_variant_and_holds_the_rest() {
 }
 
 #[test]
+fn a_braking_command_is_met_on_what_is_written_not_on_the_raw_decode() {
+    // Peak braking is where the raw decode and what is written part most: the raw
+    // decode's sub-decimetre wiggles carry 1 s-averaged accelerations the projection
+    // takes out. The solver measures on the projection, so the command holds there.
+    let base = edit();
+    let own = attributes::measure(road(), &generate(&base).ego.xy);
+    let sigma = model()
+        .directions
+        .as_ref()
+        .unwrap()
+        .get(Attribute::Decel)
+        .unwrap()
+        .sigma;
+    let target = own.decel + sigma;
+    let goals = [Goal::Attribute {
+        attribute: Attribute::Decel,
+        value: target,
+    }];
+    let mut e = base.clone();
+    let sol = solve(&mut e, &goals);
+    let g = generate(&e);
+    let written = attributes::measure(road(), &g.ego.xy).decel;
+    assert!(
+        (written - target).abs() <= goal::MET_SIGMA * sigma,
+        "asked {target:.3} m/s², written {written:.3} ({sol:?})"
+    );
+    assert_eq!(
+        sol.achieved[0].value,
+        Some(written),
+        "the solver saw what is written"
+    );
+    // Solved on the raw decode alone (no correction), the same command is met there and
+    // missed in what is written: the correction is what meets it.
+    let mut raw = base.clone();
+    let settings = goal::Settings {
+        corrections: 0,
+        ..goal::Settings::default()
+    };
+    let space = edit::space(model(), "pita-smooth").unwrap();
+    raw.solve(model(), space, road(), &goals, settings).unwrap();
+    let missed = attributes::measure(road(), &generate(&raw).ego.xy).decel;
+    assert!(
+        (missed - target).abs() > (written - target).abs(),
+        "uncorrected {missed:.3} m/s², corrected {written:.3}, asked {target:.3}"
+    );
+}
+
+#[test]
+fn commands_outside_what_an_attribute_can_be_are_refused() {
+    let m = model();
+    let space = edit::space(m, "pita-smooth").unwrap();
+    for (attribute, value, says) in [
+        (Attribute::Decel, -0.5, "decel is a magnitude"),
+        (Attribute::Speed, -1.0, "speed is a magnitude"),
+        (
+            Attribute::Arrival,
+            20.0,
+            "within the window, 0.00..=13.96 s",
+        ),
+    ] {
+        let err = edit()
+            .solve(
+                m,
+                space,
+                road(),
+                &[Goal::Attribute { attribute, value }],
+                goal::Settings::default(),
+            )
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains(says), "{err}");
+    }
+}
+
+#[test]
 fn a_drag_moves_the_point_and_keeps_the_rest() {
     let base = edit();
     let g0 = generate(&base);

@@ -268,6 +268,9 @@ fn intent_section(app: &mut StudioApp, ui: &mut egui::Ui) {
     let now = st.attributes();
     let recorded = st.recorded_attributes();
     let goals = st.goals().to_vec();
+    let window_s = st.edit.as_ref().map_or(0.0, |e| {
+        e.window.xy.len().saturating_sub(1) as f64 * crate::kbm::DT
+    });
     let arms: Vec<String> = st
         .scene
         .as_ref()
@@ -291,8 +294,9 @@ fn intent_section(app: &mut StudioApp, ui: &mut egui::Ui) {
         };
         let mut v = app.view.intent_values[i].unwrap_or(shown);
         let q = &f.quantiles;
-        let lo = q.first().copied().unwrap_or(shown).min(shown) - f.sigma;
-        let hi = q.last().copied().unwrap_or(shown).max(shown) + f.sigma;
+        let (min, max) = a.range(window_s);
+        let lo = (q.first().copied().unwrap_or(shown).min(shown) - f.sigma).max(min);
+        let hi = (q.last().copied().unwrap_or(shown).max(shown) + f.sigma).min(max);
         let r = ui
             .add(
                 egui::Slider::new(&mut v, lo..=hi)

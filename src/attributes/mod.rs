@@ -95,6 +95,16 @@ impl Attribute {
         )
     }
 
+    /// The values it can take in a window of `duration` s: speeds and peak magnitudes are
+    /// not negative, an arrival lies within the window. A command outside is refused.
+    pub fn range(self, duration: f64) -> (f64, f64) {
+        match self {
+            Attribute::Speed | Attribute::Decel | Attribute::LatAccel => (0.0, f64::INFINITY),
+            Attribute::Offset => (f64::NEG_INFINITY, f64::INFINITY),
+            Attribute::Arrival => (0.0, duration),
+        }
+    }
+
     /// Index in [`CONTINUOUS`].
     pub fn index(self) -> usize {
         CONTINUOUS.iter().position(|a| *a == self).unwrap_or(0)

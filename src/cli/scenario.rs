@@ -491,7 +491,10 @@ pub fn generate(args: &GenerateArgs, catalog: &MapCatalog) -> Result<()> {
             space,
             &road,
             &goals,
-            pita::goal::Settings::default(),
+            pita::goal::Settings {
+                written: output(args.raw),
+                ..pita::goal::Settings::default()
+            },
         )?;
         g = e.generate(&model, space, &rec, &others, &opts, &output(args.raw))?;
         e.measure_goals(&model, &road, &mut g);

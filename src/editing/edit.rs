@@ -260,11 +260,7 @@ impl Edit {
     /// `g.achieved`.
     pub fn measure_goals(&self, model: &Model, road: &Roundabout, g: &mut Generated) {
         let sigma = |a: Attribute| {
-            model
-                .directions
-                .as_ref()
-                .and_then(|d| d.get(a))
-                .map_or(1.0, |f| f.sigma)
+            crate::model::directions::Directions::sigma_of(model.directions.as_ref(), a)
         };
         g.achieved = goal::achieved(
             &self.goals,

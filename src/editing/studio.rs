@@ -517,6 +517,15 @@ impl Studio {
         ))
     }
 
+    /// The goal solver's settings, measuring on what this studio writes (projected or
+    /// raw).
+    fn solver_settings(&self) -> crate::goal::Settings {
+        crate::goal::Settings {
+            written: self.output,
+            ..self.goal_settings
+        }
+    }
+
     /// The goals kept across edits (attribute commands, pins, an exit, earlier drags).
     pub fn goals(&self) -> &[crate::goal::Goal] {
         self.edit.as_ref().map_or(&[], |e| e.goals.as_slice())
@@ -538,7 +547,7 @@ impl Studio {
         let Some(mut e) = self.edit.clone() else {
             return Ok(None);
         };
-        let sol = e.solve(m, &space, &scene.road, &goals, self.goal_settings)?;
+        let sol = e.solve(m, &space, &scene.road, &goals, self.solver_settings())?;
         self.drag = None;
         self.change(coalesce, move |x| *x = e)?;
         Ok(Some(sol))
@@ -696,7 +705,7 @@ impl Studio {
         let mut e2 = e.clone();
         let ctx = e2.goal_context(m, space, &scene.road);
         let now = e2.delta(space);
-        let sol = crate::goal::solve(&ctx, &goals, &now, &drag.reference, self.goal_settings)
+        let sol = crate::goal::solve(&ctx, &goals, &now, &drag.reference, self.solver_settings())
             .map_err(edit::EditError::from)?;
         e2.set_delta(&sol.delta);
         self.change(true, move |x| *x = e2)?;

@@ -21,9 +21,22 @@
 //!   ±3 σ where the training codes end and decodes extrapolate.
 //!
 //! The Jacobian comes from one batched decode of k + 1 codes (forward differences; the
-//! decoder is piecewise linear). What the solver returns is a code; the caller places,
-//! projects and checks it as every variant, and [`achieved`] measures the goals on what
-//! is written. Residuals that cannot be met are reported, never hidden.
+//! decoder is piecewise linear); steps longer than [`MAX_STEP`] σ are damped first (a
+//! trust region).
+//!
+//! **Measured on what is written.** The goals are about the projected series, and the
+//! projection takes out the raw decode's sub-decimetre wiggles, whose 1 s-averaged
+//! accelerations are what a raw solve reaches a peak-braking command with (measured:
+//! raw 0.75 m/s² asked and met, 0.57 written). So with [`Settings::written`] a projection,
+//! the answer is projected, the whole residual vector measured on that against targets
+//! measured on the projected reference, and the raw problem shifted by the difference
+//! (what the projection changes, taken as locally constant) and solved again from there,
+//! up to [`Settings::corrections`] rounds; the round whose written cost is lowest wins.
+//! Commands outside what an attribute can be ([`Attribute::range`]) are refused.
+//!
+//! What the solver returns is a code; the caller places, projects and checks it as every
+//! variant, and [`achieved`] measures the goals on what is written. Residuals that cannot
+//! be met are reported, never hidden.
 
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -34,6 +47,7 @@ use crate::geometry::P2;
 use crate::model::directions::Directions;
 use crate::model::infer::{InferError, Model};
 use crate::model::latent::LatentSpace;
+use crate::trajectory::projection::{self, Output};
 
 /// One thing a designer asks of a variant.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -96,6 +110,12 @@ pub struct Achieved {
 /// The window's first second (frames): kept by every drag, at three times the weight.
 const HEAD: usize = 25;
 
+/// The longest step of one iteration (σ, over all coordinates): undamped Gauss–Newton
+/// steps of dozens of σ (a goal far from a nearly flat direction) only fail their trial
+/// decodes until the damping gives up; 4 rather than 1–2, as shorter steps stopped
+/// drags and speed commands short within the iterations (measured, issue 32's note).
+pub const MAX_STEP: f64 = 4.0;
+
 /// An exit's route template goes on this far (m) past the map's last lanelet, straight.
 const ROUTE_BEYOND: f64 = 5.0;
 
@@ -115,6 +135,13 @@ pub enum GoalError {
          lie in the edited window"
     )]
     FrameOutside { frame: u32, first: i64, last: i64 },
+    #[error("{attribute} = {value:.3} {unit} cannot be met: {why}")]
+    OutOfRange {
+        attribute: Attribute,
+        value: f64,
+        unit: &'static str,
+        why: String,
+    },
     #[error("no exit arm {arm:?} at {map} (its arms: {known})")]
     UnknownArm {
         arm: String,
@@ -169,6 +196,12 @@ pub struct Settings {
     pub wall: f64,
     /// Stop when an iteration lowers the cost by less than this fraction.
     pub tolerance: f64,
+    /// What is written of a decode: with a projection, the goals, kept positions and held
+    /// attributes are measured on the projected positions and the solve is corrected for
+    /// what the projection changes (see [`solve`]).
+    pub written: Output,
+    /// Rounds of that correction at most.
+    pub corrections: usize,
 }
 
 impl Default for Settings {
@@ -186,6 +219,8 @@ impl Default for Settings {
             range: 2.75,
             wall: 3.0,
             tolerance: 1e-4,
+            written: Output::default(),
+            corrections: 3,
         }
     }
 }
@@ -212,11 +247,11 @@ pub struct Solution {
     /// Iterations run, decodes spent.
     pub iterations: usize,
     pub decodes: usize,
-    /// Cost before and after.
+    /// Cost before (on the raw decode) and after (on what is written).
     pub initial_cost: f64,
     pub cost: f64,
-    /// The goals on the raw decode of the answer (the caller measures them again on what
-    /// it writes).
+    /// The goals on the answer as written ([`Settings::written`]; the caller measures
+    /// them again on what it writes).
     pub achieved: Vec<Achieved>,
 }
 
@@ -241,13 +276,12 @@ impl<'a> Context<'a> {
     }
 
     fn sigma(&self, a: Attribute) -> f64 {
-        self.directions
-            .and_then(|d| d.get(a))
-            .map_or(1.0, |f| f.sigma.max(1e-6))
+        Directions::sigma_of(self.directions, a)
     }
 }
 
 /// The residual vector's recipe for one problem: goals, what is kept and held.
+#[derive(Clone)]
 struct Residuals<'c> {
     ctx: &'c Context<'c>,
     goals: Vec<Goal>,
@@ -260,6 +294,9 @@ struct Residuals<'c> {
     hold: Vec<(Attribute, f64)>,
     /// An exit goal's route template: decode index and target position.
     route: Vec<(usize, P2)>,
+    /// Subtracted from the residual vector: the correction for what the projection
+    /// changes (empty: none).
+    offset: Vec<f64>,
 }
 
 impl<'c> Residuals<'c> {
@@ -276,6 +313,25 @@ impl<'c> Residuals<'c> {
             if let Some(frame) = g.frame() {
                 if (frame as i64) < first || frame as i64 > last {
                     return Err(GoalError::FrameOutside { frame, first, last });
+                }
+            }
+        }
+        let duration = n.saturating_sub(1) as f64 * crate::kbm::DT;
+        for g in goals {
+            if let Goal::Attribute { attribute, value } = g {
+                let (min, max) = attribute.range(duration);
+                if !(min..=max).contains(value) {
+                    return Err(GoalError::OutOfRange {
+                        attribute: *attribute,
+                        value: *value,
+                        unit: attribute.unit(),
+                        why: match attribute {
+                            Attribute::Arrival => {
+                                format!("an arrival lies within the window, {min:.2}..={max:.2} s")
+                            }
+                            _ => format!("{attribute} is a magnitude, not negative"),
+                        },
+                    });
                 }
             }
         }
@@ -336,7 +392,32 @@ impl<'c> Residuals<'c> {
             keep,
             hold,
             route,
+            offset: Vec::new(),
         })
+    }
+
+    /// The same problem with targets measured on `written`, the written form of the
+    /// reference: kept positions where it has them, held attributes at its values.
+    fn on_written(&self, written: &[P2]) -> Residuals<'c> {
+        let values = attributes::measure(self.ctx.road, written);
+        Residuals {
+            ctx: self.ctx,
+            goals: self.goals.clone(),
+            settings: self.settings,
+            start: self.start.clone(),
+            keep: self
+                .keep
+                .iter()
+                .map(|&(j, p, w)| (j, written.get(j).copied().unwrap_or(p), w))
+                .collect(),
+            hold: self
+                .hold
+                .iter()
+                .map(|&(a, v)| (a, values.get(a).unwrap_or(v)))
+                .collect(),
+            route: self.route.clone(),
+            offset: Vec::new(),
+        }
     }
 
     /// First residual row of each goal in [`Residuals::eval`]'s vector.
@@ -402,6 +483,9 @@ impl<'c> Residuals<'c> {
             let z = c + d;
             r.push(s.prior * z);
             r.push(s.wall * (z.abs() - s.range).max(0.0));
+        }
+        if self.offset.len() == r.len() {
+            r.iter_mut().zip(&self.offset).for_each(|(r, c)| *r -= c);
         }
         r
     }
@@ -577,12 +661,97 @@ pub fn solve(
             }
         }
     }
-    let mut mu = 1e-3;
     let mut iterations = 0;
-    while iterations < settings.max_iterations {
-        iterations += 1;
-        let (j, r0, x0, n) = jacobian(&res, &delta)?;
-        decodes += n;
+    (delta, xy, r) = descend(
+        ctx,
+        &res,
+        (delta, xy, r),
+        settings.max_iterations,
+        &mut iterations,
+        &mut decodes,
+    )?;
+    let sigma = |a: Attribute| ctx.sigma(a);
+    let mut on_written = None;
+    let corrections = settings.corrections;
+    if let (Output::Projected(ps), true) = (settings.written, corrections > 0) {
+        let first = ctx.first_frame.max(0) as u32;
+        let project = |xy: &[P2]| -> Option<Vec<P2>> {
+            projection::project(xy, first, &ps)
+                .ok()
+                .map(|p| p.states.iter().map(|s| [s.x, s.y]).collect())
+        };
+        if let Some(reference_written) = project(reference) {
+            // The same problem measured on what is written; the raw problem is shifted
+            // by the difference at each answer (what the projection changes there,
+            // taken as locally constant) and solved again, a few rounds, best kept.
+            let res_w = res.on_written(&reference_written);
+            let mut shifted = res.clone();
+            // The best answer so far: its cost on what is written, its point, that.
+            let mut best: Option<(f64, Point, Vec<P2>)> = None;
+            for round in 0..=corrections {
+                let Some(w) = project(&xy) else { break };
+                let rw = res_w.eval(&delta, &w);
+                let cw = cost(&rw);
+                if best.as_ref().is_none_or(|b| cw < b.0) {
+                    best = Some((cw, (delta.clone(), xy.clone(), rw.clone()), w.clone()));
+                }
+                let met = achieved(goals, &w, ctx.first_frame, ctx.road, &sigma)
+                    .iter()
+                    .all(|a| a.met);
+                if met || round == corrections {
+                    break;
+                }
+                shifted.offset.clear();
+                let raw = shifted.eval(&delta, &xy);
+                shifted.offset = raw.iter().zip(&rw).map(|(a, b)| a - b).collect();
+                (delta, xy, r) = descend(
+                    ctx,
+                    &shifted,
+                    (delta, xy, rw),
+                    settings.max_iterations.div_ceil(2),
+                    &mut iterations,
+                    &mut decodes,
+                )?;
+            }
+            if let Some((cw, (d, x, _), w)) = best {
+                (delta, xy) = (d, x);
+                on_written = Some((cw, w));
+            }
+        }
+    }
+    let (final_cost, measured) = match &on_written {
+        Some((c, w)) => (*c, w.as_slice()),
+        None => (cost(&r), xy.as_slice()),
+    };
+    Ok(Solution {
+        achieved: achieved(goals, measured, ctx.first_frame, ctx.road, &sigma),
+        delta,
+        iterations,
+        decodes,
+        initial_cost,
+        cost: final_cost,
+    })
+}
+
+/// A point of a solve: coordinates, their decode and its residuals.
+type Point = (Vec<f64>, Vec<P2>, Vec<f64>);
+
+/// Levenberg–Marquardt from `point` on `res`, at most `max_iterations` iterations (counted
+/// into `iterations`, decodes into `decodes`).
+fn descend(
+    ctx: &Context,
+    res: &Residuals,
+    point: Point,
+    max_iterations: usize,
+    iterations: &mut usize,
+    decodes: &mut usize,
+) -> Result<Point, GoalError> {
+    let (mut delta, mut xy, mut r) = point;
+    let mut mu = 1e-3;
+    for _ in 0..max_iterations {
+        *iterations += 1;
+        let (j, r0, x0, n) = jacobian(res, &delta)?;
+        *decodes += n;
         (r, xy) = (r0, x0);
         let c0 = cost(&r);
         let mut improved = false;
@@ -591,9 +760,25 @@ pub fn solve(
                 mu *= 10.0;
                 continue;
             };
+            // A trust region: a longer step is damped more (which turns it towards the
+            // gradient) before it is tried, a decode saved per refusal.
+            let mut step = step;
+            for _ in 0..20 {
+                if step.norm() <= MAX_STEP {
+                    break;
+                }
+                mu *= 4.0;
+                match lm_step(&j, &r, mu) {
+                    Some(s) => step = s,
+                    None => break,
+                }
+            }
+            if step.norm() > MAX_STEP {
+                step *= MAX_STEP / step.norm();
+            }
             let trial: Vec<f64> = delta.iter().zip(step.iter()).map(|(a, b)| a + b).collect();
             let tx = ctx.decode(std::slice::from_ref(&trial))?.remove(0);
-            decodes += 1;
+            *decodes += 1;
             let tr = res.eval(&trial, &tx);
             if cost(&tr) < c0 {
                 (delta, xy, r) = (trial, tx, tr);
@@ -604,19 +789,11 @@ pub fn solve(
             mu *= 4.0;
         }
         let c1 = cost(&r);
-        if !improved || c0 - c1 < settings.tolerance * c0 || c1 < 1e-6 {
+        if !improved || c0 - c1 < res.settings.tolerance * c0 || c1 < 1e-6 {
             break;
         }
     }
-    let sigma = |a: Attribute| ctx.sigma(a);
-    Ok(Solution {
-        achieved: achieved(goals, &xy, ctx.first_frame, ctx.road, &sigma),
-        delta,
-        iterations,
-        decodes,
-        initial_cost,
-        cost: cost(&r),
-    })
+    Ok((delta, xy, r))
 }
 
 /// How `goals` are met by positions `xy` whose first sample is recording frame

@@ -148,6 +148,14 @@ impl Directions {
         self.attributes.iter().find(|f| f.attribute == a)
     }
 
+    /// The recorded σ of attribute `a` among `directions` (1 where it was not fitted):
+    /// the unit goals are met in and weighted by.
+    pub fn sigma_of(directions: Option<&Directions>, a: Attribute) -> f64 {
+        directions
+            .and_then(|d| d.get(a))
+            .map_or(1.0, |f| f.sigma.max(1e-6))
+    }
+
     /// Path beside a model in `model_dir`.
     pub fn path(model_dir: &Path) -> PathBuf {
         model_dir.join(DIRECTIONS_FILE)

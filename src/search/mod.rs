@@ -1363,6 +1363,8 @@ impl PairSearch {
         let settings = goal::Settings {
             max_iterations: 2,
             range: self.opts.range,
+            // The search confirms every hit as the edit that loads it, written.
+            corrections: 0,
             ..goal::Settings::default()
         };
         let sol = goal::solve(
