@@ -686,14 +686,20 @@ pub fn solve(
             // taken as locally constant) and solved again, a few rounds, best kept.
             let res_w = res.on_written(&reference_written);
             let mut shifted = res.clone();
-            // The best answer so far: its cost on what is written, its point, that.
-            let mut best: Option<(f64, Point, Vec<P2>)> = None;
+            // The best answer so far: its cost on what is written, its coordinates, its
+            // raw decode and what is written of it.
+            let mut best: Option<Best> = None;
             for round in 0..=corrections {
                 let Some(w) = project(&xy) else { break };
                 let rw = res_w.eval(&delta, &w);
                 let cw = cost(&rw);
-                if best.as_ref().is_none_or(|b| cw < b.0) {
-                    best = Some((cw, (delta.clone(), xy.clone(), rw.clone()), w.clone()));
+                if best.as_ref().is_none_or(|b| cw < b.cost) {
+                    best = Some(Best {
+                        cost: cw,
+                        delta: delta.clone(),
+                        xy: xy.clone(),
+                        written: w.clone(),
+                    });
                 }
                 let met = achieved(goals, &w, ctx.first_frame, ctx.road, &sigma)
                     .iter()
@@ -701,8 +707,7 @@ pub fn solve(
                 if met || round == corrections {
                     break;
                 }
-                shifted.offset.clear();
-                let raw = shifted.eval(&delta, &xy);
+                let raw = res.eval(&delta, &xy);
                 shifted.offset = raw.iter().zip(&rw).map(|(a, b)| a - b).collect();
                 (delta, xy, r) = descend(
                     ctx,
@@ -713,9 +718,9 @@ pub fn solve(
                     &mut decodes,
                 )?;
             }
-            if let Some((cw, (d, x, _), w)) = best {
-                (delta, xy) = (d, x);
-                on_written = Some((cw, w));
+            if let Some(b) = best {
+                (delta, xy) = (b.delta, b.xy);
+                on_written = Some((b.cost, b.written));
             }
         }
     }
@@ -731,6 +736,14 @@ pub fn solve(
         initial_cost,
         cost: final_cost,
     })
+}
+
+/// A correction round's answer (see [`solve`]).
+struct Best {
+    cost: f64,
+    delta: Vec<f64>,
+    xy: Vec<P2>,
+    written: Vec<P2>,
 }
 
 /// A point of a solve: coordinates, their decode and its residuals.
