@@ -120,13 +120,15 @@ fn main() -> Result<()> {
         None => goal::Settings::default(),
     };
     // The drag trade-off (target against the rest of the window) can be measured with
-    // other weights: PITA_GOAL_POSITION_TOLERANCE (m), PITA_GOAL_KEEP_RMS (m).
+    // other weights: PITA_GOAL_POSITION_TOLERANCE (m), PITA_GOAL_KEEP_RMS (m); the path
+    // kept by timing commands with PITA_GOAL_PATH_RMS (m; 0: not kept).
     let env = |k: &str, d: f64| -> Result<f64> {
         std::env::var(k).map_or(Ok(d), |v| v.parse().with_context(|| format!("{k}={v:?}")))
     };
     let settings = goal::Settings {
         position_tolerance: env("PITA_GOAL_POSITION_TOLERANCE", settings.position_tolerance)?,
         keep_rms: env("PITA_GOAL_KEEP_RMS", settings.keep_rms)?,
+        path_rms: env("PITA_GOAL_PATH_RMS", settings.path_rms)?,
         ..settings
     };
     let catalog = MapCatalog::default();
@@ -135,7 +137,10 @@ fn main() -> Result<()> {
     let mut lines = [(0usize, 0usize); 6];
     let mut refused = [0usize; 6];
     let mut cross = [(0.0f64, 0usize); 5];
+    // The same per pair: [commanded][moved].
+    let mut pairs = [[(0.0f64, 0usize); 5]; 5];
     let mut guard_attr = Guard::default();
+    let mut guard_by: [Guard; 6] = Default::default();
     let mut exits = (0usize, 0usize);
     let mut guard_exit = Guard::default();
     let mut drag_hits = [0usize; 4]; // target, outside, head, all three
@@ -200,6 +205,7 @@ fn main() -> Result<()> {
                     };
                     let Some(g) = g else { continue };
                     guard_attr.add(&g, base_off, &mask);
+                    guard_by[slot].add(&g, base_off, &mask);
                     let got = attributes::measure(&road, &g.ego.xy);
                     let Some(v) = got.get(a) else { continue };
                     xs.push(s * unit);
@@ -210,8 +216,11 @@ fn main() -> Result<()> {
                                 continue;
                             }
                             if let (Some(b0), Some(b1)) = (own.get(b), got.get(b)) {
-                                cross[a.index()].0 += ((b1 - b0) / sigma(b)).abs() / s.abs();
+                                let m = ((b1 - b0) / sigma(b)).abs() / s.abs();
+                                cross[a.index()].0 += m;
                                 cross[a.index()].1 += 1;
+                                pairs[a.index()][b.index()].0 += m;
+                                pairs[a.index()][b.index()].1 += 1;
                             }
                         }
                     }
@@ -316,8 +325,8 @@ fn main() -> Result<()> {
     }
     let pct = |a: usize, b: usize| 100.0 * a as f64 / b.max(1) as f64;
     println!("model {name}, recordings {ids:?}");
-    println!("| attribute | windows on the line (slope 0.8–1.2, R² ≥ 0.9) | others' move per σ | commands refused (outside the attribute's range) |");
-    println!("|---|---:|---:|---:|");
+    println!("| attribute | windows on the line (slope 0.8–1.2, R² ≥ 0.9) | others' move per σ | commands refused (outside the attribute's range) | edits passing the guard (off the road) |");
+    println!("|---|---:|---:|---:|---:|");
     for (slot, label) in CONTINUOUS
         .iter()
         .map(|a| a.name().to_string())
@@ -331,11 +340,36 @@ fn main() -> Result<()> {
         } else {
             "—".into()
         };
+        let g = &guard_by[slot];
         println!(
-            "| {label} | {:.1} % of {n} | {c} | {} |",
+            "| {label} | {:.1} % of {n} | {c} | {} | {:.1} % of {} ({}, {} only beyond the map's lanes) |",
             pct(ok, n),
-            refused[slot]
+            refused[slot],
+            pct(g.ok, g.edits),
+            g.edits,
+            g.failed[1],
+            g.beyond
         );
+    }
+    println!("others' move per commanded σ, pair by pair (— : coupled, not counted):");
+    println!(
+        "| commanded \\ moved | {} |",
+        CONTINUOUS.map(|a| a.name()).join(" | ")
+    );
+    println!("|---|{}", "---:|".repeat(5));
+    for a in CONTINUOUS {
+        let row: Vec<String> = CONTINUOUS
+            .iter()
+            .map(|b| {
+                let (s, k) = pairs[a.index()][b.index()];
+                if k == 0 {
+                    "—".to_string()
+                } else {
+                    format!("{:.2}", s / k as f64)
+                }
+            })
+            .collect();
+        println!("| {} | {} |", a.name(), row.join(" | "));
     }
     println!(
         "exit: {:.1} % of {} asks landed on the asked arm",

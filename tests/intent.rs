@@ -133,6 +133,57 @@ fn a_speed_command_is_met_on_the_written_variant_and_holds_the_rest() {
     }
 }
 
+/// RMS distance (m) of `xy`'s every 5th point from the polyline `path`, over the points
+/// whose foot lies before its end (a faster car drives on past it).
+fn off_path(xy: &[[f64; 2]], path: &[[f64; 2]]) -> f64 {
+    let p = pita::geometry::Path::from_samples(pita::geometry::resample(path, 0.5).unwrap());
+    let d: Vec<f64> = xy
+        .iter()
+        .step_by(5)
+        .map(|q| p.project(*q, 0.0, f64::INFINITY))
+        .filter(|f| f.s < p.length() - 0.5)
+        .map(|f| f.lateral * f.lateral)
+        .collect();
+    (d.iter().sum::<f64>() / d.len().max(1) as f64).sqrt()
+}
+
+#[test]
+fn a_speed_command_retimes_the_same_path() {
+    let base = edit();
+    let g0 = generate(&base);
+    let own = attributes::measure(road(), &g0.ego.xy);
+    let m = model();
+    let space = edit::space(m, "pita-smooth").unwrap();
+    for dv in [-1.5, 1.5] {
+        let goals = [Goal::Attribute {
+            attribute: Attribute::Speed,
+            value: own.speed + dv,
+        }];
+        let mut kept = base.clone();
+        kept.solve(m, space, road(), &goals, goal::Settings::default())
+            .unwrap();
+        let mut free = base.clone();
+        let settings = goal::Settings {
+            path_rms: 0.0,
+            ..goal::Settings::default()
+        };
+        free.solve(m, space, road(), &goals, settings).unwrap();
+        let (gk, gf) = (generate(&kept), generate(&free));
+        assert!(gk.achieved[0].met, "{dv:+} m/s: {:?}", gk.achieved[0]);
+        let (dk, df) = (
+            off_path(&gk.ego.xy, &g0.ego.xy),
+            off_path(&gf.ego.xy, &g0.ego.xy),
+        );
+        eprintln!("{dv:+} m/s: off the path {dk:.3} m kept, {df:.3} m free");
+        // Within its lane: a 1.8 m wide car in a 3.5–4 m lane has ≈ 0.9 m either side.
+        assert!(
+            dk <= 0.5,
+            "{dv:+} m/s: {dk:.3} m RMS off the path driven before"
+        );
+        assert!(dk < df, "{dv:+} m/s: kept {dk:.3} m, free {df:.3} m");
+    }
+}
+
 #[test]
 fn a_braking_command_is_met_on_what_is_written_not_on_the_raw_decode() {
     // Peak braking is where the raw decode and what is written part most: the raw

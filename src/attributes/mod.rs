@@ -95,6 +95,15 @@ impl Attribute {
         )
     }
 
+    /// Attributes of timing, not of the path: a command of one retimes the same path, so
+    /// the solver keeps the path where it was (a faster car on the same lanes).
+    pub fn keeps_path(self) -> bool {
+        matches!(
+            self,
+            Attribute::Speed | Attribute::Arrival | Attribute::Decel
+        )
+    }
+
     /// The values it can take in a window of `duration` s: speeds and peak magnitudes are
     /// not negative, an arrival lies within the window. A command outside is refused.
     pub fn range(self, duration: f64) -> (f64, f64) {

@@ -274,6 +274,60 @@ impl Roundabout {
             .route_path(seq, &crate::map::routing::RouteOptions::default())
     }
 
+    /// The lanes a vehicle at `p` heading `heading` (rad) drives on: the drivable lanelet
+    /// under it whose direction agrees with the heading, then its successors (in the ring,
+    /// the ring's own; elsewhere the straightest) until `length` m lie ahead of `p` or the
+    /// map ends; the joined centre line. None where no such lanelet is under `p`.
+    pub fn lanes_ahead(&self, p: P2, heading: f64, length: f64) -> Option<Path> {
+        let map = &self.lanelets;
+        let along = |l: &crate::map::Lanelet| -> Option<f64> {
+            // How far along `l`'s centre line `p` lies, where its direction agrees.
+            let c = Path::from_samples(l.centerline());
+            let f = c.project(p, 0.0, f64::INFINITY);
+            let (_, h, _) = c.sample(f.s);
+            let d = (h - heading).sin().atan2((h - heading).cos()).abs();
+            (d < std::f64::consts::FRAC_PI_3).then_some(c.length() - f.s)
+        };
+        let first = map
+            .lanelets
+            .iter()
+            .filter(|l| l.is_drivable())
+            .filter(|l| crate::geometry::point_in_polygon(p, &l.polygon()))
+            .find_map(|l| along(l).map(|ahead| (l.id, ahead)))?;
+        let (mut seq, mut ahead) = (vec![first.0], first.1);
+        let ring: HashSet<u64> = self.ring.iter().copied().collect();
+        while ahead < length && seq.len() < 64 {
+            let cur = map.get(*seq.last()?)?;
+            let end_heading = |l: &crate::map::Lanelet| {
+                let c = l.centerline();
+                let n = c.len();
+                (c[n - 1][1] - c[n - 2][1]).atan2(c[n - 1][0] - c[n - 2][0])
+            };
+            let h0 = end_heading(cur);
+            let next = cur
+                .successors
+                .iter()
+                .filter_map(|id| map.get(*id))
+                .filter(|l| l.is_drivable() && !seq.contains(&l.id))
+                .min_by(|a, b| {
+                    let turn = |l: &crate::map::Lanelet| {
+                        let c = l.centerline();
+                        let h = (c[1][1] - c[0][1]).atan2(c[1][0] - c[0][0]);
+                        (h - h0).sin().atan2((h - h0).cos()).abs()
+                    };
+                    let key = |l: &crate::map::Lanelet| {
+                        (ring.contains(&cur.id) && !ring.contains(&l.id), turn(l))
+                    };
+                    let (ka, kb) = (key(a), key(b));
+                    ka.0.cmp(&kb.0).then(ka.1.total_cmp(&kb.1))
+                });
+            let Some(next) = next else { break };
+            ahead += next.length();
+            seq.push(next.id);
+        }
+        map.route_path(&seq, &crate::map::routing::RouteOptions::default())
+    }
+
     /// The ring lanelet (index into [`Roundabout::ring`]) under `p`, if any.
     pub fn ring_lanelet_at(&self, p: P2) -> Option<usize> {
         self.grid.at(p)

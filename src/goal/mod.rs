@@ -15,7 +15,11 @@
 //!   so that an RMS move of [`Settings::keep_rms`] costs as much as one tolerance of a
 //!   goal; the first second three times as much); with attribute goals, the other attributes are held instead
 //!   (InterFaceGAN's conditional edit), except those physics couples to a commanded one
-//!   ([`Attribute::coupled`]);
+//!   ([`Attribute::coupled`]); and where every commanded attribute is one of timing
+//!   ([`Attribute::keeps_path`]), every 5th frame stays on the path the variant drove
+//!   before (its signed distance from that polyline, continued along the lanes past its
+//!   end, weighted so that an RMS of [`Settings::path_rms`] costs one unit): a faster car
+//!   on the same lanes, not one that cuts across the island;
 //! - **prior**: the Mahalanobis distance of the code (its whitened coordinates) at a small
 //!   weight, and a wall beyond ±[`Settings::range`] σ on any coordinate, just inside the
 //!   ±3 σ where the training codes end and decodes extrapolate.
@@ -43,7 +47,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::attributes::{self, Attribute, Roundabout, CONTINUOUS};
 use crate::dataset::windows::StartPose;
-use crate::geometry::P2;
+use crate::geometry::{self, Path, P2};
 use crate::model::directions::Directions;
 use crate::model::infer::{InferError, Model};
 use crate::model::latent::LatentSpace;
@@ -185,6 +189,9 @@ pub struct Settings {
     pub route_tolerance: f64,
     /// The RMS move of the kept positions that costs one unit (m).
     pub keep_rms: f64,
+    /// The RMS distance from the path driven before that costs one unit (m), for commands
+    /// of timing attributes; 0: the path is not kept.
+    pub path_rms: f64,
     /// Frames either side of a dragged frame that are free to move.
     pub free_span: u32,
     /// Weight of the Mahalanobis prior (per σ).
@@ -214,6 +221,7 @@ impl Default for Settings {
             hold_tolerance: 0.25,
             route_tolerance: 0.5,
             keep_rms: 0.1,
+            path_rms: 0.2,
             free_span: 75,
             prior: 0.01,
             range: 2.75,
@@ -294,6 +302,8 @@ struct Residuals<'c> {
     hold: Vec<(Attribute, f64)>,
     /// An exit goal's route template: decode index and target position.
     route: Vec<(usize, P2)>,
+    /// The path kept by commands of timing attributes.
+    path: Option<KeptPath>,
     /// Subtracted from the residual vector: the correction for what the projection
     /// changes (empty: none).
     offset: Vec<f64>,
@@ -392,6 +402,12 @@ impl<'c> Residuals<'c> {
             keep,
             hold,
             route,
+            path: (settings.path_rms > 0.0
+                && !commanded.is_empty()
+                && commanded.iter().all(|a| a.keeps_path())
+                && goals.iter().all(|g| matches!(g, Goal::Attribute { .. })))
+            .then(|| KeptPath::new(ctx.road, reference, settings.path_rms))
+            .flatten(),
             offset: Vec::new(),
         })
     }
@@ -416,6 +432,10 @@ impl<'c> Residuals<'c> {
                 .map(|&(a, v)| (a, values.get(a).unwrap_or(v)))
                 .collect(),
             route: self.route.clone(),
+            path: self
+                .path
+                .as_ref()
+                .and_then(|_| KeptPath::new(self.ctx.road, written, self.settings.path_rms)),
             offset: Vec::new(),
         }
     }
@@ -474,6 +494,9 @@ impl<'c> Residuals<'c> {
             r.push(w * (p[0] - p0[0]));
             r.push(w * (p[1] - p0[1]));
         }
+        if let Some(path) = &self.path {
+            path.residuals(xy, &mut r);
+        }
         for (a, v0) in &self.hold {
             let v = values.as_ref().and_then(|v| v.get(*a));
             let sigma = self.ctx.sigma(*a);
@@ -488,6 +511,82 @@ impl<'c> Residuals<'c> {
             r.iter_mut().zip(&self.offset).for_each(|(r, c)| *r -= c);
         }
         r
+    }
+}
+
+/// The path a timing command keeps: the reference's polyline, continued past its end
+/// along the lanes it is on (a faster car drives on further; at the reference's own
+/// lateral offset) for [`KeptPath::AHEAD`] m, then straight, where the weight fades to 0
+/// over [`KeptPath::FADE`] m.
+#[derive(Clone)]
+struct KeptPath {
+    path: Path,
+    /// Where the fade starts (m along `path`).
+    fade_from: f64,
+    /// Weight per sampled frame.
+    w: f64,
+    /// Sampled frames.
+    frames: usize,
+}
+
+impl KeptPath {
+    /// How far the kept path goes on along the lanes past the reference's end (m): a
+    /// +2 σ speed command drives about 70 m further in a 14 s window.
+    const AHEAD: f64 = 90.0;
+    const FADE: f64 = 15.0;
+    const SPACING: f64 = 0.5;
+
+    /// None for a reference that hardly moves (nothing to keep but its place, which the
+    /// held attributes and the start pose keep anyway).
+    fn new(road: &Roundabout, reference: &[P2], rms: f64) -> Option<KeptPath> {
+        let mut pts = geometry::resample(reference, Self::SPACING)?;
+        let length: f64 = pts.windows(2).map(|w| geometry::dist(w[0], w[1])).sum();
+        if length < 2.0 {
+            return None;
+        }
+        let (a, b) = (pts[pts.len() - 2], pts[pts.len() - 1]);
+        let heading = (b[1] - a[1]).atan2(b[0] - a[0]);
+        let mut ahead = 0.0;
+        if let Some(lanes) = road.lanes_ahead(b, heading, Self::AHEAD) {
+            let foot = lanes.project(b, 0.0, f64::INFINITY);
+            let end = (foot.s + Self::AHEAD).min(lanes.length());
+            let mut s = foot.s + Self::SPACING;
+            while s <= end {
+                let (q, h, _) = lanes.sample(s);
+                pts.push([q[0] - foot.lateral * h.sin(), q[1] + foot.lateral * h.cos()]);
+                s += Self::SPACING;
+            }
+            ahead = end - foot.s;
+        }
+        let (a, b) = (pts[pts.len() - 2], pts[pts.len() - 1]);
+        let d = geometry::dist(a, b);
+        let u = [(b[0] - a[0]) / d, (b[1] - a[1]) / d];
+        for i in 1..=(Self::FADE / Self::SPACING) as usize {
+            let t = i as f64 * Self::SPACING;
+            pts.push([b[0] + t * u[0], b[1] + t * u[1]]);
+        }
+        let frames = reference.len().div_ceil(5);
+        Some(KeptPath {
+            path: Path::from_samples(pts),
+            fade_from: length + ahead,
+            w: 1.0 / (rms * (frames as f64).sqrt()),
+            frames,
+        })
+    }
+
+    /// Pushes the signed distance of every 5th frame of `xy` from the path, weighted.
+    fn residuals(&self, xy: &[P2], r: &mut Vec<f64>) {
+        // The foot moves on along the path with the frames: search near the last one.
+        let mut s = 0.0f64;
+        for j in (0..xy.len()).step_by(5).take(self.frames) {
+            let foot = self.path.project(xy[j], (s - 3.0).max(0.0), s + 25.0);
+            s = foot.s;
+            let fade = (1.0 - (s - self.fade_from).max(0.0) / Self::FADE).max(0.0);
+            r.push(self.w * fade * foot.lateral);
+        }
+        for _ in xy.len().div_ceil(5)..self.frames {
+            r.push(0.0);
+        }
     }
 }
 
