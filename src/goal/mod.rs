@@ -560,10 +560,12 @@ impl KeptPath {
         }
         let (a, b) = (pts[pts.len() - 2], pts[pts.len() - 1]);
         let d = geometry::dist(a, b);
-        let u = [(b[0] - a[0]) / d, (b[1] - a[1]) / d];
-        for i in 1..=(Self::FADE / Self::SPACING) as usize {
-            let t = i as f64 * Self::SPACING;
-            pts.push([b[0] + t * u[0], b[1] + t * u[1]]);
+        if d > 1e-9 {
+            let u = [(b[0] - a[0]) / d, (b[1] - a[1]) / d];
+            for i in 1..=(Self::FADE / Self::SPACING) as usize {
+                let t = i as f64 * Self::SPACING;
+                pts.push([b[0] + t * u[0], b[1] + t * u[1]]);
+            }
         }
         let frames = reference.len().div_ceil(5);
         Some(KeptPath {
