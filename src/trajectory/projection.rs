@@ -19,11 +19,12 @@
 //! as in multiple shooting) and rolls out with the feedback gains; later iterations are
 //! iLQR steps with a backtracking line search on J. The speed floor's weight rises to the
 //! settings' in stages (a stiff floor from the start traps a standing vehicle at it).
-//! A solve not converged after `RESTART_ITERATIONS` iterations is paused and solved again
-//! from the tracking rollout: a slow decode's inverted heading can lead the first start
-//! into a local minimum that drives a loop. The second answer wins outright if it ends
-//! below the paused first's J (the first would have cost a hundred more iterations);
-//! otherwise the first runs to its end and the better answer is kept.
+//! A first start not converged after `RESTART_ITERATIONS` iterations or `RESTART_ROLLOUTS`
+//! trial rollouts is paused and a second solve starts from the tracking rollout: a slow
+//! decode's inverted heading can lead the first start into a local minimum that drives a
+//! loop. The second answer wins outright if it ends below the paused first's J (the first
+//! would have cost a hundred more iterations); otherwise the first resumes exactly where it
+//! stopped, runs to its end, and the better answer is kept.
 //! Every iterate is a rollout; a step's
 //! four RK4 stages are evaluated once per trial and their sines and cosines reused for the
 //! accepted step's Jacobian, and the answer is rolled out once more with
@@ -746,14 +747,7 @@ pub fn project_with(
     if settings.rollout_budget.is_some() {
         return solve(xy, first_frame, settings, reference, None);
     }
-    let first = match solve_until(
-        xy,
-        first_frame,
-        settings,
-        reference,
-        None,
-        RESTART_ITERATIONS,
-    ) {
+    let first = match solve_until(xy, first_frame, settings, reference, None, RESTART) {
         Ok(Solved::Done(p)) => return Ok(p),
         Err(e @ (ProjectionError::NonFinite { .. } | ProjectionError::TooShort(_))) => {
             return Err(e)
@@ -775,10 +769,14 @@ pub fn project_with(
     );
     // The first start, still above the second's J after its first iterations, is given
     // up: a decode of that kind is the one that would cost a hundred more (the tail of a
-    // slider edit's time). Otherwise both run to the end and the better answer is kept.
+    // slider edit's time). Otherwise it resumes where it paused, runs to its end, and the
+    // better answer is kept.
     let first = match (first, &second) {
-        (Ok(Solved::GaveUp { cost }), Ok(b)) if b.report.cost < cost => return second,
-        (Ok(Solved::GaveUp { .. }), _) => solve(xy, first_frame, settings, reference, None),
+        (Ok(Solved::Paused { cost, .. }), Ok(b)) if b.report.cost < cost => return second,
+        (Ok(Solved::Paused { mut run, .. }), _) => {
+            run.iterate(Pause::NEVER);
+            run.finish()
+        }
         (Ok(Solved::Done(p)), _) => Ok(p),
         (Err(e), _) => Err(e),
     };
@@ -791,6 +789,17 @@ pub fn project_with(
 
 /// Iterations after which an unconverged cold start is paused and the tracking rollout tried.
 const RESTART_ITERATIONS: usize = 20;
+
+/// Where an unconverged cold start is paused and the tracking rollout tried: after
+/// [`RESTART_ITERATIONS`] iterations, or sooner after [`RESTART_ROLLOUTS`] trial rollouts
+/// (line searches that keep halving their step are the struggling start's cost).
+const RESTART: Pause = Pause {
+    iterations: RESTART_ITERATIONS,
+    rollouts: RESTART_ROLLOUTS,
+};
+
+/// Trial rollouts after which an unconverged cold start is paused.
+const RESTART_ROLLOUTS: usize = 60;
 
 /// [`project`] started from `guess`, the states and controls of an exact rollout near the
 /// answer (e.g. the projection of the previous frame of a slider drag) instead of from the
@@ -828,238 +837,348 @@ fn solve(
     reference: Option<[f64; 6]>,
     guess: Option<(&[State], &[Control])>,
 ) -> Result<Projection, ProjectionError> {
-    match solve_until(xy, first_frame, settings, reference, guess, usize::MAX)? {
-        Solved::Done(p) => Ok(p),
-        Solved::GaveUp { .. } => unreachable!("a solve without a cap runs to its end"),
-    }
+    let mut run = Run::start(xy, first_frame, settings, reference, guess)?;
+    run.iterate(Pause::NEVER);
+    run.finish()
 }
 
-/// How a solve with a cap on its iterations ended.
-enum Solved {
+/// When a solve is paused (to try another start): after this many iterations or trial
+/// rollouts, whichever comes first.
+#[derive(Debug, Clone, Copy)]
+struct Pause {
+    iterations: usize,
+    rollouts: usize,
+}
+
+impl Pause {
+    /// Run to the end.
+    const NEVER: Pause = Pause {
+        iterations: usize::MAX,
+        rollouts: usize::MAX,
+    };
+}
+
+/// How a solve with a pause ended.
+enum Solved<'a> {
     Done(Projection),
-    /// Still short of convergence after the cap; J (with the settings' speed-floor weight)
-    /// of the iterate it stopped at.
-    GaveUp {
+    /// Still short of convergence at the pause; J (with the settings' speed-floor weight)
+    /// of the iterate it stopped at, and the run itself, to resume exactly where it stopped.
+    Paused {
         cost: f64,
+        run: Box<Run<'a>>,
     },
 }
 
-/// [`solve`], given up after `give_up` iterations short of convergence.
-fn solve_until(
-    xy: &[P2],
+/// [`solve`], paused at `pause` short of convergence.
+fn solve_until<'a>(
+    xy: &'a [P2],
     first_frame: u32,
     settings: &ProjectionSettings,
     reference: Option<[f64; 6]>,
     guess: Option<(&[State], &[Control])>,
-    give_up: usize,
-) -> Result<Solved, ProjectionError> {
-    let n = xy.len();
-    if let Some(i) = xy
-        .iter()
-        .position(|p| !p[0].is_finite() || !p[1].is_finite())
-    {
-        return Err(ProjectionError::NonFinite {
-            frame: first_frame + i as u32,
-        });
+    pause: Pause,
+) -> Result<Solved<'a>, ProjectionError> {
+    let mut run = Run::start(xy, first_frame, settings, reference, guess)?;
+    match run.iterate(pause) {
+        Some(cost) => Ok(Solved::Paused {
+            cost,
+            run: Box::new(run),
+        }),
+        None => run.finish().map(Solved::Done),
     }
-    if n < 3 {
-        return Err(ProjectionError::TooShort(n));
-    }
-    let dt = DT;
-    let (z_warm, w_warm) = warm_start(xy, dt);
-    let final_floor = settings.w_speed_floor;
-    let problem = Problem {
-        target: xy,
-        s: ProjectionSettings {
-            w_speed_floor: final_floor.min(FLOOR_START),
-            ..*settings
-        },
-        reference: reference.unwrap_or(z_warm[0]),
-        dt,
-    };
-    // Iteration 0: from the (infeasible) inversion to an exact rollout, by one Gauss–Newton
-    // step with the defects; where the inversion is too far from any KBM path for its
-    // linearisation to hold (a jittery decode), a path-tracking rollout is the better start.
-    // The guess is an exact rollout: its linearisation has no defects to close.
-    let start = guess
-        .filter(|(s, c)| s.len() == n && c.len() == n)
-        .map(|(states, controls)| {
-            let (z, w) = augmented(states, controls, dt);
-            let lin = linearise(&z, &w, dt);
-            let cost = problem.cost(&z, &w);
-            (z, w, lin, cost)
-        })
-        .filter(|g| g.3.is_finite());
-    let (mut z, mut w, mut lin, mut cost, mut iterations, mut rollouts) = match start {
-        Some((z, w, lin, cost)) => (z, w, lin, cost, 0, 1),
-        None => {
-            let gn = problem.backward(&z_warm, &w_warm, &linearise(&z_warm, &w_warm, dt), 0.0);
-            let (z, w, lin) = problem.forward(&z_warm, &w_warm, &gn, 1.0);
-            let (zt, wt, lint) = tracking_rollout(&z_warm, dt);
-            let (c_gn, c_track) = (problem.cost(&z, &w), problem.cost(&zt, &wt));
-            // Iteration 0 rolled out twice (the Gauss–Newton step and the tracking rollout).
-            if c_gn.is_finite() && c_gn <= c_track {
-                (z, w, lin, c_gn, 1, 2)
-            } else {
-                (zt, wt, lint, c_track, 1, 2)
-            }
+}
+
+/// A Gauss–Newton solve in progress: the iterate and the state of its continuation and
+/// damping. Resuming a paused run gives exactly the answer of one never paused.
+struct Run<'a> {
+    xy: &'a [P2],
+    first_frame: u32,
+    settings: ProjectionSettings,
+    problem: Problem<'a>,
+    final_floor: f64,
+    z: Vec<V6>,
+    w: Vec<[f64; 2]>,
+    lin: Lin,
+    cost: f64,
+    iterations: usize,
+    rollouts: usize,
+    budget: usize,
+    change: f64,
+    converged: bool,
+    /// The iteration has ended (a later `iterate` is a no-op).
+    ended: bool,
+    limit: usize,
+    /// Levenberg–Marquardt damping of the input and initial-state Hessians (relative),
+    /// raised when no step along the Gauss–Newton direction lowers J.
+    mu: f64,
+}
+
+impl<'a> Run<'a> {
+    /// Checks the series and makes iteration 0.
+    fn start(
+        xy: &'a [P2],
+        first_frame: u32,
+        settings: &ProjectionSettings,
+        reference: Option<[f64; 6]>,
+        guess: Option<(&[State], &[Control])>,
+    ) -> Result<Self, ProjectionError> {
+        let n = xy.len();
+        if let Some(i) = xy
+            .iter()
+            .position(|p| !p[0].is_finite() || !p[1].is_finite())
+        {
+            return Err(ProjectionError::NonFinite {
+                frame: first_frame + i as u32,
+            });
         }
-    };
-    let budget = settings.rollout_budget.unwrap_or(usize::MAX);
-    let mut change = f64::INFINITY;
-    let mut converged = false;
-    let mut limit = settings.max_iterations;
-    let mut problem = problem;
-    if z.iter().all(|zk| zk[3] >= problem.s.v_floor) {
-        problem.s.w_speed_floor = final_floor;
-    }
-    // Levenberg–Marquardt damping of the input and initial-state Hessians (relative), raised
-    // when no step along the Gauss–Newton direction lowers J.
-    let mut mu = 0.0;
-    loop {
-        while iterations < limit && rollouts < budget {
-            if iterations >= give_up {
-                problem.s.w_speed_floor = problem.s.w_speed_floor.max(final_floor);
-                return Ok(Solved::GaveUp {
-                    cost: problem.cost(&z, &w),
-                });
-            }
-            iterations += 1;
-            let gn = problem.backward(&z, &w, &lin, mu);
-            let mut alpha = 1.0;
-            let mut accepted = None;
-            while alpha > 1e-4 && rollouts < budget {
-                rollouts += 1;
-                let (nz, nw, nl) = problem.forward(&z, &w, &gn, alpha);
-                let c = problem.cost(&nz, &nw);
-                if c.is_finite() && c < cost {
-                    accepted = Some((nz, nw, nl, c));
-                    break;
+        if n < 3 {
+            return Err(ProjectionError::TooShort(n));
+        }
+        let dt = DT;
+        let (z_warm, w_warm) = warm_start(xy, dt);
+        let final_floor = settings.w_speed_floor;
+        let mut problem = Problem {
+            target: xy,
+            s: ProjectionSettings {
+                w_speed_floor: final_floor.min(FLOOR_START),
+                ..*settings
+            },
+            reference: reference.unwrap_or(z_warm[0]),
+            dt,
+        };
+        // Iteration 0: from the (infeasible) inversion to an exact rollout, by one Gauss–Newton
+        // step with the defects; where the inversion is too far from any KBM path for its
+        // linearisation to hold (a jittery decode), a path-tracking rollout is the better start.
+        // The guess is an exact rollout: its linearisation has no defects to close.
+        let start = guess
+            .filter(|(s, c)| s.len() == n && c.len() == n)
+            .map(|(states, controls)| {
+                let (z, w) = augmented(states, controls, dt);
+                let lin = linearise(&z, &w, dt);
+                let cost = problem.cost(&z, &w);
+                (z, w, lin, cost)
+            })
+            .filter(|g| g.3.is_finite());
+        let (z, w, lin, cost, iterations, rollouts) = match start {
+            Some((z, w, lin, cost)) => (z, w, lin, cost, 0, 1),
+            None => {
+                let gn = problem.backward(&z_warm, &w_warm, &linearise(&z_warm, &w_warm, dt), 0.0);
+                let (z, w, lin) = problem.forward(&z_warm, &w_warm, &gn, 1.0);
+                let (zt, wt, lint) = tracking_rollout(&z_warm, dt);
+                let (c_gn, c_track) = (problem.cost(&z, &w), problem.cost(&zt, &wt));
+                // Iteration 0 rolled out twice (the Gauss–Newton step and the tracking rollout).
+                if c_gn.is_finite() && c_gn <= c_track {
+                    (z, w, lin, c_gn, 1, 2)
+                } else {
+                    (zt, wt, lint, c_track, 1, 2)
                 }
-                alpha *= 0.5;
             }
-            match accepted {
-                Some((nz, nw, nl, c)) => {
-                    // Damped steps are short by design: only an undamped one can tell
-                    // that J has stopped falling.
-                    let undamped = mu == 0.0;
-                    mu = if mu > 1e-3 { mu / 10.0 } else { 0.0 };
-                    change = (cost - c) / cost.max(1e-300);
-                    // Where no frame is below the floor its weight does not enter J: the
-                    // settings' weight holds from here on.
-                    if problem.s.w_speed_floor < final_floor
-                        && nz.iter().all(|zk| zk[3] >= problem.s.v_floor)
-                    {
-                        problem.s.w_speed_floor = final_floor;
-                    }
-                    z = nz;
-                    w = nw;
-                    lin = nl;
-                    cost = c;
-                    let tolerance = if problem.s.w_speed_floor < final_floor {
-                        STAGE_TOLERANCE.max(settings.tolerance)
-                    } else {
-                        settings.tolerance
-                    };
-                    if undamped && change < tolerance {
-                        converged = true;
-                        break;
-                    }
-                }
-                None if rollouts >= budget => break,
-                None if mu >= 1e4 => {
-                    // Not even a tiny damped step lowers J: a minimum up to rounding.
-                    converged = true;
-                    change = 0.0;
-                    break;
-                }
-                None => mu = (mu * 10.0).max(1e-2),
-            }
+        };
+        let budget = settings.rollout_budget.unwrap_or(usize::MAX);
+        let change = f64::INFINITY;
+        let converged = false;
+        let limit = settings.max_iterations;
+        if z.iter().all(|zk| zk[3] >= problem.s.v_floor) {
+            problem.s.w_speed_floor = final_floor;
         }
-        if converged && problem.s.w_speed_floor < final_floor {
-            problem.s.w_speed_floor = (problem.s.w_speed_floor * FLOOR_STEP).min(final_floor);
-            mu = 0.0;
-            cost = problem.cost(&z, &w);
-            converged = false;
-            change = f64::INFINITY;
-            limit += settings.max_iterations;
-            continue;
-        }
-        // A decode that pulls hard backwards can hold the speed a little below the floor:
-        // stiffen the penalty (continuation) until v ≥ 0.
-        let negative = z.iter().any(|zk| zk[3] < 0.0);
-        if converged && negative && problem.s.w_speed_floor < 1e10 {
-            problem.s.w_speed_floor *= 10.0;
-            mu = 0.0;
-            cost = problem.cost(&z, &w);
-            converged = false;
-            limit += settings.max_iterations;
-            continue;
-        }
-        if !converged && change < 100.0 * settings.tolerance {
-            converged = true;
-            continue;
-        }
-        break;
-    }
-    let best_effort = settings.rollout_budget.is_some();
-    if let Some(k) = z
-        .iter()
-        .position(|zk| zk[3] < 0.0)
-        .filter(|_| converged && !best_effort)
-    {
-        return Err(ProjectionError::NegativeSpeed {
-            frame: first_frame + k as u32,
-            speed: z[k][3],
-        });
-    }
-    // The solver's steps and kbm::rk4_step differ by rounding only; the output is the
-    // latter's rollout of the solution's initial state and controls (κ, a per step),
-    // exactly. A best-effort answer stopped before the speed floor's continuation may dip
-    // a few mm/s below zero: there it brakes to a standstill in the step instead
-    // (v[k+1] = v[k] + Δt a[k] under RK4), moving the positions by millimetres.
-    if best_effort {
-        z[0][3] = z[0][3].max(0.0);
-    }
-    for k in 0..n - 1 {
-        let planned = [z[k + 1][4], z[k + 1][5]];
-        let mut next = step(&z[k], [0.0; 2], dt);
-        if best_effort && next[3] < 0.0 {
-            z[k][5] = -z[k][3] / dt * (1.0 - 1e-12);
-            next = step(&z[k], [0.0; 2], dt);
-        }
-        next[4] = planned[0];
-        next[5] = planned[1];
-        z[k + 1] = next;
-    }
-    let w = inputs_of(&z, dt);
-    // J with the settings' floor weight (a best-effort answer may stop in a softer stage).
-    problem.s.w_speed_floor = problem.s.w_speed_floor.max(final_floor);
-    let cost = problem.cost(&z, &w);
-    let (rmse, max, max_i) = displacement(&z, xy);
-    if (!converged && !best_effort) || !cost.is_finite() {
-        return Err(ProjectionError::NotConverged {
-            iterations,
-            change,
-            displacement: max,
-            frame: first_frame + max_i as u32,
-        });
-    }
-    let states: Vec<State> = z.iter().map(|zk| state6(zk).0).collect();
-    let controls: Vec<Control> = z.iter().map(|zk| state6(zk).1).collect();
-    Ok(Solved::Done(Projection {
-        states,
-        controls,
-        report: ProjectionReport {
-            displacement_rmse: rmse,
-            displacement_max: max,
-            displacement_max_frame: first_frame + max_i as u32,
+        // Levenberg–Marquardt damping of the input and initial-state Hessians (relative), raised
+        // when no step along the Gauss–Newton direction lowers J.
+        let mu = 0.0;
+        Ok(Run {
+            xy,
+            first_frame,
+            settings: *settings,
+            problem,
+            final_floor,
+            z,
+            w,
+            lin,
             cost,
             iterations,
+            rollouts,
+            budget,
+            change,
             converged,
-            settings: Some(*settings),
-        },
-    }))
+            ended: false,
+            limit,
+            mu,
+        })
+    }
+
+    /// Iterates to convergence (None), or to the pause: then J with the settings' floor
+    /// weight at the iterate it stopped at.
+    fn iterate(&mut self, pause: Pause) -> Option<f64> {
+        if self.ended {
+            return None;
+        }
+        loop {
+            while self.iterations < self.limit && self.rollouts < self.budget {
+                if self.iterations >= pause.iterations || self.rollouts >= pause.rollouts {
+                    // J with the settings' floor weight, for the comparison with another start;
+                    // the run itself goes on in its stage when resumed.
+                    let mut problem = Problem { ..self.problem };
+                    problem.s.w_speed_floor = problem.s.w_speed_floor.max(self.final_floor);
+                    return Some(problem.cost(&self.z, &self.w));
+                }
+                self.iterations += 1;
+                let gn = self.problem.backward(&self.z, &self.w, &self.lin, self.mu);
+                let mut alpha = 1.0;
+                let mut accepted = None;
+                while alpha > 1e-4 && self.rollouts < self.budget {
+                    self.rollouts += 1;
+                    let (nz, nw, nl) = self.problem.forward(&self.z, &self.w, &gn, alpha);
+                    let c = self.problem.cost(&nz, &nw);
+                    if c.is_finite() && c < self.cost {
+                        accepted = Some((nz, nw, nl, c));
+                        break;
+                    }
+                    alpha *= 0.5;
+                }
+                match accepted {
+                    Some((nz, nw, nl, c)) => {
+                        // Damped steps are short by design: only an undamped one can tell
+                        // that J has stopped falling.
+                        let undamped = self.mu == 0.0;
+                        self.mu = if self.mu > 1e-3 { self.mu / 10.0 } else { 0.0 };
+                        self.change = (self.cost - c) / self.cost.max(1e-300);
+                        // Where no frame is below the floor its weight does not enter J: the
+                        // self.settings' weight holds from here on.
+                        if self.problem.s.w_speed_floor < self.final_floor
+                            && nz.iter().all(|zk| zk[3] >= self.problem.s.v_floor)
+                        {
+                            self.problem.s.w_speed_floor = self.final_floor;
+                        }
+                        self.z = nz;
+                        self.w = nw;
+                        self.lin = nl;
+                        self.cost = c;
+                        let tolerance = if self.problem.s.w_speed_floor < self.final_floor {
+                            STAGE_TOLERANCE.max(self.settings.tolerance)
+                        } else {
+                            self.settings.tolerance
+                        };
+                        if undamped && self.change < tolerance {
+                            self.converged = true;
+                            break;
+                        }
+                    }
+                    None if self.rollouts >= self.budget => break,
+                    None if self.mu >= 1e4 => {
+                        // Not even a tiny damped step lowers J: a minimum up to rounding.
+                        self.converged = true;
+                        self.change = 0.0;
+                        break;
+                    }
+                    None => self.mu = (self.mu * 10.0).max(1e-2),
+                }
+            }
+            if self.converged && self.problem.s.w_speed_floor < self.final_floor {
+                self.problem.s.w_speed_floor =
+                    (self.problem.s.w_speed_floor * FLOOR_STEP).min(self.final_floor);
+                self.mu = 0.0;
+                self.cost = self.problem.cost(&self.z, &self.w);
+                self.converged = false;
+                self.change = f64::INFINITY;
+                self.limit += self.settings.max_iterations;
+                continue;
+            }
+            // A decode that pulls hard backwards can hold the speed a little below the floor:
+            // stiffen the penalty (continuation) until v ≥ 0.
+            let negative = self.z.iter().any(|zk| zk[3] < 0.0);
+            if self.converged && negative && self.problem.s.w_speed_floor < 1e10 {
+                self.problem.s.w_speed_floor *= 10.0;
+                self.mu = 0.0;
+                self.cost = self.problem.cost(&self.z, &self.w);
+                self.converged = false;
+                self.limit += self.settings.max_iterations;
+                continue;
+            }
+            if !self.converged && self.change < 100.0 * self.settings.tolerance {
+                self.converged = true;
+                continue;
+            }
+            break;
+        }
+        self.ended = true;
+        None
+    }
+
+    /// The answer: the exact rollout of the solution's initial state and controls.
+    fn finish(self) -> Result<Projection, ProjectionError> {
+        let Run {
+            xy,
+            first_frame,
+            settings,
+            mut problem,
+            final_floor,
+            mut z,
+            iterations,
+            change,
+            converged,
+            ..
+        } = self;
+        let settings = &settings;
+        let n = z.len();
+        let dt = DT;
+        let best_effort = settings.rollout_budget.is_some();
+        if let Some(k) = z
+            .iter()
+            .position(|zk| zk[3] < 0.0)
+            .filter(|_| converged && !best_effort)
+        {
+            return Err(ProjectionError::NegativeSpeed {
+                frame: first_frame + k as u32,
+                speed: z[k][3],
+            });
+        }
+        // The solver's steps and kbm::rk4_step differ by rounding only; the output is the
+        // latter's rollout of the solution's initial state and controls (κ, a per step),
+        // exactly. A best-effort answer stopped before the speed floor's continuation may dip
+        // a few mm/s below zero: there it brakes to a standstill in the step instead
+        // (v[k+1] = v[k] + Δt a[k] under RK4), moving the positions by millimetres.
+        if best_effort {
+            z[0][3] = z[0][3].max(0.0);
+        }
+        for k in 0..n - 1 {
+            let planned = [z[k + 1][4], z[k + 1][5]];
+            let mut next = step(&z[k], [0.0; 2], dt);
+            if best_effort && next[3] < 0.0 {
+                z[k][5] = -z[k][3] / dt * (1.0 - 1e-12);
+                next = step(&z[k], [0.0; 2], dt);
+            }
+            next[4] = planned[0];
+            next[5] = planned[1];
+            z[k + 1] = next;
+        }
+        let w = inputs_of(&z, dt);
+        // J with the settings' floor weight (a best-effort answer may stop in a softer stage).
+        problem.s.w_speed_floor = problem.s.w_speed_floor.max(final_floor);
+        let cost = problem.cost(&z, &w);
+        let (rmse, max, max_i) = displacement(&z, xy);
+        if (!converged && !best_effort) || !cost.is_finite() {
+            return Err(ProjectionError::NotConverged {
+                iterations,
+                change,
+                displacement: max,
+                frame: first_frame + max_i as u32,
+            });
+        }
+        let states: Vec<State> = z.iter().map(|zk| state6(zk).0).collect();
+        let controls: Vec<Control> = z.iter().map(|zk| state6(zk).1).collect();
+        Ok(Projection {
+            states,
+            controls,
+            report: ProjectionReport {
+                displacement_rmse: rmse,
+                displacement_max: max,
+                displacement_max_frame: first_frame + max_i as u32,
+                cost,
+                iterations,
+                converged,
+                settings: Some(*settings),
+            },
+        })
+    }
 }
 
 fn displacement(z: &[V6], xy: &[P2]) -> (f64, f64, usize) {
@@ -1303,6 +1422,81 @@ mod tests {
         // Without a budget the same decode converges.
         let full = project(&xy, 0, &ProjectionSettings::DEFAULT).unwrap();
         assert!(full.report.converged && full.report.cost <= p.report.cost);
+    }
+
+    #[test]
+    fn a_paused_run_resumed_gives_the_answer_of_one_never_paused() {
+        // The restart compares a paused first start with a second one and, where the first
+        // is kept, resumes it: that must cost nothing in the answer. The series need many
+        // iterations (a stop with a backwards creep and jitter; a jittery circle).
+        let creep: Vec<P2> = stop_and_go(5.0, 2.5, 7.0, 1.2)
+            .into_iter()
+            .enumerate()
+            .map(|(i, s)| {
+                let j = if i % 2 == 0 { 0.03 } else { -0.03 };
+                let back = if i > 150 { -0.3 } else { 0.0 };
+                [s + back + j, 0.4 * s - j]
+            })
+            .collect();
+        // Forward, then back the same way (a KBM vehicle cannot reverse).
+        let back: Vec<P2> = (0..350)
+            .map(|i| {
+                let t = i as f64 * DT;
+                let s = if t < 7.0 {
+                    1.5 * t
+                } else {
+                    10.5 - 1.5 * (t - 7.0)
+                };
+                [s, 0.1 * (t * 2.0).sin()]
+            })
+            .collect();
+        // A figure eight 6 m by 3 m: tight, far from any drivable path (≈ 40 iterations
+        // and 110 trial rollouts here, so the restart's own pause applies).
+        let eight: Vec<P2> = (0..350)
+            .map(|i| {
+                let t = i as f64 * DT;
+                [3.0 * (0.8 * t).sin(), 1.5 * (1.6 * t).sin()]
+            })
+            .collect();
+        let settings = ProjectionSettings::DEFAULT;
+        let mut paused = 0;
+        for xy in [&creep, &back, &eight] {
+            let whole = solve(xy, 0, &settings, None, None).unwrap();
+            assert!(whole.report.iterations > 6, "{:?}", whole.report);
+            for pause in [
+                Pause {
+                    iterations: 1,
+                    rollouts: usize::MAX,
+                },
+                Pause {
+                    iterations: 3,
+                    rollouts: usize::MAX,
+                },
+                Pause {
+                    iterations: usize::MAX,
+                    rollouts: 5,
+                },
+                Pause {
+                    iterations: usize::MAX,
+                    rollouts: 9,
+                },
+                RESTART,
+            ] {
+                let mut run = Run::start(xy, 0, &settings, None, None).unwrap();
+                paused += usize::from(run.iterate(pause).is_some());
+                run.iterate(Pause::NEVER);
+                let resumed = run.finish().unwrap();
+                assert_eq!(resumed.report, whole.report, "{pause:?}");
+                assert_eq!(resumed.states, whole.states, "{pause:?}");
+                assert_eq!(resumed.controls, whole.controls, "{pause:?}");
+            }
+        }
+        // 3 series × 5 pauses: 12 come before the solve's end (RESTART's only on the
+        // figure eight), so resuming is what is compared.
+        assert!(
+            paused >= 12,
+            "only {paused} of 15 pauses came before convergence"
+        );
     }
 
     #[test]
