@@ -41,10 +41,21 @@ fn edit() -> Edit {
 }
 
 fn search(target: PairTarget, other: u32, codes: usize, seed: u64) -> PairSearch {
+    search_for(target, other, codes, seed, 4)
+}
+
+/// [`search`] ending at `candidates` found (or its code budget).
+fn search_for(
+    target: PairTarget,
+    other: u32,
+    codes: usize,
+    seed: u64,
+    candidates: usize,
+) -> PairSearch {
     let opts = SearchOptions {
         target,
         seed,
-        candidates: 4,
+        candidates,
         // The code budget decides, not the machine's speed.
         seconds: 1e6,
         max_codes: Some(codes),
@@ -174,7 +185,15 @@ fn near_misses_and_ttc_land_on_the_asked_value() {
 
 #[test]
 fn steps_are_bounded_and_a_cancel_stops_the_run() {
-    let mut s = search(PairTarget::Collision { zone: None }, OTHER, 100_000, 3);
+    // Only the code budget or the cancel can end it (4 candidates are found within 300 ms
+    // on a fast machine).
+    let mut s = search_for(
+        PairTarget::Collision { zone: None },
+        OTHER,
+        100_000,
+        3,
+        usize::MAX,
+    );
     // Time-sliced: progress moves with every step.
     let mut codes = 0;
     for _ in 0..5 {
@@ -194,6 +213,7 @@ fn steps_are_bounded_and_a_cancel_stops_the_run() {
     cancel.store(true, Ordering::Relaxed);
     let s = worker.join().unwrap();
     assert!(!s.is_done(), "the budget cannot be spent in 300 ms");
+    assert!(s.progress().codes < 100_000, "{:?}", s.progress());
 }
 
 #[test]

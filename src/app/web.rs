@@ -511,6 +511,26 @@ pub(crate) fn log_ready(app: &mut StudioApp) {
     if let Some(n) = query("bench").and_then(|n| n.parse::<usize>().ok()) {
         bench_edits(app, n);
     }
+    if let Some(rounds) = query("bench-intent").and_then(|n| n.parse::<usize>().ok()) {
+        bench_intent(app, rounds);
+    }
+}
+
+/// `?bench-intent=R`: R rounds of `benches/intent.rs`'s attribute and path drags
+/// ([`crate::editing::latency`]), timed in this browser.
+fn bench_intent(app: &mut StudioApp, rounds: usize) {
+    let Some(st) = app.studio.as_mut() else {
+        return;
+    };
+    match crate::editing::latency::intent_latency(st, rounds) {
+        Ok(latency) => {
+            for line in latency.summary() {
+                log::info!("bench: intent, {line}");
+            }
+        }
+        Err(e) => log::error!("bench: intent edits failed: {e}"),
+    }
+    log::info!("bench: intent done");
 }
 
 /// `?bench=N`: N slider edits of the selected vehicle, timed in this browser; logs the
