@@ -384,6 +384,36 @@ fn the_studio_drags_pins_and_commands_as_undo_steps_and_restores_them() {
 }
 
 #[test]
+fn the_latency_script_times_every_kind_of_intent_edit_and_undoes_each() {
+    // `benches/intent.rs` and the browser's `?bench-intent` run this script: each round
+    // must time what it says and leave the studio as it found it, or later rounds (and
+    // the browser's figures) would time other edits.
+    use pita::editing::latency::intent_latency;
+    use pita::files::Files;
+    use pita::studio::Studio;
+    let root = Path::new(ROOT);
+    let mut s = Studio::new(
+        Files::dir(root.join("assets/sample")),
+        Files::dir(root.join("models")),
+    )
+    .unwrap();
+    s.select_model("pita-smooth").unwrap();
+    s.open_recording(0).unwrap();
+    s.select_track(TRACK).unwrap();
+    let start = s.generated.as_ref().unwrap().ego.xy.clone();
+    let l = intent_latency(&mut s, 1).unwrap();
+    let counts = |v: &[f64]| (v.len(), v.iter().all(|ms| ms.is_finite() && *ms > 0.0));
+    assert_eq!(counts(&l.tick), (29, true));
+    assert_eq!(counts(&l.first_tick), (1, true));
+    assert_eq!(counts(&l.drag), (29, true));
+    assert_eq!(counts(&l.first_drag), (1, true));
+    assert_eq!(counts(&l.release), (2, true));
+    assert_eq!(l.summary().len(), 5);
+    assert!(s.goals().is_empty() && !s.is_dragging_path() && !s.is_unsettled());
+    assert_eq!(s.generated.as_ref().unwrap().ego.xy, start);
+}
+
+#[test]
 fn another_exit_is_reached_and_unreachable_ones_are_named() {
     let m = model();
     let space = edit::space(m, "pita-smooth").unwrap();
