@@ -333,19 +333,23 @@ fn a_pin_holds_while_a_nearby_point_is_dragged() {
     assert!(held < 0.25, "the pin moved {held:.3} m");
 }
 
-#[test]
-fn the_studio_drags_pins_and_commands_as_undo_steps_and_restores_them() {
-    use pita::files::Files;
-    use pita::studio::Studio;
+/// The editor on the bundled sample, recording 00, track [`TRACK`] selected with pita-smooth.
+fn studio() -> pita::studio::Studio {
     let root = Path::new(ROOT);
-    let mut s = Studio::new(
-        Files::dir(root.join("assets/sample")),
-        Files::dir(root.join("models")),
+    let mut s = pita::studio::Studio::new(
+        pita::files::Files::dir(root.join("assets/sample")),
+        pita::files::Files::dir(root.join("models")),
     )
     .unwrap();
     s.select_model("pita-smooth").unwrap();
     s.open_recording(0).unwrap();
     s.select_track(TRACK).unwrap();
+    s
+}
+
+#[test]
+fn the_studio_drags_pins_and_commands_as_undo_steps_and_restores_them() {
+    let mut s = studio();
     let start = s.generated.as_ref().unwrap().ego.xy.clone();
     let first = s.generated.as_ref().unwrap().ego.first_frame;
     let own = s.attributes().unwrap();
@@ -389,17 +393,7 @@ fn the_latency_script_times_every_kind_of_intent_edit_and_undoes_each() {
     // must time what it says and leave the studio as it found it, or later rounds (and
     // the browser's figures) would time other edits.
     use pita::editing::latency::intent_latency;
-    use pita::files::Files;
-    use pita::studio::Studio;
-    let root = Path::new(ROOT);
-    let mut s = Studio::new(
-        Files::dir(root.join("assets/sample")),
-        Files::dir(root.join("models")),
-    )
-    .unwrap();
-    s.select_model("pita-smooth").unwrap();
-    s.open_recording(0).unwrap();
-    s.select_track(TRACK).unwrap();
+    let mut s = studio();
     let start = s.generated.as_ref().unwrap().ego.xy.clone();
     let l = intent_latency(&mut s, 1).unwrap();
     let counts = |v: &[f64]| (v.len(), v.iter().all(|ms| ms.is_finite() && *ms > 0.0));
