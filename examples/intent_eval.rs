@@ -87,12 +87,6 @@ fn line(xs: &[f64], ys: &[f64]) -> (f64, f64) {
     (slope, r2)
 }
 
-fn distance_to_polyline(p: [f64; 2], poly: &[[f64; 2]]) -> f64 {
-    poly.windows(2)
-        .map(|w| pita::geometry::point_segment_distance(p, w[0], w[1]))
-        .fold(f64::INFINITY, f64::min)
-}
-
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let model_dir = Path::new(args.first().context("MODEL")?);
@@ -120,8 +114,10 @@ fn main() -> Result<()> {
         None => goal::Settings::default(),
     };
     // The drag trade-off (target against the rest of the window) can be measured with
-    // other weights: PITA_GOAL_POSITION_TOLERANCE (m), PITA_GOAL_KEEP_RMS (m); the path
-    // kept by timing commands with PITA_GOAL_PATH_RMS (m; 0: not kept).
+    // other weights: PITA_GOAL_POSITION_TOLERANCE (m), PITA_GOAL_KEEP_RMS (m),
+    // PITA_GOAL_HEAD_WEIGHT (the first second's weight over the rest's); the path kept by
+    // timing commands with PITA_GOAL_PATH_RMS (m; 0: not kept); the encoder's second start
+    // with PITA_GOAL_ENCODER_START (0: off).
     let env = |k: &str, d: f64| -> Result<f64> {
         std::env::var(k).map_or(Ok(d), |v| v.parse().with_context(|| format!("{k}={v:?}")))
     };
@@ -129,9 +125,16 @@ fn main() -> Result<()> {
         position_tolerance: env("PITA_GOAL_POSITION_TOLERANCE", settings.position_tolerance)?,
         keep_rms: env("PITA_GOAL_KEEP_RMS", settings.keep_rms)?,
         path_rms: env("PITA_GOAL_PATH_RMS", settings.path_rms)?,
+        head_weight: env("PITA_GOAL_HEAD_WEIGHT", settings.head_weight)?,
+        encoder_start: env("PITA_GOAL_ENCODER_START", 1.0)? != 0.0,
         ..settings
     };
     let catalog = MapCatalog::default();
+    // PITA_EVAL_LOG: a line per exit edit and drag on stderr. PITA_EVAL_PARTS: which of
+    // attributes, exits, drags to measure (comma-separated; default all).
+    let log = std::env::var_os("PITA_EVAL_LOG").is_some();
+    let parts = std::env::var("PITA_EVAL_PARTS").unwrap_or_default();
+    let part = |p: &str| parts.is_empty() || parts.split(',').any(|x| x == p);
 
     // Per attribute: windows meeting the line, windows measured; cross moves per σ.
     let mut lines = [(0usize, 0usize); 6];
@@ -189,7 +192,7 @@ fn main() -> Result<()> {
                 .map(|a| (*a, vec![-2.0, -1.0, 1.0, 2.0]))
                 .chain([(Attribute::Speed, vec![-2.0, -1.0, 1.0, 2.0])])
                 .enumerate()
-                .filter(|_| measured)
+                .filter(|(_, (a, _))| measured && (part("attributes") || part(a.name())))
             {
                 let Some(v0) = own.get(a) else { continue };
                 let unit = if slot == 5 { 1.0 } else { sigma(a) };
@@ -233,7 +236,7 @@ fn main() -> Result<()> {
                 }
             }
             // 2. Exits (the same vehicles).
-            if measured && own.offset.is_some() {
+            if measured && part("exits") && own.offset.is_some() {
                 for arm in &road.arms {
                     if Some(&arm.name) == own.exit.as_ref() {
                         continue;
@@ -248,9 +251,20 @@ fn main() -> Result<()> {
                     let Some(g) = gen(&e) else { continue };
                     guard_exit.add(&g, base_off, &mask);
                     exits.1 += 1;
-                    exits.0 += usize::from(
-                        attributes::measure(&road, &g.ego.xy).exit.as_ref() == Some(&arm.name),
-                    );
+                    let landed =
+                        attributes::measure(&road, &g.ego.xy).exit.as_ref() == Some(&arm.name);
+                    exits.0 += usize::from(landed);
+                    if log {
+                        let off: Vec<usize> = (0..g.ego.xy.len())
+                            .filter(|&k| !mask.contains(g.ego.xy[k]))
+                            .collect();
+                        eprintln!(
+                            "exit rec {id:02} track {tid} from {:?} to {}: landed {landed}, off {} of {} frames (unedited {base_off}), first off {:?}, last off {:?}, feasibility {:?}, projected {:.3} m",
+                            own.exit, arm.name, off.len(), g.ego.xy.len(), off.first(), off.last(),
+                            g.verdict.feasibility,
+                            g.ego.projection.map_or(f64::NAN, |p| p.displacement_rmse)
+                        );
+                    }
                 }
             }
             // 3. Drags, spread over the recording's vehicles.
@@ -298,7 +312,9 @@ fn main() -> Result<()> {
                 } else {
                     outside
                         .iter()
-                        .map(|&k| distance_to_polyline(g.ego.xy[k], &g0.ego.xy).powi(2))
+                        .map(|&k| {
+                            pita::geometry::distance_to_polyline(g.ego.xy[k], &g0.ego.xy).powi(2)
+                        })
                         .sum::<f64>()
                 };
                 let moved = (moved / outside.len().max(1) as f64).sqrt();
@@ -311,6 +327,10 @@ fn main() -> Result<()> {
                     / 25.0)
                     .sqrt();
                 let (o, h) = (moved <= 0.3, head <= 0.1);
+                if log {
+                    let miss = (q[0] - at[0]).hypot(q[1] - at[1]);
+                    eprintln!("drag rec {id:02} track {tid} t {t:.2} s {} {d:+.2} m: miss {miss:.3} m, outside {moved:.3} m, head {head:.3} m", if across { "across" } else { "along" });
+                }
                 drag_hits[0] += usize::from(hit);
                 drag_hits[1] += usize::from(o);
                 drag_hits[2] += usize::from(h);

@@ -358,9 +358,26 @@ pub fn point_segment_distance(p: P2, a: P2, b: P2) -> f64 {
     dist(p, [a[0] + t * d[0], a[1] + t * d[1]])
 }
 
+/// Distance from `p` to the nearest segment of the open polyline `poly` (infinite for
+/// fewer than two points).
+pub fn distance_to_polyline(p: P2, poly: &[P2]) -> f64 {
+    poly.windows(2)
+        .map(|w| point_segment_distance(p, w[0], w[1]))
+        .fold(f64::INFINITY, f64::min)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn distance_to_polyline_is_to_the_nearest_segment() {
+        let poly = [[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]];
+        assert!((distance_to_polyline([5.0, 2.0], &poly) - 2.0).abs() < 1e-12);
+        assert!((distance_to_polyline([12.0, 5.0], &poly) - 2.0).abs() < 1e-12);
+        assert!((distance_to_polyline([-3.0, 4.0], &poly) - 5.0).abs() < 1e-12);
+        assert!(distance_to_polyline([1.0, 1.0], &poly[..1]).is_infinite());
+    }
 
     #[test]
     fn resample_keeps_length_and_spacing() {

@@ -310,6 +310,53 @@ fn a_drag_moves_the_point_and_keeps_the_rest() {
 }
 
 #[test]
+fn a_drag_along_the_path_retimes_the_rest_on_the_same_path() {
+    let base = edit();
+    let g0 = generate(&base);
+    let first = g0.ego.first_frame as i64;
+    // Frame 7 s into the window, 5 m back along the path: be there later.
+    let j = 175usize;
+    let h = g0.ego.headings()[j];
+    let p = g0.ego.xy[j];
+    let at = [p[0] - 5.0 * h.cos(), p[1] - 5.0 * h.sin()];
+    let mut e = base.clone();
+    solve(
+        &mut e,
+        &[Goal::Through {
+            frame: (first + j as i64) as u32,
+            at,
+        }],
+    );
+    let g = generate(&e);
+    let q = g.ego.xy[j];
+    let miss = (q[0] - at[0]).hypot(q[1] - at[1]);
+    assert!(miss < 0.5, "written {miss:.3} m from the target");
+    let outside: Vec<usize> = (0..g.ego.xy.len())
+        .filter(|k| (*k as i64 - j as i64).abs() > 75)
+        .collect();
+    let off = (outside
+        .iter()
+        .map(|&k| pita::geometry::distance_to_polyline(g.ego.xy[k], &g0.ego.xy).powi(2))
+        .sum::<f64>()
+        / outside.len() as f64)
+        .sqrt();
+    let (a, b): (Vec<_>, Vec<_>) = outside.iter().map(|&k| (g.ego.xy[k], g0.ego.xy[k])).unzip();
+    let moved = rms(&a, &b);
+    assert!(
+        off < 0.3,
+        "outside ±3 s the car left the path by {off:.3} m RMS"
+    );
+    // Retimed, not reshaped: along the path the rest moved by far more than off it
+    // (kept where it was instead, it moves 0.65 m RMS, 0.25 m of it off the path).
+    assert!(
+        moved > 3.0 * off,
+        "moved {moved:.3} m RMS, {off:.3} m off the path"
+    );
+    let head = rms(&g.ego.xy[..25], &g0.ego.xy[..25]);
+    assert!(head < 0.1, "the first second moved {head:.3} m RMS");
+}
+
+#[test]
 fn a_pin_holds_while_a_nearby_point_is_dragged() {
     let base = edit();
     let g0 = generate(&base);
@@ -427,6 +474,16 @@ fn another_exit_is_reached_and_unreachable_ones_are_named() {
     assert_eq!(g.achieved[0].exit, written, "achieved is what is written");
     assert_eq!(written.as_deref(), Some("south-west"), "{:?}", g.achieved);
     assert!(g.achieved[0].met);
+    // On the road: the route's lanes, not a cut across the island or kerb; off it only
+    // in one run to the window's end, driving on past where the map's lanes end.
+    let map = MapCatalog::default()
+        .load(recording().meta.location_id)
+        .unwrap();
+    let mask = pita::render::DrivableMask::standard(&map);
+    let n = g.ego.xy.len();
+    let off: Vec<usize> = (0..n).filter(|&k| !mask.contains(g.ego.xy[k])).collect();
+    let past_the_map = off.first().is_none_or(|&k0| off.len() == n - k0);
+    assert!(past_the_map, "frames {off:?} off the drivable area");
     // Track 14 enters late: the east exit is beyond what it drives in its window, and
     // the ring's lanelets do not lead back north: both refused, saying why.
     let mut e = edit();

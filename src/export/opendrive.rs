@@ -240,11 +240,7 @@ impl Reference {
                 best = Some(best.map_or(lambda, |b: f64| b.min(lambda)));
             }
         }
-        let nearest = self
-            .right
-            .windows(2)
-            .map(|w| crate::geometry::point_segment_distance(o, w[0], w[1]))
-            .fold(f64::INFINITY, f64::min);
+        let nearest = crate::geometry::distance_to_polyline(o, &self.right);
         match best {
             Some(b) if b <= 2.0 * nearest + 1.0 => b,
             _ => nearest,

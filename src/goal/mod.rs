@@ -7,13 +7,17 @@
 //!   [`Settings::attribute_tolerance`]; a position's miss (m) over
 //!   [`Settings::position_tolerance`];
 //! - an **exit**: from the variant's first frame in the ring on, every 5th frame's target
-//!   is the point as far along the route to that arm (at the variant's own lateral offset)
-//!   as the variant had driven: the same car, the same timing, another way out;
+//!   is the point as far along the route to that arm as the variant had driven (at the
+//!   variant's own lateral offset where it enters, fading to the route's centre line over
+//!   20 m): the same car, the same timing, another way out;
 //! - **keep the rest** (DragGAN's mask term): with position goals only, the positions of
 //!   every 5th frame more than [`Settings::free_span`] frames from every dragged frame stay
 //!   where the variant had them before the edit, and so do the first second's (weighted
 //!   so that an RMS move of [`Settings::keep_rms`] costs as much as one tolerance of a
-//!   goal; the first second three times as much); with attribute goals, the other attributes are held instead
+//!   goal; the first second [`Settings::head_weight`] times as much). A drag mostly along
+//!   the path is a retiming (be there earlier or later): then only the first second keeps
+//!   its positions, and the other kept frames keep the path instead (their distance from
+//!   it, as below), their timing free; with attribute goals, the other attributes are held instead
 //!   (InterFaceGAN's conditional edit), except those physics couples to a commanded one
 //!   ([`Attribute::coupled`]); and where every commanded attribute is one of timing
 //!   ([`Attribute::keeps_path`]), every 5th frame stays on the path the variant drove
@@ -27,6 +31,16 @@
 //! The Jacobian comes from one batched decode of k + 1 codes (forward differences; the
 //! decoder is piecewise linear); steps longer than [`MAX_STEP`] σ are damped first (a
 //! trust region).
+//!
+//! **Two starts.** Levenberg–Marquardt from the edit's own code finds the basin it starts
+//! in: an exit asked of a car whose code leaves by another arm ends in a wide arc across
+//! the kerb. Where the positions a goal asks for can be written down directly, the
+//! encoder gives a second start, the code of those positions (Holden et al.'s use of an
+//! autoencoder's own projection onto its manifold): an exit's route template; for one
+//! `speed`, `arrival`, `decel` or `lat-accel` command the drive on the same path at a
+//! uniformly scaled pace (accelerations with its square), calibrated to the asked value;
+//! for an `offset` command the drive shifted sideways in the ring. Each start descends
+//! half the iterations, the lower one the other half ([`Settings::encoder_start`]).
 //!
 //! **Measured on what is written.** The goals are about the projected series, and the
 //! projection takes out the raw decode's sub-decimetre wiggles, whose 1 s-averaged
@@ -123,6 +137,10 @@ pub const MAX_STEP: f64 = 4.0;
 /// An exit's route template goes on this far (m) past the map's last lanelet, straight.
 const ROUTE_BEYOND: f64 = 5.0;
 
+/// An exit's route template fades from the variant's lateral offset where it enters the
+/// ring to the route's centre line over this distance (m).
+const LATERAL_FADE: f64 = 20.0;
+
 /// An exit's line must lie this far (m) before the end of what the reference drives.
 const EXIT_MARGIN: f64 = 5.0;
 
@@ -194,6 +212,8 @@ pub struct Settings {
     pub path_rms: f64,
     /// Frames either side of a dragged frame that are free to move.
     pub free_span: u32,
+    /// How many times the kept frames' weight the first second's is (drags).
+    pub head_weight: f64,
     /// Weight of the Mahalanobis prior (per σ).
     pub prior: f64,
     /// Coordinates beyond ±range σ hit a wall (inside the ±3 σ the training codes cover,
@@ -209,6 +229,9 @@ pub struct Settings {
     pub written: Output,
     /// Rounds of that correction at most.
     pub corrections: usize,
+    /// Also solve from the encoder's code of what the goals ask for, where that can be
+    /// written down (see [`solve`]); the lower cost wins.
+    pub encoder_start: bool,
 }
 
 impl Default for Settings {
@@ -223,12 +246,14 @@ impl Default for Settings {
             keep_rms: 0.1,
             path_rms: 0.2,
             free_span: 75,
+            head_weight: 3.0,
             prior: 0.01,
             range: 2.75,
             wall: 3.0,
             tolerance: 1e-4,
             written: Output::default(),
             corrections: 3,
+            encoder_start: true,
         }
     }
 }
@@ -285,6 +310,20 @@ impl<'a> Context<'a> {
 
     fn sigma(&self, a: Attribute) -> f64 {
         Directions::sigma_of(self.directions, a)
+    }
+
+    /// The code the encoder gives scene positions `xy` placed at this decode's pose.
+    pub fn encode(&self, xy: &[P2]) -> Result<Vec<f32>, InferError> {
+        let w = crate::dataset::windows::Window {
+            recording_id: 0,
+            location_id: 0,
+            track_id: 0,
+            class: crate::dataset::Class::Car,
+            start_frame: self.first_frame.max(0) as u32,
+            pose: self.pose,
+            xy: xy.iter().map(|p| self.pose.normalize(*p)).collect(),
+        };
+        self.model.encode(&w)
     }
 }
 
@@ -359,6 +398,16 @@ impl<'c> Residuals<'c> {
                 _ => None,
             })
             .collect();
+        // A drag mostly along the path asks the car to be there earlier or later: the
+        // rest keeps its path, not its timing (see [`retimes`]).
+        let retiming = !goals.iter().any(|g| matches!(g, Goal::Exit { .. }))
+            && goals.iter().any(|g| match g {
+                Goal::Through { frame, at } => {
+                    retimes(reference, (*frame as i64 - first) as usize, *at)
+                }
+                _ => false,
+            });
+        let mut path = None;
         let mut keep = Vec::new();
         let mut hold = Vec::new();
         let mut route = Vec::new();
@@ -379,9 +428,32 @@ impl<'c> Residuals<'c> {
                 .filter(|&j| j < free_from)
                 .collect();
             let w = 1.0 / (settings.keep_rms * (frames.len().max(1) as f64).sqrt());
+            if retiming {
+                // The first second where it was; the rest on the path (its timing free), at
+                // the same weight.
+                let skip: Vec<std::ops::Range<usize>> = std::iter::once(0..HEAD)
+                    .chain(
+                        dragged
+                            .iter()
+                            .map(|&d| (d - span).max(0) as usize..(d + span + 1).max(0) as usize),
+                    )
+                    .collect();
+                path = KeptPath::new(ctx.road, reference, settings.keep_rms, skip);
+            }
             keep = frames
                 .into_iter()
-                .map(|j| (j, reference[j], if j < HEAD { 3.0 * w } else { w }))
+                .filter(|&j| !retiming || j < HEAD)
+                .map(|j| {
+                    (
+                        j,
+                        reference[j],
+                        if j < HEAD {
+                            settings.head_weight * w
+                        } else {
+                            w
+                        },
+                    )
+                })
                 .collect();
         } else {
             let before = attributes::measure(ctx.road, reference);
@@ -402,12 +474,14 @@ impl<'c> Residuals<'c> {
             keep,
             hold,
             route,
-            path: (settings.path_rms > 0.0
-                && !commanded.is_empty()
-                && commanded.iter().all(|a| a.keeps_path())
-                && goals.iter().all(|g| matches!(g, Goal::Attribute { .. })))
-            .then(|| KeptPath::new(ctx.road, reference, settings.path_rms))
-            .flatten(),
+            path: path.or_else(|| {
+                (settings.path_rms > 0.0
+                    && !commanded.is_empty()
+                    && commanded.iter().all(|a| a.keeps_path())
+                    && goals.iter().all(|g| matches!(g, Goal::Attribute { .. })))
+                .then(|| KeptPath::new(ctx.road, reference, settings.path_rms, Vec::new()))
+                .flatten()
+            }),
             offset: Vec::new(),
         })
     }
@@ -435,9 +509,58 @@ impl<'c> Residuals<'c> {
             path: self
                 .path
                 .as_ref()
-                .and_then(|_| KeptPath::new(self.ctx.road, written, self.settings.path_rms)),
+                .and_then(|p| KeptPath::new(self.ctx.road, written, p.rms, p.skip.clone())),
             offset: Vec::new(),
         }
+    }
+
+    /// Positions (one per frame of `reference`) that meet the goals as written down
+    /// directly, for the encoder's start: for one attribute command, the drive retimed
+    /// ([`retimed`]) or shifted in the ring ([`shifted_in_ring`]); for an exit, its route
+    /// template filled in between its samples and continued straight past its end at its
+    /// last speed. None where there is no such guess (drags, several goals).
+    fn wanted(&self, reference: &[P2]) -> Option<Vec<P2>> {
+        if let [Goal::Attribute { attribute, value }] = self.goals.as_slice() {
+            if *attribute == Attribute::Offset {
+                return shifted_in_ring(self.ctx.road, reference, *value);
+            }
+            // The kept path of a timing command; for lat-accel the same, built here.
+            let own;
+            let path = match &self.path {
+                Some(kept) => &kept.path,
+                None => {
+                    own = KeptPath::new(self.ctx.road, reference, 1.0, Vec::new())?;
+                    &own.path
+                }
+            };
+            return retimed(self.ctx.road, reference, path, *attribute, *value);
+        }
+        if self.route.len() < 2 {
+            return None;
+        }
+        let n = reference.len();
+        let (j0, _) = self.route[0];
+        let mut xy: Vec<P2> = reference[..j0].to_vec();
+        for w in self.route.windows(2) {
+            let ((ja, a), (jb, b)) = (w[0], w[1]);
+            for j in ja..jb {
+                let t = (j - ja) as f64 / (jb - ja) as f64;
+                xy.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
+            }
+        }
+        let ((ja, a), (jb, b)) = (
+            self.route[self.route.len() - 2],
+            self.route[self.route.len() - 1],
+        );
+        let v = [
+            (b[0] - a[0]) / (jb - ja) as f64,
+            (b[1] - a[1]) / (jb - ja) as f64,
+        ];
+        for j in jb..n {
+            let t = (j - jb) as f64;
+            xy.push([b[0] + t * v[0], b[1] + t * v[1]]);
+        }
+        (xy.len() == n).then_some(xy)
     }
 
     /// First residual row of each goal in [`Residuals::eval`]'s vector.
@@ -527,6 +650,10 @@ struct KeptPath {
     w: f64,
     /// Sampled frames.
     frames: usize,
+    /// The RMS distance that costs one unit (m).
+    rms: f64,
+    /// Decode frames not kept on the path (a drag's free span, the first second).
+    skip: Vec<std::ops::Range<usize>>,
 }
 
 impl KeptPath {
@@ -538,7 +665,12 @@ impl KeptPath {
 
     /// None for a reference that hardly moves (nothing to keep but its place, which the
     /// held attributes and the start pose keep anyway).
-    fn new(road: &Roundabout, reference: &[P2], rms: f64) -> Option<KeptPath> {
+    fn new(
+        road: &Roundabout,
+        reference: &[P2],
+        rms: f64,
+        skip: Vec<std::ops::Range<usize>>,
+    ) -> Option<KeptPath> {
         let mut pts = geometry::resample(reference, Self::SPACING)?;
         let length: f64 = pts.windows(2).map(|w| geometry::dist(w[0], w[1])).sum();
         if length < 2.0 {
@@ -568,11 +700,17 @@ impl KeptPath {
             }
         }
         let frames = reference.len().div_ceil(5);
+        let kept = (0..reference.len())
+            .step_by(5)
+            .filter(|j| !skip.iter().any(|r| r.contains(j)))
+            .count();
         Some(KeptPath {
             path: Path::from_samples(pts),
             fade_from: length + ahead,
-            w: 1.0 / (rms * (frames as f64).sqrt()),
+            w: 1.0 / (rms * (kept.max(1) as f64).sqrt()),
             frames,
+            rms,
+            skip,
         })
     }
 
@@ -584,12 +722,193 @@ impl KeptPath {
             let foot = self.path.project(xy[j], (s - 3.0).max(0.0), s + 25.0);
             s = foot.s;
             let fade = (1.0 - (s - self.fade_from).max(0.0) / Self::FADE).max(0.0);
-            r.push(self.w * fade * foot.lateral);
+            let kept = !self.skip.iter().any(|r| r.contains(&j));
+            r.push(if kept {
+                self.w * fade * foot.lateral
+            } else {
+                0.0
+            });
         }
         for _ in xy.len().div_ceil(5)..self.frames {
             r.push(0.0);
         }
     }
+}
+
+/// `reference` driven along `path` (its own, continued along the lanes, then straight on)
+/// at a uniformly scaled pace that meets a `speed`, `arrival`, `decel` or `lat-accel`
+/// command: the positions such a command asks for, for the encoder's guess. None for other
+/// attributes.
+fn retimed(
+    road: &Roundabout,
+    reference: &[P2],
+    path: &Path,
+    attribute: Attribute,
+    value: f64,
+) -> Option<Vec<P2>> {
+    let v0 = attributes::measure(road, reference).get(attribute)?;
+    // The pace factor a first guess; then calibrated on what it gives.
+    let f = match attribute {
+        Attribute::Speed if v0 > 0.1 => value / v0,
+        Attribute::Arrival if v0 > 0.0 && value > 0.0 => v0 / value,
+        // On the same path at a scaled pace, accelerations scale with its square.
+        Attribute::Decel | Attribute::LatAccel if v0 > 0.05 && value > 0.0 => (value / v0).sqrt(),
+        _ => return None,
+    };
+    let mut s = 0.0f64;
+    let feet: Vec<f64> = reference
+        .iter()
+        .map(|p| {
+            s = path.project(*p, (s - 3.0).max(0.0), s + 25.0).s;
+            s
+        })
+        .collect();
+    let (s0, end) = (feet[0], path.length());
+    let (pe, he, _) = path.sample(end);
+    let drive = |f: f64| -> Vec<P2> {
+        feet.iter()
+            .zip(reference)
+            .map(|(&sk, r)| {
+                // The lateral offset from the path is kept as it was.
+                let (p, h, _) = path.sample(sk);
+                let (dx, dy) = (r[0] - p[0], r[1] - p[1]);
+                let lateral = dy * h.cos() - dx * h.sin();
+                let s = s0 + f * (sk - s0);
+                let (q, hq) = if s <= end {
+                    let (q, hq, _) = path.sample(s);
+                    (q, hq)
+                } else {
+                    (
+                        [pe[0] + (s - end) * he.cos(), pe[1] + (s - end) * he.sin()],
+                        he,
+                    )
+                };
+                [q[0] - lateral * hq.sin(), q[1] + lateral * hq.cos()]
+            })
+            .collect()
+    };
+    calibrated(road, attribute, value, f, drive, |f| {
+        (0.2..=5.0).contains(&f)
+    })
+}
+
+/// The positions `make(x)` whose `attribute` is nearest `value`, from a first guess `x`
+/// refined by secant steps (four measurements at most); None where `x` leaves `ok` at once
+/// or the attribute is undefined.
+fn calibrated(
+    road: &Roundabout,
+    attribute: Attribute,
+    value: f64,
+    mut x: f64,
+    make: impl Fn(f64) -> Vec<P2>,
+    ok: impl Fn(f64) -> bool,
+) -> Option<Vec<P2>> {
+    let mut last: Option<(f64, f64)> = None;
+    let mut best: Option<(f64, Vec<P2>)> = None;
+    for _ in 0..4 {
+        if !ok(x) {
+            break;
+        }
+        let xy = make(x);
+        let got = attributes::measure(road, &xy).get(attribute)?;
+        let miss = got - value;
+        if best.as_ref().is_none_or(|(m, _)| miss.abs() < m.abs()) {
+            best = Some((miss, xy));
+        }
+        let next = match last {
+            Some((x1, m1)) if (miss - m1).abs() > 1e-9 => x - miss * (x - x1) / (miss - m1),
+            Some(_) => break,
+            // A second probe for the first secant.
+            None => x + 0.1 * x.abs().max(0.1),
+        };
+        last = Some((x, miss));
+        if miss.abs() < 1e-3 * value.abs().max(1.0) {
+            break;
+        }
+        x = next;
+    }
+    best.map(|(_, xy)| xy)
+}
+
+/// `reference` moved sideways over its frames in the ring (fading in and out over
+/// [`RING_FADE`] frames) so that its `offset` is `value`: the positions an offset command
+/// asks for, for the encoder's guess.
+fn shifted_in_ring(road: &Roundabout, reference: &[P2], value: f64) -> Option<Vec<P2>> {
+    let d = value - attributes::measure(road, reference).offset?;
+    let n = reference.len();
+    let ring: Vec<bool> = reference
+        .iter()
+        .map(|p| road.ring_lanelet_at(*p).is_some())
+        .collect();
+    // Distance (frames) to the nearest frame in the ring.
+    let mut near = vec![usize::MAX; n];
+    let mut last = None;
+    for k in 0..n {
+        if ring[k] {
+            last = Some(k);
+        }
+        if let Some(l) = last {
+            near[k] = k - l;
+        }
+    }
+    last = None;
+    for k in (0..n).rev() {
+        if ring[k] {
+            last = Some(k);
+        }
+        if let Some(l) = last {
+            near[k] = near[k].min(l - k);
+        }
+    }
+    let shift = |d: f64| -> Vec<P2> {
+        (0..n)
+            .map(|k| {
+                let w = if near[k] >= RING_FADE {
+                    0.0
+                } else {
+                    0.5 + 0.5 * (std::f64::consts::PI * near[k] as f64 / RING_FADE as f64).cos()
+                };
+                let (a, b) = (
+                    reference[k.saturating_sub(2)],
+                    reference[(k + 2).min(n - 1)],
+                );
+                let p = reference[k];
+                if w == 0.0 || geometry::dist(a, b) < 1e-3 {
+                    return p;
+                }
+                let h = (b[1] - a[1]).atan2(b[0] - a[0]);
+                [p[0] - w * d * h.sin(), p[1] + w * d * h.cos()]
+            })
+            .collect()
+    };
+    calibrated(road, Attribute::Offset, value, d, shift, |d| d.abs() <= 5.0)
+}
+
+/// An offset command's guess fades in and out over this many frames around the ring.
+const RING_FADE: usize = 38;
+
+/// Whether a drag of decode frame `j` of `reference` to `at` is mostly along the path
+/// (a retiming: be there earlier or later) rather than across it (a reshaping).
+fn retimes(reference: &[P2], j: usize, at: P2) -> bool {
+    let n = reference.len();
+    if n < 2 {
+        return false;
+    }
+    let j = j.min(n - 1);
+    let (a, b) = (
+        reference[j.saturating_sub(2)],
+        reference[(j + 2).min(n - 1)],
+    );
+    let d = geometry::dist(a, b);
+    if d < 1e-6 {
+        return false; // standing: no direction along
+    }
+    let u = [(b[0] - a[0]) / d, (b[1] - a[1]) / d];
+    let p = reference[j];
+    let m = [at[0] - p[0], at[1] - p[1]];
+    let along = m[0] * u[0] + m[1] * u[1];
+    let across = m[1] * u[0] - m[0] * u[1];
+    along.abs() > across.abs()
 }
 
 fn cost(r: &[f64]) -> f64 {
@@ -763,14 +1082,58 @@ pub fn solve(
         }
     }
     let mut iterations = 0;
+    // A second start from the encoder: the code of positions that meet the goals as
+    // written down directly (an exit's route, a retimed or shifted drive). Both starts
+    // descend half the iterations, the lower goes on for the other half (measured: as
+    // good as two whole solves, at 1.5 times the iterations of one).
+    let wanted = res.wanted(reference).filter(|_| settings.encoder_start);
+    let half = settings.max_iterations.div_ceil(2);
+    let first = if wanted.is_some() {
+        half
+    } else {
+        settings.max_iterations
+    };
     (delta, xy, r) = descend(
         ctx,
         &res,
         (delta, xy, r),
-        settings.max_iterations,
+        first,
         &mut iterations,
         &mut decodes,
     )?;
+    if let Some(wanted) = wanted {
+        let code = ctx.encode(&wanted)?;
+        let base = ctx.space.coords(ctx.base, ctx.k());
+        let guess: Vec<f64> = ctx
+            .space
+            .coords(&code, ctx.k())
+            .iter()
+            .zip(&base)
+            .map(|(c, b)| c - b)
+            .collect();
+        let gx = ctx.decode(std::slice::from_ref(&guess))?.remove(0);
+        decodes += 1;
+        let gr = res.eval(&guess, &gx);
+        let other = descend(
+            ctx,
+            &res,
+            (guess, gx, gr),
+            half,
+            &mut iterations,
+            &mut decodes,
+        )?;
+        if cost(&other.2) < cost(&r) {
+            (delta, xy, r) = other;
+        }
+        (delta, xy, r) = descend(
+            ctx,
+            &res,
+            (delta, xy, r),
+            settings.max_iterations - half,
+            &mut iterations,
+            &mut decodes,
+        )?;
+    }
     let sigma = |a: Attribute| ctx.sigma(a);
     let mut on_written = None;
     let corrections = settings.corrections;
@@ -991,7 +1354,7 @@ fn exit_template(
             arm: arm.to_string(),
         })?;
     let foot = path.project(reference[j0], 0.0, f64::INFINITY);
-    let (s0, lateral) = (foot.s, foot.lateral);
+    let (s0, lateral0) = (foot.s, foot.lateral);
     // Where the route crosses the arm's exit line, and how far the reference drives after
     // entering the ring: an exit beyond that is not reached within the window.
     let gate = road
@@ -1031,9 +1394,12 @@ fn exit_template(
             // The map ends here: where the arm goes on is not known.
             break;
         }
-        // The route at the reference's own lateral offset from it where it entered.
+        // The route at the reference's own lateral offset from it where it entered, fading
+        // to the route's centre line over the first LATERAL_FADE metres (an offset kept to
+        // the exit puts it beside the arm's narrower lanes).
         let (p, h, _) = path.sample(s.min(end));
         let ahead = (s - end).max(0.0);
+        let lateral = lateral0 * (1.0 - driven / LATERAL_FADE).max(0.0);
         let target = [
             p[0] + ahead * h.cos() - lateral * h.sin(),
             p[1] + ahead * h.sin() + lateral * h.cos(),
@@ -1041,4 +1407,86 @@ fn exit_template(
         template.push((j, target));
     }
     Ok((j0, template))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Sample recording 00's track 14 (enters the ring, leaves it) over 350 frames, and
+    /// its site.
+    fn track14() -> (Roundabout, Vec<P2>) {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/sample");
+        let rec = crate::dataset::round::read_recording(&dir, 0).unwrap();
+        let map = crate::map::MapCatalog::default()
+            .load(rec.meta.location_id)
+            .unwrap();
+        let w = crate::dataset::windows::select_window(&rec, 14, None, 350).unwrap();
+        (Roundabout::new(&map), w.scene_xy())
+    }
+
+    #[test]
+    fn a_retimed_drive_meets_its_command_on_the_same_path() {
+        let (road, xy) = track14();
+        let kept = KeptPath::new(&road, &xy, 1.0, Vec::new()).unwrap();
+        let own = attributes::measure(&road, &xy);
+        for (a, value) in [
+            (Attribute::Speed, own.speed + 1.5),
+            (Attribute::Speed, own.speed - 1.5),
+            (Attribute::Arrival, own.arrival.unwrap() + 1.0),
+            (Attribute::LatAccel, own.lat_accel * 1.3),
+        ] {
+            let wanted = retimed(&road, &xy, &kept.path, a, value).unwrap();
+            let got = attributes::measure(&road, &wanted).get(a).unwrap();
+            let tol = if a == Attribute::LatAccel { 0.1 } else { 0.03 } * value.abs().max(1.0);
+            assert!(
+                (got - value).abs() < tol,
+                "{a}: asked {value:.3}, wanted positions have {got:.3}"
+            );
+            // On the path driven (or its continuation along the lanes), at its offset.
+            let worst = wanted
+                .iter()
+                .map(|p| kept.path.project(*p, 0.0, f64::INFINITY))
+                .filter(|f| f.s < kept.path.length() - 1.0)
+                .map(|f| f.lateral.abs())
+                .fold(0.0, f64::max);
+            let own_worst = xy
+                .iter()
+                .map(|p| kept.path.project(*p, 0.0, f64::INFINITY).lateral.abs())
+                .fold(0.0, f64::max);
+            assert!(worst < own_worst + 0.2, "{a}: {worst:.3} m off the path");
+        }
+        // An offset is not a matter of pace (shifted_in_ring guesses it).
+        assert!(retimed(&road, &xy, &kept.path, Attribute::Offset, 1.0).is_none());
+    }
+
+    #[test]
+    fn a_shifted_drive_meets_an_offset_command_in_the_ring_only() {
+        let (road, xy) = track14();
+        let own = attributes::measure(&road, &xy).offset.unwrap();
+        for d in [-1.0, 0.5, 1.0] {
+            let wanted = shifted_in_ring(&road, &xy, own + d).unwrap();
+            let got = attributes::measure(&road, &wanted).offset.unwrap();
+            assert!(
+                (got - own - d).abs() < 0.1,
+                "asked {:.3}, got {got:.3}",
+                own + d
+            );
+            // Frames far from the ring are left where they were.
+            assert_eq!(wanted[0], xy[0]);
+            let moved = wanted.iter().zip(&xy).filter(|(a, b)| a != b).count();
+            assert!((40..300).contains(&moved), "{moved} frames moved");
+        }
+    }
+
+    #[test]
+    fn a_drag_along_the_path_is_a_retiming_and_across_it_is_not() {
+        let xy: Vec<P2> = (0..100).map(|k| [k as f64, 0.0]).collect();
+        assert!(retimes(&xy, 50, [54.0, 1.0]));
+        assert!(retimes(&xy, 50, [47.0, -2.0]));
+        assert!(!retimes(&xy, 50, [51.0, 3.0]));
+        // Standing still: no direction along, so a reshaping.
+        let still = vec![[3.0, 4.0]; 100];
+        assert!(!retimes(&still, 50, [8.0, 4.0]));
+    }
 }
