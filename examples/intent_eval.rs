@@ -130,8 +130,9 @@ fn main() -> Result<()> {
         ..settings
     };
     let catalog = MapCatalog::default();
-    // PITA_EVAL_LOG: a line per exit edit and drag on stderr. PITA_EVAL_PARTS: which of
-    // attributes, exits, drags to measure (comma-separated; default all).
+    // PITA_EVAL_LOG: a line per exit edit and drag on stderr. PITA_EVAL_PARTS: what to
+    // measure, comma-separated from attributes (or single names: speed, offset, …), exits,
+    // drags; default all.
     let log = std::env::var_os("PITA_EVAL_LOG").is_some();
     let parts = std::env::var("PITA_EVAL_PARTS").unwrap_or_default();
     let part = |p: &str| parts.is_empty() || parts.split(',').any(|x| x == p);
@@ -269,7 +270,11 @@ fn main() -> Result<()> {
             }
             // 3. Drags, spread over the recording's vehicles.
             let left = vehicles.len() - ti;
-            let here = todo_drags.div_ceil(left.max(1));
+            let here = if part("drags") {
+                todo_drags.div_ceil(left.max(1))
+            } else {
+                0
+            };
             for _ in 0..here {
                 let j = rng.gen_range(50..=300usize);
                 let t = j as f64 * pita::kbm::DT;
