@@ -259,27 +259,44 @@ fn commands_outside_what_an_attribute_can_be_are_refused() {
     }
 }
 
-#[test]
-fn a_drag_moves_the_point_and_keeps_the_rest() {
+/// The sample vehicle before and after its point at window frame `j` is dragged `along`
+/// and `left` of its heading (m), and the target.
+fn drag(j: usize, along: f64, left: f64) -> (Generated, Generated, [f64; 2]) {
     let base = edit();
     let g0 = generate(&base);
-    let first = g0.ego.first_frame as i64;
-    // Frame 6 s into the window, 2 m to the left of the path.
-    let j = 150usize;
     let h = g0.ego.headings()[j];
     let p = g0.ego.xy[j];
-    let at = [p[0] - 2.0 * h.sin(), p[1] + 2.0 * h.cos()];
-    let frame = (first + j as i64) as u32;
+    let at = [
+        p[0] + along * h.cos() - left * h.sin(),
+        p[1] + along * h.sin() + left * h.cos(),
+    ];
+    let frame = (g0.ego.first_frame as i64 + j as i64) as u32;
     let mut e = base.clone();
     solve(&mut e, &[Goal::Through { frame, at }]);
     let g = generate(&e);
+    (g0, g, at)
+}
+
+/// Frames of an `n`-frame window more than 3 s from frame `j`.
+fn outside(n: usize, j: usize) -> Vec<usize> {
+    (0..n)
+        .filter(|k| (*k as i64 - j as i64).abs() > 75)
+        .collect()
+}
+
+#[test]
+fn a_drag_moves_the_point_and_keeps_the_rest() {
+    // Frame 6 s into the window, 2 m to the left of the path.
+    let j = 150usize;
+    let (g0, g, at) = drag(j, 0.0, 2.0);
+    let base = edit();
+    let (h, p) = (g0.ego.headings()[j], g0.ego.xy[j]);
+    let frame = (g0.ego.first_frame as i64 + j as i64) as u32;
     let q = g.ego.xy[j];
     let miss = (q[0] - at[0]).hypot(q[1] - at[1]);
     assert!(miss < 0.5, "written {miss:.3} m from the target");
     assert!(g.achieved[0].met && (g.achieved[0].residual.unwrap() - miss).abs() < 1e-12);
-    let outside: Vec<usize> = (0..g.ego.xy.len())
-        .filter(|k| (*k as i64 - j as i64).abs() > 75)
-        .collect();
+    let outside = outside(g.ego.xy.len(), j);
     let a: Vec<_> = outside.iter().map(|&k| g.ego.xy[k]).collect();
     let b: Vec<_> = outside.iter().map(|&k| g0.ego.xy[k]).collect();
     let moved = rms(&a, &b);
@@ -311,29 +328,13 @@ fn a_drag_moves_the_point_and_keeps_the_rest() {
 
 #[test]
 fn a_drag_along_the_path_retimes_the_rest_on_the_same_path() {
-    let base = edit();
-    let g0 = generate(&base);
-    let first = g0.ego.first_frame as i64;
     // Frame 7 s into the window, 5 m back along the path: be there later.
     let j = 175usize;
-    let h = g0.ego.headings()[j];
-    let p = g0.ego.xy[j];
-    let at = [p[0] - 5.0 * h.cos(), p[1] - 5.0 * h.sin()];
-    let mut e = base.clone();
-    solve(
-        &mut e,
-        &[Goal::Through {
-            frame: (first + j as i64) as u32,
-            at,
-        }],
-    );
-    let g = generate(&e);
+    let (g0, g, at) = drag(j, -5.0, 0.0);
     let q = g.ego.xy[j];
     let miss = (q[0] - at[0]).hypot(q[1] - at[1]);
     assert!(miss < 0.5, "written {miss:.3} m from the target");
-    let outside: Vec<usize> = (0..g.ego.xy.len())
-        .filter(|k| (*k as i64 - j as i64).abs() > 75)
-        .collect();
+    let outside = outside(g.ego.xy.len(), j);
     let off = (outside
         .iter()
         .map(|&k| pita::geometry::distance_to_polyline(g.ego.xy[k], &g0.ego.xy).powi(2))
