@@ -47,15 +47,29 @@ struct Guard {
     /// Edits that fail each condition: infeasible, off the road, projected > 0.3 m.
     failed: [usize; 3],
     beyond: usize,
+    /// Edits passing with the road measured with the lanes that end at the map's edge
+    /// continued straight on ([`Roundabout::off_road`] over the masks' 0.5 m).
+    ok_continued: usize,
+}
+
+/// Frames of `xy` off the road continued past the map's edge (by more than the masks'
+/// tolerance).
+fn off_continued(road: &Roundabout, xy: &[[f64; 2]]) -> usize {
+    xy.iter()
+        .filter(|p| road.off_road(**p) > pita::render::DRIVABLE_TOLERANCE)
+        .count()
 }
 
 impl Guard {
-    fn add(&mut self, g: &Generated, base_off: usize, mask: &DrivableMask) {
+    fn add(&mut self, g: &Generated, base: (usize, usize), mask: &DrivableMask, road: &Roundabout) {
+        let base_off = base.0;
         self.edits += 1;
         let feasible = g.verdict.feasibility != Tier::Infeasible;
         let on_road = mask.count_off(&g.ego.xy) <= base_off;
         let close = g.ego.projection.is_some_and(|p| p.displacement_rmse <= 0.3);
         self.ok += usize::from(feasible && on_road && close);
+        let on_continued = off_continued(road, &g.ego.xy) <= base.1;
+        self.ok_continued += usize::from(feasible && on_continued && close);
         for (f, ok) in self.failed.iter_mut().zip([feasible, on_road, close]) {
             *f += usize::from(!ok);
         }
@@ -117,7 +131,8 @@ fn main() -> Result<()> {
     // other weights: PITA_GOAL_POSITION_TOLERANCE (m), PITA_GOAL_KEEP_RMS (m),
     // PITA_GOAL_HEAD_WEIGHT (the first second's weight over the rest's); the path kept by
     // timing commands with PITA_GOAL_PATH_RMS (m; 0: not kept); the encoder's second start
-    // with PITA_GOAL_ENCODER_START (0: off).
+    // with PITA_GOAL_ENCODER_START (0: off); the road with PITA_GOAL_ROAD_TOLERANCE (m; 0:
+    // not kept) and PITA_GOAL_ROAD_SLACK (m).
     let env = |k: &str, d: f64| -> Result<f64> {
         std::env::var(k).map_or(Ok(d), |v| v.parse().with_context(|| format!("{k}={v:?}")))
     };
@@ -127,6 +142,8 @@ fn main() -> Result<()> {
         path_rms: env("PITA_GOAL_PATH_RMS", settings.path_rms)?,
         head_weight: env("PITA_GOAL_HEAD_WEIGHT", settings.head_weight)?,
         encoder_start: env("PITA_GOAL_ENCODER_START", 1.0)? != 0.0,
+        road_tolerance: env("PITA_GOAL_ROAD_TOLERANCE", settings.road_tolerance)?,
+        road_slack: env("PITA_GOAL_ROAD_SLACK", settings.road_slack)?,
         ..settings
     };
     let catalog = MapCatalog::default();
@@ -176,6 +193,7 @@ fn main() -> Result<()> {
             };
             let Some(g0) = gen(&base) else { continue };
             let base_off = mask.count_off(&g0.ego.xy);
+            let base_offs = (base_off, off_continued(&road, &g0.ego.xy));
             let own = attributes::measure(&road, &g0.ego.xy);
             // None: refused, the command lies outside what the attribute can be.
             let solve_gen = |goals: &[Goal]| -> Option<Option<Generated>> {
@@ -208,8 +226,26 @@ fn main() -> Result<()> {
                         continue;
                     };
                     let Some(g) = g else { continue };
-                    guard_attr.add(&g, base_off, &mask);
-                    guard_by[slot].add(&g, base_off, &mask);
+                    guard_attr.add(&g, base_offs, &mask, &road);
+                    guard_by[slot].add(&g, base_offs, &mask, &road);
+                    if log {
+                        let off: Vec<f64> = g.ego.xy.iter().map(|p| road.off_road(*p)).collect();
+                        let (jmax, dmax) = off.iter().enumerate().fold((0, 0.0f64), |m, (j, d)| {
+                            if *d > m.1 {
+                                (j, *d)
+                            } else {
+                                m
+                            }
+                        });
+                        eprintln!(
+                            "attr rec {id:02} track {tid} {a} {s:+} : off(strict) {} (unedited {base_off}), off(continued) {} (unedited {}), max {dmax:.2} m at {jmax}, feasibility {:?}, projected {:.3} m",
+                            mask.count_off(&g.ego.xy),
+                            off_continued(&road, &g.ego.xy),
+                            base_offs.1,
+                            g.verdict.feasibility,
+                            g.ego.projection.map_or(f64::NAN, |p| p.displacement_rmse)
+                        );
+                    }
                     let got = attributes::measure(&road, &g.ego.xy);
                     let Some(v) = got.get(a) else { continue };
                     xs.push(s * unit);
@@ -250,7 +286,7 @@ fn main() -> Result<()> {
                         continue; // not reachable from where it is in the ring
                     }
                     let Some(g) = gen(&e) else { continue };
-                    guard_exit.add(&g, base_off, &mask);
+                    guard_exit.add(&g, base_offs, &mask, &road);
                     exits.1 += 1;
                     let landed =
                         attributes::measure(&road, &g.ego.xy).exit.as_ref() == Some(&arm.name);
@@ -300,7 +336,7 @@ fn main() -> Result<()> {
                 };
                 todo_drags = todo_drags.saturating_sub(1);
                 drag_n += 1;
-                guard_drag.add(&g, base_off, &mask);
+                guard_drag.add(&g, base_offs, &mask, &road);
                 let q = g.ego.xy[j];
                 let hit = (q[0] - at[0]).hypot(q[1] - at[1]) <= 0.5;
                 let outside: Vec<usize> = (0..g.ego.xy.len())
@@ -424,6 +460,10 @@ fn main() -> Result<()> {
         println!(
             "  of those off the road, off only at the window's end (beyond the map's lanes): {}",
             g.beyond
+        );
+        println!(
+            "  passing with the lanes that end at the map's edge continued straight on: {:.1} %",
+            pct(g.ok_continued, g.edits)
         );
     }
     println!("wall time {:.0} s", t0.elapsed().as_secs_f64());

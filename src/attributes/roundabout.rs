@@ -5,6 +5,7 @@
 use std::collections::{HashMap, HashSet};
 
 use crate::geometry::{Path, P2};
+use crate::map::road::RoadDistance;
 use crate::map::LaneletMap;
 
 /// A line a trajectory crosses: across an approach 3 m before it joins the ring, or across
@@ -61,6 +62,8 @@ pub struct Roundabout {
     arm_of_lanelet: Vec<usize>,
     /// The map itself, for routes to an arm.
     lanelets: LaneletMap,
+    /// Distance from the road, made at its first use (only the goal solver needs it).
+    road: std::sync::OnceLock<RoadDistance>,
 }
 
 /// A raster over some lanelets' bounding box: the lanelet (index into the list it was
@@ -256,7 +259,16 @@ impl Roundabout {
             arm_grid,
             arm_of_lanelet,
             lanelets: map.clone(),
+            road: std::sync::OnceLock::new(),
         }
+    }
+
+    /// How far `p` lies off the drivable lanelets (m; lanes that end at the map's edge
+    /// continued straight on, see [`RoadDistance`]); 0 on them.
+    pub fn off_road(&self, p: P2) -> f64 {
+        self.road
+            .get_or_init(|| RoadDistance::new(&self.lanelets))
+            .at(p)
     }
 
     /// The smoothed centre-line path from ring lanelet `i` (index into

@@ -24,6 +24,11 @@
 //!   before (its signed distance from that polyline, continued along the lanes past its
 //!   end, weighted so that an RMS of [`Settings::path_rms`] costs one unit): a faster car
 //!   on the same lanes, not one that cuts across the island;
+//! - **the road**: every 5th frame further off the drivable lanelets than
+//!   [`Settings::road_slack`] (lanes that end at the map's edge continued straight on,
+//!   [`Roundabout::off_road`]) pays for each [`Settings::road_tolerance`] metres beyond it,
+//!   unless the variant before the edit was that far off there too: a faster car that can
+//!   only meet its command on the grass misses it on the road, and the miss is reported;
 //! - **prior**: the Mahalanobis distance of the code (its whitened coordinates) at a small
 //!   weight, and a wall beyond ±[`Settings::range`] σ on any coordinate, just inside the
 //!   ±3 σ where the training codes end and decodes extrapolate.
@@ -232,6 +237,13 @@ pub struct Settings {
     /// Also solve from the encoder's code of what the goals ask for, where that can be
     /// written down (see [`solve`]); the lower cost wins.
     pub encoder_start: bool,
+    /// How far off the road (m, beyond [`Settings::road_slack`] and beyond what the variant
+    /// before the edit was off at that frame) costs one unit per sampled frame; 0: the road
+    /// is not kept.
+    pub road_tolerance: f64,
+    /// How far off the drivable lanelets a sampled frame is free to be (m): inside the
+    /// 0.5 m the drivable-area masks allow.
+    pub road_slack: f64,
 }
 
 impl Default for Settings {
@@ -254,6 +266,8 @@ impl Default for Settings {
             written: Output::default(),
             corrections: 3,
             encoder_start: true,
+            road_tolerance: 0.1,
+            road_slack: 0.25,
         }
     }
 }
@@ -343,6 +357,8 @@ struct Residuals<'c> {
     route: Vec<(usize, P2)>,
     /// The path kept by commands of timing attributes.
     path: Option<KeptPath>,
+    /// Sampled frames kept on the road, each with how far off it is free to be.
+    road: Vec<(usize, f64)>,
     /// Subtracted from the residual vector: the correction for what the projection
     /// changes (empty: none).
     offset: Vec<f64>,
@@ -482,6 +498,7 @@ impl<'c> Residuals<'c> {
                 .then(|| KeptPath::new(ctx.road, reference, settings.path_rms, Vec::new()))
                 .flatten()
             }),
+            road: on_road(ctx.road, reference, &settings),
             offset: Vec::new(),
         })
     }
@@ -510,6 +527,7 @@ impl<'c> Residuals<'c> {
                 .path
                 .as_ref()
                 .and_then(|p| KeptPath::new(self.ctx.road, written, p.rms, p.skip.clone())),
+            road: on_road(self.ctx.road, written, &self.settings),
             offset: Vec::new(),
         }
     }
@@ -620,6 +638,10 @@ impl<'c> Residuals<'c> {
         if let Some(path) = &self.path {
             path.residuals(xy, &mut r);
         }
+        for &(j, free) in &self.road {
+            let off = self.ctx.road.off_road(xy[j]);
+            r.push((off - free).max(0.0) / s.road_tolerance);
+        }
         for (a, v0) in &self.hold {
             let v = values.as_ref().and_then(|v| v.get(*a));
             let sigma = self.ctx.sigma(*a);
@@ -635,6 +657,19 @@ impl<'c> Residuals<'c> {
         }
         r
     }
+}
+
+/// Every 5th frame of `reference`, each with how far off the road it is free to be: the
+/// slack, or as far as `reference` is off there (a variant is not asked to be more on the
+/// road than the one it edits). None with the road not kept.
+fn on_road(road: &Roundabout, reference: &[P2], settings: &Settings) -> Vec<(usize, f64)> {
+    if settings.road_tolerance <= 0.0 {
+        return Vec::new();
+    }
+    (0..reference.len())
+        .step_by(5)
+        .map(|j| (j, road.off_road(reference[j]).max(settings.road_slack)))
+        .collect()
 }
 
 /// The path a timing command keeps: the reference's polyline, continued past its end
@@ -1477,6 +1512,45 @@ mod tests {
             let moved = wanted.iter().zip(&xy).filter(|(a, b)| a != b).count();
             assert!((40..300).contains(&moved), "{moved} frames moved");
         }
+    }
+
+    #[test]
+    fn the_road_term_is_free_on_the_lanes_and_grows_off_them() {
+        let (road, xy) = track14();
+        let s = Settings::default();
+        let rows = on_road(&road, &xy, &s);
+        assert_eq!(rows.len(), xy.len().div_ceil(5));
+        // The recorded drive keeps to its lanes: its sampled frames are free up to the
+        // slack, and where it cuts a corner further, up to what it does.
+        let at_slack = rows.iter().filter(|r| r.1 == s.road_slack).count();
+        assert!(
+            at_slack * 10 >= rows.len() * 9,
+            "{at_slack} of {}",
+            rows.len()
+        );
+        for &(j, free) in &rows {
+            assert!(road.off_road(xy[j]) <= free);
+        }
+        // The same drive 8 m to its right (no lane there on much of the way) is off the
+        // road at many of them, by metres.
+        let moved: Vec<P2> = (0..xy.len())
+            .map(|j| {
+                let (a, b) = (xy[j.saturating_sub(2)], xy[(j + 2).min(xy.len() - 1)]);
+                let h = (b[1] - a[1]).atan2(b[0] - a[0]);
+                [xy[j][0] + 8.0 * h.sin(), xy[j][1] - 8.0 * h.cos()]
+            })
+            .collect();
+        let far = rows
+            .iter()
+            .filter(|&&(j, free)| road.off_road(moved[j]) > free + 1.0)
+            .count();
+        assert!(far * 3 > rows.len(), "{far} of {} moved off", rows.len());
+        // Not kept: no rows.
+        let off = Settings {
+            road_tolerance: 0.0,
+            ..s
+        };
+        assert!(on_road(&road, &xy, &off).is_empty());
     }
 
     #[test]

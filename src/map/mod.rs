@@ -2,6 +2,7 @@
 //! the lanelet graph, routes from entries to exits, and the locationId → map catalog.
 
 mod parse;
+pub mod road;
 pub mod routing;
 
 use std::collections::{BTreeMap, HashMap};

@@ -1,0 +1,254 @@
+//! How far a point lies off the road: the distance (m) from the drivable lanelets, with
+//! every lane that ends at the map's edge continued straight on, because the road goes on
+//! where the recorded area stops (a faster variant drives further than its recording did).
+//! A raster of exact distances between cell centres (less half a cell, the mean way from a
+//! drivable cell's centre to the area's edge), read bilinearly: a smooth, cheap
+//! penalty for the goal solver and a measure for the evaluation.
+
+use crate::geometry::{point_in_polygon, P2};
+
+use super::LaneletMap;
+
+/// Raster cell (m).
+const CELL: f64 = 0.25;
+/// How far the raster reaches beyond the map's bounds (m); beyond it a point reads the
+/// nearest border cell.
+const PAD: f64 = 40.0;
+/// How far a lane that ends at the map's edge is continued (m): past the raster's pad.
+const CONTINUED: f64 = 2.0 * PAD;
+/// A lane's end counts as the map's edge within this distance of the bounds (m).
+const EDGE: f64 = 15.0;
+
+/// The distance from the drivable area (0 on it) of every point near a map.
+#[derive(Debug, Clone)]
+pub struct RoadDistance {
+    origin: P2,
+    nx: usize,
+    ny: usize,
+    /// Distance of each cell's centre from the nearest drivable cell's centre, less half a
+    /// cell (m).
+    d: Vec<f32>,
+}
+
+impl RoadDistance {
+    /// The field of `map`'s drivable lanelets, ends at the map's edge continued.
+    pub fn new(map: &LaneletMap) -> RoadDistance {
+        let (lo, hi) = map.bounds();
+        let origin = [lo[0] - PAD, lo[1] - PAD];
+        let nx = ((hi[0] - lo[0] + 2.0 * PAD) / CELL).ceil() as usize + 1;
+        let ny = ((hi[1] - lo[1] + 2.0 * PAD) / CELL).ceil() as usize + 1;
+        let mut inside = vec![false; nx * ny];
+        let mut polys: Vec<Vec<P2>> = Vec::new();
+        let drivable = |id: &u64| map.get(*id).is_some_and(|l| l.is_drivable());
+        // At the edge it heads out of: within EDGE of that side of the bounds, heading
+        // within 60° of straight out.
+        let leaves = |p: P2, u: P2| {
+            (u[0] < -0.5 && p[0] - lo[0] < EDGE)
+                || (u[0] > 0.5 && hi[0] - p[0] < EDGE)
+                || (u[1] < -0.5 && p[1] - lo[1] < EDGE)
+                || (u[1] > 0.5 && hi[1] - p[1] < EDGE)
+        };
+        for l in map.lanelets.iter().filter(|l| l.is_drivable()) {
+            polys.push(l.polygon());
+            let (n, m) = (l.left.len(), l.right.len());
+            if n < 2 || m < 2 {
+                continue;
+            }
+            // A lane's last (first) edge pushed on along its own last (first) segment.
+            let mut continued = |a: P2, b: P2, da: P2, db: P2| {
+                let dir = [(da[0] + db[0]) / 2.0, (da[1] + db[1]) / 2.0];
+                let len = dir[0].hypot(dir[1]);
+                let mid = [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0];
+                if len > 1e-9 && leaves(mid, [dir[0] / len, dir[1] / len]) {
+                    let s = CONTINUED / len;
+                    let far = |p: P2| [p[0] + s * dir[0], p[1] + s * dir[1]];
+                    polys.push(vec![a, far(a), far(b), b]);
+                }
+            };
+            let sub = |p: P2, q: P2| [p[0] - q[0], p[1] - q[1]];
+            if !l.successors.iter().any(drivable) {
+                let (a, b) = (l.left[n - 1], l.right[m - 1]);
+                continued(a, b, sub(a, l.left[n - 2]), sub(b, l.right[m - 2]));
+            }
+            if !l.predecessors.iter().any(drivable) {
+                let (a, b) = (l.left[0], l.right[0]);
+                continued(a, b, sub(a, l.left[1]), sub(b, l.right[1]));
+            }
+        }
+        for poly in &polys {
+            let (mut plo, mut phi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+            for p in poly {
+                plo = [plo[0].min(p[0]), plo[1].min(p[1])];
+                phi = [phi[0].max(p[0]), phi[1].max(p[1])];
+            }
+            let cell = |v: f64, o: f64, n: usize| (((v - o) / CELL).max(0.0) as usize).min(n - 1);
+            for j in cell(plo[1], origin[1], ny)..=cell(phi[1] + CELL, origin[1], ny) {
+                for i in cell(plo[0], origin[0], nx)..=cell(phi[0] + CELL, origin[0], nx) {
+                    let c = [
+                        origin[0] + (i as f64 + 0.5) * CELL,
+                        origin[1] + (j as f64 + 0.5) * CELL,
+                    ];
+                    if !inside[j * nx + i] && point_in_polygon(c, poly) {
+                        inside[j * nx + i] = true;
+                    }
+                }
+            }
+        }
+        let d = distance_transform(&inside, nx, ny)
+            .into_iter()
+            // From a drivable cell's centre to the area's edge is half a cell on average.
+            .map(|d2| (d2.sqrt() * CELL - CELL / 2.0).max(0.0) as f32)
+            .collect();
+        RoadDistance { origin, nx, ny, d }
+    }
+
+    /// Distance (m) of `p` from the drivable area, 0 on it; read bilinearly between cell
+    /// centres, so it is continuous; beyond the raster, the nearest border cell's.
+    pub fn at(&self, p: P2) -> f64 {
+        if self.nx < 2 || self.ny < 2 || !(p[0].is_finite() && p[1].is_finite()) {
+            return 0.0;
+        }
+        let fx = ((p[0] - self.origin[0]) / CELL - 0.5).clamp(0.0, (self.nx - 1) as f64);
+        let fy = ((p[1] - self.origin[1]) / CELL - 0.5).clamp(0.0, (self.ny - 1) as f64);
+        let (i, j) = (
+            (fx as usize).min(self.nx - 2),
+            (fy as usize).min(self.ny - 2),
+        );
+        let (tx, ty) = (fx - i as f64, fy - j as f64);
+        let v = |i: usize, j: usize| self.d[j * self.nx + i] as f64;
+        let a = v(i, j) * (1.0 - tx) + v(i + 1, j) * tx;
+        let b = v(i, j + 1) * (1.0 - tx) + v(i + 1, j + 1) * tx;
+        a * (1.0 - ty) + b * ty
+    }
+}
+
+/// Squared distance (in cells) of every cell from the nearest `inside` cell: Felzenszwalb
+/// and Huttenlocher's exact transform, by rows then by columns.
+fn distance_transform(inside: &[bool], nx: usize, ny: usize) -> Vec<f64> {
+    // Far beyond any squared distance on the raster, small enough that adding one keeps
+    // its precision.
+    const FAR: f64 = 1e12;
+    let mut g: Vec<f64> = inside.iter().map(|&b| if b { 0.0 } else { FAR }).collect();
+    let n = nx.max(ny);
+    let (mut f, mut out) = (vec![0.0; n], vec![0.0; n]);
+    let (mut v, mut z) = (vec![0usize; n], vec![0.0; n + 1]);
+    for j in 0..ny {
+        f[..nx].copy_from_slice(&g[j * nx..(j + 1) * nx]);
+        lower_envelope(&f[..nx], &mut out[..nx], &mut v, &mut z);
+        g[j * nx..(j + 1) * nx].copy_from_slice(&out[..nx]);
+    }
+    for i in 0..nx {
+        for j in 0..ny {
+            f[j] = g[j * nx + i];
+        }
+        lower_envelope(&f[..ny], &mut out[..ny], &mut v, &mut z);
+        for j in 0..ny {
+            g[j * nx + i] = out[j];
+        }
+    }
+    g
+}
+
+/// One line of the transform: `out[q] = min_p (q − p)² + f[p]`.
+fn lower_envelope(f: &[f64], out: &mut [f64], v: &mut [usize], z: &mut [f64]) {
+    let n = f.len();
+    let mut k = 0;
+    v[0] = 0;
+    z[0] = f64::NEG_INFINITY;
+    z[1] = f64::INFINITY;
+    let cross = |q: usize, p: usize| {
+        ((f[q] + (q * q) as f64) - (f[p] + (p * p) as f64)) / (2.0 * (q as f64 - p as f64))
+    };
+    for q in 1..n {
+        let mut s = cross(q, v[k]);
+        while s <= z[k] {
+            k -= 1;
+            s = cross(q, v[k]);
+        }
+        k += 1;
+        v[k] = q;
+        z[k] = s;
+        z[k + 1] = f64::INFINITY;
+    }
+    k = 0;
+    for (q, o) in out.iter_mut().enumerate() {
+        while z[k + 1] < q as f64 {
+            k += 1;
+        }
+        let d = q as f64 - v[k] as f64;
+        *o = d * d + f[v[k]];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_transform_is_exact_on_a_small_grid() {
+        let (nx, ny) = (9, 7);
+        let mut inside = vec![false; nx * ny];
+        inside[2 * nx + 3] = true;
+        inside[5 * nx + 7] = true;
+        let d = distance_transform(&inside, nx, ny);
+        for j in 0..ny {
+            for i in 0..nx {
+                let brute = [(3, 2), (7, 5)]
+                    .iter()
+                    .map(|&(a, b)| (i as f64 - a as f64).powi(2) + (j as f64 - b as f64).powi(2))
+                    .fold(f64::INFINITY, f64::min);
+                assert_eq!(d[j * nx + i], brute, "cell {i},{j}");
+            }
+        }
+    }
+
+    #[test]
+    fn zero_on_the_lanes_growing_off_them_and_the_lanes_go_on_past_the_map() {
+        let map = crate::map::builtin("DEU_Neuweiler-1").unwrap();
+        let road = RoadDistance::new(&map);
+        let (lo, hi) = map.bounds();
+        // Agrees with the polygons: 0 inside; off them, within a cell of the distance to
+        // the nearest drivable polygon's outline.
+        // (Within EDGE of the bounds a lane's continuation may pass.)
+        let inner = |p: P2| {
+            p[0] - lo[0] > EDGE && hi[0] - p[0] > EDGE && p[1] - lo[1] > EDGE && hi[1] - p[1] > EDGE
+        };
+        let (mut on, mut n) = (0, 0);
+        for i in 0..30 {
+            for j in 0..30 {
+                let p = [
+                    lo[0] + (hi[0] - lo[0]) * (i as f64 + 0.37) / 30.0,
+                    lo[1] + (hi[1] - lo[1]) * (j as f64 + 0.61) / 30.0,
+                ];
+                if map.on_drivable(p, 0.0) {
+                    n += 1;
+                    on += usize::from(road.at(p) < 0.2);
+                } else if !map.on_drivable(p, 2.0) && inner(p) {
+                    assert!(road.at(p) > 1.6, "{p:?}: {}", road.at(p));
+                }
+            }
+        }
+        assert!(on as f64 > 0.97 * n as f64, "{on}/{n}");
+        // A lane that ends at the map's edge goes on: 20 m past its end is still road,
+        // 10 m beside that is not.
+        let l = map
+            .lanelets
+            .iter()
+            .filter(|l| l.is_drivable() && l.successors.is_empty())
+            .find(|l| !inner(l.centerline()[l.centerline().len() - 1]))
+            .expect("a lane ending at the map's edge");
+        let c = l.centerline();
+        let (a, b) = (c[c.len() - 2], c[c.len() - 1]);
+        let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+        let u = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
+        let ahead = [b[0] + 20.0 * u[0], b[1] + 20.0 * u[1]];
+        assert!(road.at(ahead) < 0.2, "{}", road.at(ahead));
+        let beside = [ahead[0] - 10.0 * u[1], ahead[1] + 10.0 * u[0]];
+        let other = [ahead[0] + 10.0 * u[1], ahead[1] - 10.0 * u[0]];
+        assert!(road.at(beside).max(road.at(other)) > 4.0);
+        // Continuous: a small step moves it little.
+        let p = [ahead[0] - 5.0 * u[1], ahead[1] + 5.0 * u[0]];
+        let q = [p[0] + 0.01, p[1]];
+        assert!((road.at(p) - road.at(q)).abs() < 0.02);
+    }
+}
