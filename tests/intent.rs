@@ -401,6 +401,9 @@ fn the_studio_drags_pins_and_commands_as_undo_steps_and_restores_them() {
     let start = s.generated.as_ref().unwrap().ego.xy.clone();
     let first = s.generated.as_ref().unwrap().ego.first_frame;
     let own = s.attributes().unwrap();
+    // The variant as encoded keeps to the road, as the recorded vehicle does.
+    let on = s.off_road().unwrap();
+    assert_eq!((on.frames, on.recorded), (0, 0), "{on:?}");
     // A speed command: one undo step, met on what is shown.
     s.set_attribute(Attribute::Speed, own.speed + 1.0, false)
         .unwrap();
@@ -420,6 +423,11 @@ fn the_studio_drags_pins_and_commands_as_undo_steps_and_restores_them() {
     }
     let sol = s.release_drag().unwrap().expect("a converged solve");
     assert!(!s.is_dragging_path() && !s.is_unsettled());
+    assert_eq!(
+        s.off_road().unwrap().frames,
+        0,
+        "a 1.5 m drag stays on the road"
+    );
     let g = s.generated.as_ref().unwrap();
     assert_eq!(g.achieved.len(), 2, "{:?}", g.achieved);
     assert!(g.achieved.iter().all(|a| a.met), "{:?} {sol:?}", g.achieved);
@@ -433,6 +441,45 @@ fn the_studio_drags_pins_and_commands_as_undo_steps_and_restores_them() {
     s.restore(&session).unwrap();
     assert_eq!(s.goals().len(), 2);
     assert_eq!(s.generated.as_ref().unwrap().ego.xy, solved);
+}
+
+#[test]
+fn a_drag_onto_the_verge_is_shown_off_the_road() {
+    // The check's verdict is about the road users; the studio's off-road count is what
+    // tells a designer the variant left the road. A drag asked onto the verge beside the
+    // path at 4 s (on the approach: 6 m to its right is the pavement) must show up
+    // there.
+    let mut s = studio();
+    let g = s.generated.as_ref().unwrap();
+    let (first, xy) = (g.ego.first_frame, g.ego.xy.clone());
+    let road = s.scene.as_ref().unwrap().road.clone();
+    let j = 100usize;
+    let (a, b) = (xy[j - 2], xy[j + 2]);
+    let h = (b[1] - a[1]).atan2(b[0] - a[0]);
+    let target = (2..=20)
+        .map(|k| 0.5 * k as f64)
+        .flat_map(|d| [d, -d])
+        .map(|d| [xy[j][0] + d * h.sin(), xy[j][1] - d * h.cos()])
+        .find(|p| road.off_road(*p) > 1.5);
+    let target = target.expect("a verge within 10 m of the path");
+    s.drag_point(first + j as u32, target).unwrap();
+    s.release_drag().unwrap();
+    let o = s.off_road().unwrap();
+    assert!(o.frames > 0 && o.worst > 0.8, "{o:?}");
+    assert_eq!(o.recorded, 0);
+    // Among the frames counted is the dragged one, where the written variant went.
+    let written = s.generated.as_ref().unwrap().ego.xy[j];
+    assert!(road.off_road(written) > 0.5, "{written:?}");
+    // 7 m across in 4 s is more than the code gives while keeping the rest: the miss is
+    // reported, with its residual (0.82 m; 0.59 m without the road term, whose frames
+    // outside the drag's free span it keeps on the road).
+    let g = s.generated.as_ref().unwrap();
+    let miss = g.achieved[0].residual.unwrap();
+    assert!(
+        miss < 1.5 && g.achieved[0].met == (miss <= 0.5),
+        "{:?}",
+        g.achieved
+    );
 }
 
 #[test]

@@ -798,6 +798,27 @@ fn check_section(app: &mut StudioApp, ui: &mut egui::Ui) {
             }
         });
     }
+    if let Some(o) = st.off_road() {
+        let how = "the vehicle's centre more than 0.5 m off the drivable lanes (lanes that \
+                   end at the map's edge go on straight), on what is written";
+        ui.horizontal_wrapped(|ui| {
+            if o.frames == 0 {
+                ui.label("on the road").on_hover_text(how);
+            } else {
+                ui.colored_label(
+                    Color32::from_rgb(255, 170, 60),
+                    format!("off the road: {} frames, up to {:.1} m", o.frames, o.worst),
+                )
+                .on_hover_text(how);
+                if ui.link(format!("frame {}", o.worst_frame)).clicked() {
+                    jump = Some(o.worst_frame);
+                }
+            }
+            if o.recorded > 0 {
+                ui.small(format!("(recorded: {} frames off)", o.recorded));
+            }
+        });
+    }
     match v.projection {
         Some(p) => {
             ui.horizontal(|ui| {

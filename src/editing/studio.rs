@@ -70,6 +70,20 @@ pub enum OverlayForm {
     NotProjected(String),
 }
 
+/// How much of a variant lies off the road: its centre more than the drivable-area masks'
+/// [`crate::render::DRIVABLE_TOLERANCE`] off the drivable lanelets, lanes that end at the
+/// map's edge continued straight on ([`crate::attributes::Roundabout::off_road`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OffRoad {
+    /// Frames off the road.
+    pub frames: usize,
+    /// The farthest off (m) and its recording frame.
+    pub worst: f64,
+    pub worst_frame: u32,
+    /// Frames off the road of the vehicle as recorded, over the window.
+    pub recorded: usize,
+}
+
 /// A loaded recording with what drawing and checking it need.
 #[derive(Debug)]
 pub struct Scene {
@@ -89,9 +103,13 @@ impl Scene {
         let recording = round::read_recording_from(files, id)?;
         let map = catalog.load(recording.meta.location_id)?;
         let drivable = DrivableMask::standard(&map);
+        let road = crate::attributes::Roundabout::new(&map);
+        // Its distance from the road is made here, with the rest of the loading, not at
+        // the first frame drawn or the first solve.
+        road.off_road(road.center);
         Ok(Scene {
             actors: Arc::new(check::others(&recording, None)),
-            road: Arc::new(crate::attributes::Roundabout::new(&map)),
+            road: Arc::new(road),
             recording: Arc::new(recording),
             map,
             drivable: Arc::new(drivable),
@@ -506,6 +524,36 @@ impl Studio {
     pub fn attributes(&self) -> Option<crate::attributes::Values> {
         let (g, scene) = (self.generated.as_ref()?, self.scene.as_ref()?);
         Some(crate::attributes::measure(&scene.road, &g.ego.xy))
+    }
+
+    /// Where the variant shown leaves the road, measured on what is written: the check's
+    /// verdict is about the road users, not the road, and an edit on the verge must not
+    /// pass for a clean one.
+    pub fn off_road(&self) -> Option<OffRoad> {
+        let (g, scene, e) = (
+            self.generated.as_ref()?,
+            self.scene.as_ref()?,
+            self.edit.as_ref()?,
+        );
+        let off = |p: &crate::geometry::P2| scene.road.off_road(*p);
+        let beyond = |d: f64| d > crate::render::DRIVABLE_TOLERANCE;
+        let d: Vec<f64> = g.ego.xy.iter().map(off).collect();
+        let (j, worst) = d
+            .iter()
+            .enumerate()
+            .fold((0, 0.0), |m, (j, &x)| if x > m.1 { (j, x) } else { m });
+        Some(OffRoad {
+            frames: d.iter().filter(|&&x| beyond(x)).count(),
+            worst,
+            worst_frame: g.verdict.first_frame + j as u32,
+            recorded: e
+                .window
+                .scene_xy()
+                .iter()
+                .map(off)
+                .filter(|&x| beyond(x))
+                .count(),
+        })
     }
 
     /// The attributes of the selected vehicle as recorded (the controls' start values).

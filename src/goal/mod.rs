@@ -498,7 +498,12 @@ impl<'c> Residuals<'c> {
                 .then(|| KeptPath::new(ctx.road, reference, settings.path_rms, Vec::new()))
                 .flatten()
             }),
-            road: on_road(ctx.road, reference, &settings),
+            road: on_road(
+                ctx.road,
+                reference,
+                &targets_off_road(ctx.road, ctx.first_frame, goals),
+                &settings,
+            ),
             offset: Vec::new(),
         })
     }
@@ -527,7 +532,12 @@ impl<'c> Residuals<'c> {
                 .path
                 .as_ref()
                 .and_then(|p| KeptPath::new(self.ctx.road, written, p.rms, p.skip.clone())),
-            road: on_road(self.ctx.road, written, &self.settings),
+            road: on_road(
+                self.ctx.road,
+                written,
+                &targets_off_road(self.ctx.road, self.ctx.first_frame, &self.goals),
+                &self.settings,
+            ),
             offset: Vec::new(),
         }
     }
@@ -661,14 +671,44 @@ impl<'c> Residuals<'c> {
 
 /// Every 5th frame of `reference`, each with how far off the road it is free to be: the
 /// slack, or as far as `reference` is off there (a variant is not asked to be more on the
-/// road than the one it edits). None with the road not kept.
-fn on_road(road: &Roundabout, reference: &[P2], settings: &Settings) -> Vec<(usize, f64)> {
+/// road than the one it edits); free within [`Settings::free_span`] frames of a position
+/// goal whose target is off the road (a point dragged onto the verge is asked for there,
+/// and so is the way onto it).
+/// `asked`: each position goal's decode index and how far its target is off the road.
+/// Empty with the road not kept.
+fn on_road(
+    road: &Roundabout,
+    reference: &[P2],
+    asked: &[(i64, f64)],
+    settings: &Settings,
+) -> Vec<(usize, f64)> {
     if settings.road_tolerance <= 0.0 {
         return Vec::new();
     }
+    let span = settings.free_span as i64;
     (0..reference.len())
         .step_by(5)
-        .map(|j| (j, road.off_road(reference[j]).max(settings.road_slack)))
+        .map(|j| {
+            let near = asked
+                .iter()
+                .any(|(d, off)| (j as i64 - d).abs() <= span && *off > settings.road_slack);
+            let own = road.off_road(reference[j]).max(settings.road_slack);
+            (j, if near { f64::INFINITY } else { own })
+        })
+        .collect()
+}
+
+/// Each position goal's decode index (the decode's first sample is recording frame
+/// `first_frame`) and how far off the road its target lies.
+fn targets_off_road(road: &Roundabout, first_frame: i64, goals: &[Goal]) -> Vec<(i64, f64)> {
+    goals
+        .iter()
+        .filter_map(|g| match g {
+            Goal::Through { frame, at } | Goal::Pin { frame, at } => {
+                Some((*frame as i64 - first_frame, road.off_road(*at)))
+            }
+            _ => None,
+        })
         .collect()
 }
 
@@ -1518,7 +1558,7 @@ mod tests {
     fn the_road_term_is_free_on_the_lanes_and_grows_off_them() {
         let (road, xy) = track14();
         let s = Settings::default();
-        let rows = on_road(&road, &xy, &s);
+        let rows = on_road(&road, &xy, &[], &s);
         assert_eq!(rows.len(), xy.len().div_ceil(5));
         // The recorded drive keeps to its lanes: its sampled frames are free up to the
         // slack, and where it cuts a corner further, up to what it does.
@@ -1550,7 +1590,15 @@ mod tests {
             road_tolerance: 0.0,
             ..s
         };
-        assert!(on_road(&road, &xy, &off).is_empty());
+        assert!(on_road(&road, &xy, &[], &off).is_empty());
+        // A target 3 m off the road at frame 100 frees the frames within the free span,
+        // and no others; one on the road frees none.
+        let asked = on_road(&road, &xy, &[(100, 3.0)], &s);
+        for (&(j, free), &(_, before)) in asked.iter().zip(&rows) {
+            let near = (j as i64 - 100).abs() <= s.free_span as i64;
+            assert_eq!(free, if near { f64::INFINITY } else { before }, "frame {j}");
+        }
+        assert_eq!(on_road(&road, &xy, &[(100, 0.1)], &s), rows);
     }
 
     #[test]
