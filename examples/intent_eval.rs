@@ -52,14 +52,6 @@ struct Guard {
     ok_continued: usize,
 }
 
-/// Frames of `xy` off the road continued past the map's edge (by more than the masks'
-/// tolerance).
-fn off_continued(road: &Roundabout, xy: &[[f64; 2]]) -> usize {
-    xy.iter()
-        .filter(|p| road.off_road(**p) > pita::render::DRIVABLE_TOLERANCE)
-        .count()
-}
-
 impl Guard {
     fn add(&mut self, g: &Generated, base: (usize, usize), mask: &DrivableMask, road: &Roundabout) {
         let base_off = base.0;
@@ -68,7 +60,7 @@ impl Guard {
         let on_road = mask.count_off(&g.ego.xy) <= base_off;
         let close = g.ego.projection.is_some_and(|p| p.displacement_rmse <= 0.3);
         self.ok += usize::from(feasible && on_road && close);
-        let on_continued = off_continued(road, &g.ego.xy) <= base.1;
+        let on_continued = road.frames_off_road(&g.ego.xy) <= base.1;
         self.ok_continued += usize::from(feasible && on_continued && close);
         for (f, ok) in self.failed.iter_mut().zip([feasible, on_road, close]) {
             *f += usize::from(!ok);
@@ -193,7 +185,7 @@ fn main() -> Result<()> {
             };
             let Some(g0) = gen(&base) else { continue };
             let base_off = mask.count_off(&g0.ego.xy);
-            let base_offs = (base_off, off_continued(&road, &g0.ego.xy));
+            let base_offs = (base_off, road.frames_off_road(&g0.ego.xy));
             let own = attributes::measure(&road, &g0.ego.xy);
             // None: refused, the command lies outside what the attribute can be.
             let solve_gen = |goals: &[Goal]| -> Option<Option<Generated>> {
@@ -240,7 +232,7 @@ fn main() -> Result<()> {
                         eprintln!(
                             "attr rec {id:02} track {tid} {a} {s:+} : off(strict) {} (unedited {base_off}), off(continued) {} (unedited {}), max {dmax:.2} m at {jmax}, feasibility {:?}, projected {:.3} m",
                             mask.count_off(&g.ego.xy),
-                            off_continued(&road, &g.ego.xy),
+                            road.frames_off_road(&g.ego.xy),
                             base_offs.1,
                             g.verdict.feasibility,
                             g.ego.projection.map_or(f64::NAN, |p| p.displacement_rmse)

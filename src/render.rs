@@ -196,10 +196,10 @@ pub fn scene_png(
     pm.encode_png().map_err(|e| RenderError::Png(e.to_string()))
 }
 
-/// How far (m) outside the drivable lanelets a vehicle's centre may be: lane polygons of
-/// the maps are drawn tight, and recorded vehicles cut corners. The tolerance of the
-/// drivable-area masks of mining and the app.
-pub const DRIVABLE_TOLERANCE: f64 = 0.5;
+/// How far (m) outside the drivable lanelets a vehicle's centre may be
+/// ([`crate::map::road::OFF_ROAD`]): the tolerance of the drivable-area masks of mining
+/// and the app.
+pub const DRIVABLE_TOLERANCE: f64 = crate::map::road::OFF_ROAD;
 
 /// The drivable area of a map as a raster: which points a vehicle's centre may occupy.
 /// Made once per map; a lookup is one array read.

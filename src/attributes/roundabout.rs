@@ -5,7 +5,7 @@
 use std::collections::{HashMap, HashSet};
 
 use crate::geometry::{Path, P2};
-use crate::map::road::RoadDistance;
+use crate::map::road::{RoadDistance, OFF_ROAD};
 use crate::map::LaneletMap;
 
 /// A line a trajectory crosses: across an approach 3 m before it joins the ring, or across
@@ -269,6 +269,12 @@ impl Roundabout {
         self.road
             .get_or_init(|| RoadDistance::new(&self.lanelets))
             .at(p)
+    }
+
+    /// How many of `xy` lie off the road: further than [`OFF_ROAD`] (the drivable-area
+    /// masks' tolerance) by [`Roundabout::off_road`].
+    pub fn frames_off_road(&self, xy: &[P2]) -> usize {
+        xy.iter().filter(|p| self.off_road(**p) > OFF_ROAD).count()
     }
 
     /// The smoothed centre-line path from ring lanelet `i` (index into

@@ -70,9 +70,9 @@ pub enum OverlayForm {
     NotProjected(String),
 }
 
-/// How much of a variant lies off the road: its centre more than the drivable-area masks'
-/// [`crate::render::DRIVABLE_TOLERANCE`] off the drivable lanelets, lanes that end at the
-/// map's edge continued straight on ([`crate::attributes::Roundabout::off_road`]).
+/// How much of a variant lies off the road: its centre off the drivable lanelets, lanes
+/// that end at the map's edge continued straight on
+/// ([`crate::attributes::Roundabout::frames_off_road`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OffRoad {
     /// Frames off the road.
@@ -535,24 +535,19 @@ impl Studio {
             self.scene.as_ref()?,
             self.edit.as_ref()?,
         );
-        let off = |p: &crate::geometry::P2| scene.road.off_road(*p);
-        let beyond = |d: f64| d > crate::render::DRIVABLE_TOLERANCE;
-        let d: Vec<f64> = g.ego.xy.iter().map(off).collect();
-        let (j, worst) = d
+        let road = &scene.road;
+        let (j, worst) = g
+            .ego
+            .xy
             .iter()
+            .map(|p| road.off_road(*p))
             .enumerate()
-            .fold((0, 0.0), |m, (j, &x)| if x > m.1 { (j, x) } else { m });
+            .fold((0, 0.0), |m, (j, x)| if x > m.1 { (j, x) } else { m });
         Some(OffRoad {
-            frames: d.iter().filter(|&&x| beyond(x)).count(),
+            frames: road.frames_off_road(&g.ego.xy),
             worst,
             worst_frame: g.verdict.first_frame + j as u32,
-            recorded: e
-                .window
-                .scene_xy()
-                .iter()
-                .map(off)
-                .filter(|&x| beyond(x))
-                .count(),
+            recorded: road.frames_off_road(&e.window.scene_xy()),
         })
     }
 

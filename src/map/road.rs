@@ -9,6 +9,10 @@ use crate::geometry::{point_in_polygon, P2};
 
 use super::LaneletMap;
 
+/// How far (m) off the drivable lanelets a vehicle's centre may be and still count as on
+/// the road: lane polygons of the maps are drawn tight, and recorded vehicles cut corners.
+pub const OFF_ROAD: f64 = 0.5;
+
 /// Raster cell (m).
 const CELL: f64 = 0.25;
 /// How far the raster reaches beyond the map's bounds (m); beyond it a point reads the
