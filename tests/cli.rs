@@ -228,6 +228,51 @@ fn check_prints_a_verdict_and_refuses_bad_trajectories() {
     );
 }
 
+#[test]
+fn check_says_where_a_trajectory_leaves_the_road() {
+    // Track 4 of sample recording 1 as recorded, then its first 150 frames moved 6 m to
+    // its right: the verdict counts the frames off the road as the map's road field does.
+    let rec = pita::dataset::round::read_recording(&sample(), 1).unwrap();
+    let map = pita::map::MapCatalog::default()
+        .load(rec.meta.location_id)
+        .unwrap();
+    let road = pita::map::road::RoadDistance::new(&map);
+    let run = |extra: &[&std::ffi::OsStr]| {
+        let mut c = pita();
+        c.args(["check", "--data"])
+            .arg(sample())
+            .args(["--recording", "1", "--track", "4"])
+            .args(extra);
+        c.output().unwrap()
+    };
+    let v: serde_json::Value = serde_json::from_str(&ok(&run(&["--json".as_ref()]))).unwrap();
+    let t = rec.track(4).unwrap();
+    let fr = &t.frames;
+    let recorded = (0..fr.frame.len())
+        .filter(|&i| road.at([fr.x[i], fr.y[i]]) > pita::map::road::OFF_ROAD)
+        .count();
+    assert_eq!(v["road"]["frames_off"], recorded, "{}", v["road"]);
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("right.csv");
+    let mut csv = String::from("frame,x,y,heading\n");
+    let mut off = 0;
+    for i in 0..fr.frame.len().min(150) {
+        let h = fr.heading[i].to_radians();
+        let p = [fr.x[i] + 6.0 * h.sin(), fr.y[i] - 6.0 * h.cos()];
+        off += usize::from(road.at(p) > pita::map::road::OFF_ROAD);
+        csv += &format!("{},{},{},{}\n", fr.frame[i], p[0], p[1], fr.heading[i]);
+    }
+    assert!(off > 20, "{off}: the moved path should leave the road");
+    std::fs::write(&f, csv).unwrap();
+    let text = ok(&run(&["--trajectory".as_ref(), f.as_os_str()]));
+    assert!(
+        text.contains(&format!(
+            "road: OFF THE ROAD: {off} frames more than 0.5 m off"
+        )),
+        "{text}"
+    );
+}
+
 fn sample() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/sample")
 }

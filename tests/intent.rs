@@ -483,6 +483,29 @@ fn a_drag_onto_the_verge_is_shown_off_the_road() {
 }
 
 #[test]
+fn may_leave_the_road_trades_the_road_for_the_command() {
+    // Sample track 14 asked 4 m/s faster: kept to the road, the solver meets it with 11
+    // frames over the verge; allowed to leave the road, it meets it with more (17). The
+    // verdict's road report (the Check panel's row) tells the two apart, and the session
+    // keeps the choice.
+    use pita::attributes::Attribute;
+    let mut s = studio();
+    let own = s.attributes().unwrap().get(Attribute::Speed).unwrap();
+    s.set_attribute(Attribute::Speed, own + 4.0, false).unwrap();
+    let kept = s.off_road().unwrap();
+    let met = |s: &pita::studio::Studio| s.generated.as_ref().unwrap().achieved[0].met;
+    assert!(met(&s));
+    s.may_leave_road = true;
+    s.solve_goals(s.goals().to_vec(), false).unwrap();
+    let free = s.off_road().unwrap();
+    assert!(met(&s));
+    assert!(free.frames > kept.frames, "kept {kept:?}, free {free:?}");
+    let v = s.generated.as_ref().unwrap().verdict.road.unwrap();
+    assert_eq!((v.frames_off, v.worst.value), (free.frames, free.worst));
+    assert!(s.session().may_leave_road);
+}
+
+#[test]
 fn the_latency_script_times_every_kind_of_intent_edit_and_undoes_each() {
     // `benches/intent.rs` and the browser's `?bench-intent` run this script: each round
     // must time what it says and leave the studio as it found it, or later rounds (and

@@ -378,6 +378,16 @@ fn intent_section(app: &mut StudioApp, ui: &mut egui::Ui) {
             .response
             .labelled_by(name.id);
     });
+    let mut leave = st.may_leave_road;
+    let toggled = ui
+        .checkbox(&mut leave, "may leave the road")
+        .on_hover_text(
+            "Off (the default), the solver keeps the variant on the road: a command that only \
+             a drive over the verge meets is missed, and the miss is shown. On, it is met \
+             there, and the Check panel's road row says how far off it goes. Toggling solves \
+             the goals again.",
+        )
+        .changed();
     // Pins, drags and how every goal is met on the written variant.
     let achieved = st
         .generated
@@ -439,6 +449,12 @@ fn intent_section(app: &mut StudioApp, ui: &mut egui::Ui) {
         st.set_exit(arm).map(|_| ())
     } else if let Some(f) = unpin {
         st.unpin(f)
+    } else if toggled {
+        st.may_leave_road = leave;
+        if st.goals().is_empty() {
+            return;
+        }
+        st.solve_goals(st.goals().to_vec(), false).map(|_| ())
     } else if released_value && !dragging {
         st.dragging = false;
         st.settle().map(|_| ())

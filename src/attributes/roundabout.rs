@@ -62,8 +62,8 @@ pub struct Roundabout {
     arm_of_lanelet: Vec<usize>,
     /// The map itself, for routes to an arm.
     lanelets: LaneletMap,
-    /// Distance from the road, made at its first use (only the goal solver needs it).
-    road: std::sync::OnceLock<RoadDistance>,
+    /// Distance from the road, made at its first use (the solver, the check, the eval).
+    road: std::sync::OnceLock<std::sync::Arc<RoadDistance>>,
 }
 
 /// A raster over some lanelets' bounding box: the lanelet (index into the list it was
@@ -266,9 +266,14 @@ impl Roundabout {
     /// How far `p` lies off the drivable lanelets (m; lanes that end at the map's edge
     /// continued straight on, see [`RoadDistance`]); 0 on them.
     pub fn off_road(&self, p: P2) -> f64 {
+        self.road_distance().at(p)
+    }
+
+    /// The map's distance from the road, made at the first call (the check's
+    /// [`crate::check::CheckOptions::road`] shares it).
+    pub fn road_distance(&self) -> &std::sync::Arc<RoadDistance> {
         self.road
-            .get_or_init(|| RoadDistance::new(&self.lanelets))
-            .at(p)
+            .get_or_init(|| std::sync::Arc::new(RoadDistance::new(&self.lanelets)))
     }
 
     /// How many of `xy` lie off the road: further than [`OFF_ROAD`] (the drivable-area

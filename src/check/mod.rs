@@ -10,8 +10,11 @@ pub mod limits;
 
 use serde::{Deserialize, Serialize};
 
+use std::sync::Arc;
+
 use crate::dataset::{Body, Class, Recording, Track};
 use crate::kbm::{gradient, DT};
+use crate::map::road::{RoadDistance, OFF_ROAD};
 use crate::trajectory::projection::ProjectionReport;
 pub use crate::trajectory::EgoTrajectory;
 use collision::ContactSpan;
@@ -281,6 +284,51 @@ pub struct CheckOptions {
     pub defects: DefectLimits,
     pub thresholds: SafetyThresholds,
     pub criticality: CriticalityOptions,
+    /// The recording's road ([`crate::attributes::Roundabout::road_distance`]): with it the
+    /// verdict also says where the trajectory leaves the road (None: it does not say).
+    pub road: Option<Arc<RoadDistance>>,
+}
+
+/// Where a trajectory leaves the road: its centre further off the drivable lanelets than
+/// [`OFF_ROAD`] (lanes that end at the map's edge continued straight on). Neither
+/// feasibility nor safety says it: a car on the verge can be kinematically fine and touch
+/// no one.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RoadReport {
+    /// Frames off the road.
+    pub frames_off: usize,
+    /// The farthest off (m, 0 when on the road throughout) and its recording frame.
+    pub worst: AtFrame,
+    /// How far off (m) still counts as on the road.
+    pub tolerance: f64,
+}
+
+impl RoadReport {
+    /// The report of positions `xy`, the first at recording frame `first_frame`.
+    pub fn of(road: &RoadDistance, xy: &[crate::geometry::P2], first_frame: u32) -> RoadReport {
+        let (mut frames_off, mut worst) = (
+            0,
+            AtFrame {
+                value: 0.0,
+                frame: first_frame,
+            },
+        );
+        for (j, p) in xy.iter().enumerate() {
+            let d = road.at(*p);
+            frames_off += usize::from(d > OFF_ROAD);
+            if d > worst.value {
+                worst = AtFrame {
+                    value: d,
+                    frame: first_frame + j as u32,
+                };
+            }
+        }
+        RoadReport {
+            frames_off,
+            worst,
+            tolerance: OFF_ROAD,
+        }
+    }
 }
 
 /// The outcome of checking one trajectory.
@@ -309,6 +357,9 @@ pub struct Verdict {
     pub min_pet: Option<(u32, AtFrame)>,
     /// Per other vehicle, closest first.
     pub pairs: Vec<PairCriticality>,
+    /// Where it leaves the road (None: checked without the road, or an older file).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub road: Option<RoadReport>,
 }
 
 /// Why a check could not run.
@@ -546,5 +597,9 @@ pub fn check(
         min_ttc,
         min_pet,
         pairs,
+        road: opts
+            .road
+            .as_ref()
+            .map(|r| RoadReport::of(r, &ego.xy, ego.first_frame)),
     })
 }

@@ -30,7 +30,7 @@ pub struct CheckArgs {
 }
 
 /// `pita check`.
-pub fn check(args: CheckArgs) -> Result<()> {
+pub fn check(args: CheckArgs, catalog: &pita::map::MapCatalog) -> Result<()> {
     let CheckArgs {
         data,
         recording,
@@ -46,6 +46,7 @@ pub fn check(args: CheckArgs) -> Result<()> {
         trajectory.as_deref(),
         limits.as_deref(),
         json,
+        catalog,
     )
 }
 
@@ -56,6 +57,7 @@ fn check_track(
     trajectory: Option<&Path>,
     limits: Option<&Path>,
     json: bool,
+    catalog: &pita::map::MapCatalog,
 ) -> Result<()> {
     use pita::check::{self, input, kinematics::Tier, CheckOptions, EgoTrajectory, Safety};
     let mut opts = CheckOptions::default();
@@ -78,6 +80,12 @@ fn check_track(
         Some(p) => input::read_trajectory(p, t)?,
         None => EgoTrajectory::from_track(t),
     };
+    let map = catalog
+        .load(rec.meta.location_id)
+        .with_context(|| format!("the map of locationId {}", rec.meta.location_id))?;
+    opts.road = Some(std::sync::Arc::new(pita::map::road::RoadDistance::new(
+        &map,
+    )));
     let others = check::others(rec, ego.replaces);
     let v = check::check(&ego, &others, &opts)
         .with_context(|| format!("checking track {track} of recording {recording:02}"))?;
@@ -174,5 +182,11 @@ fn check_track(
     show("shortest time to collision", "s", v.min_ttc);
     show("shortest post-encroachment time", "s", v.min_pet);
     println!("  {} other vehicles in range", v.pairs.len());
+    println!(
+        "road: {} (the centre more than {} m off the drivable lanelets; lanes that end at \
+         the map's edge continued straight on)",
+        super::scenario::road_words(v.road),
+        pita::map::road::OFF_ROAD
+    );
     Ok(())
 }

@@ -178,7 +178,7 @@ fn run(cli: Cli) -> Result<()> {
         Some(Command::Mine(args)) => scenario::mine(&args, &cat),
         Some(Command::Search(args)) => search::search(&args, &cat),
         Some(Command::Merge(args)) => scenario::merge(&args),
-        Some(Command::Check(args)) => check::check(args),
+        Some(Command::Check(args)) => check::check(args, &cat),
         Some(Command::Info(args)) => data::info_cmd(args, &cat),
         Some(Command::Synth(args)) => data::synth(args, &cat),
         Some(Command::Train(args)) => train::train(args, &cat),

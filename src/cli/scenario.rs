@@ -93,6 +93,11 @@ pub struct GenerateArgs {
     /// Keep the variant's position at recording frame FRAME while solving; repeatable.
     #[arg(long = "pin", value_name = "FRAME")]
     pub pins: Vec<u32>,
+    /// Let the goal solver take the variant off the road to meet the intent flags (by
+    /// default it keeps to the road and reports what it then misses). The verdict's road
+    /// line says how far off the result goes.
+    #[arg(long)]
+    pub may_leave_road: bool,
     /// Output formats, comma-separated: json, csv, round, commonroad, openscenario (with
     /// its OpenDRIVE roads beside it), opendrive.
     #[arg(long, value_delimiter = ',', default_value = "json")]
@@ -415,11 +420,18 @@ pub fn export_scenario(args: &ExportArgs, catalog: &MapCatalog) -> Result<()> {
     let stored = pita::scenario::Scenario::read_json(&args.scenario)?;
     let id = stored.recording.recording_id;
     let rec = read_recording(&args.data, id)?;
-    let s = stored.rechecked(&rec, &args.output.check_options()?, &args.scenario)?;
+    let map = catalog
+        .load(rec.meta.location_id)
+        .with_context(|| format!("the map of locationId {}", rec.meta.location_id))?;
+    let mut opts = args.output.check_options()?;
+    opts.road = Some(std::sync::Arc::new(pita::map::road::RoadDistance::new(
+        &map,
+    )));
+    let s = stored.rechecked(&rec, &opts, &args.scenario)?;
     let written = args.output.write(&args.format, &s, &rec, catalog)?;
     let (old, v) = (&stored.verdict, &s.verdict);
     println!(
-        "{}: track {} of recording {id:02}, frames {}..={}, {}: {}, {}",
+        "{}: track {} of recording {id:02}, frames {}..={}, {}: {}, {}, {}",
         args.scenario.display(),
         s.ego.track_id,
         s.window.first,
@@ -429,7 +441,8 @@ pub fn export_scenario(args: &ExportArgs, catalog: &MapCatalog) -> Result<()> {
             None => "raw decoder output".into(),
         },
         v.feasibility,
-        v.safety
+        v.safety,
+        road_words(v.road)
     );
     if (old.feasibility, old.safety) != (v.feasibility, v.safety) {
         println!(
@@ -473,7 +486,12 @@ pub fn generate(args: &GenerateArgs, catalog: &MapCatalog) -> Result<()> {
         e.sliders.set(k, v)?;
     }
     e.time_shift = args.time_shift;
-    let opts = args.output.check_options()?;
+    let map = catalog
+        .load(rec.meta.location_id)
+        .with_context(|| format!("the map of locationId {}", rec.meta.location_id))?;
+    let road = Roundabout::new(&map);
+    let mut opts = args.output.check_options()?;
+    opts.road = Some(road.road_distance().clone());
     let others = check::others(&rec, Some(args.track));
     let mut g = e.generate(&model, space, &rec, &others, &opts, &output(args.raw))?;
     let intent = !(args.attributes.is_empty()
@@ -481,10 +499,6 @@ pub fn generate(args: &GenerateArgs, catalog: &MapCatalog) -> Result<()> {
         && args.through.is_empty()
         && args.pins.is_empty());
     if intent {
-        let map = catalog
-            .load(rec.meta.location_id)
-            .with_context(|| format!("the map of locationId {}", rec.meta.location_id))?;
-        let road = Roundabout::new(&map);
         let goals = parse_goals(args, &road, &g.ego)?;
         let sol = e.solve(
             &model,
@@ -493,6 +507,11 @@ pub fn generate(args: &GenerateArgs, catalog: &MapCatalog) -> Result<()> {
             &goals,
             pita::goal::Settings {
                 written: output(args.raw),
+                road_tolerance: if args.may_leave_road {
+                    0.0
+                } else {
+                    pita::goal::Settings::default().road_tolerance
+                },
                 ..pita::goal::Settings::default()
             },
         )?;
@@ -510,7 +529,7 @@ pub fn generate(args: &GenerateArgs, catalog: &MapCatalog) -> Result<()> {
     let written = args.output.write(&args.format, &s, &rec, catalog)?;
     let v = &g.verdict;
     println!(
-        "track {} of recording {:02}, frames {}..={} (shift {}), model {label}: {}, {}; \
+        "track {} of recording {:02}, frames {}..={} (shift {}), model {label}: {}, {}, {}; \
          closest {}; {}; decode {:.2} ms, projection {:.2} ms, check {:.2} ms",
         args.track,
         args.recording,
@@ -519,6 +538,7 @@ pub fn generate(args: &GenerateArgs, catalog: &MapCatalog) -> Result<()> {
         e.time_shift,
         v.feasibility,
         v.safety,
+        road_words(v.road),
         v.min_distance.map_or("none".into(), |(id, a)| format!(
             "{:.2} m to track {id}",
             a.value
@@ -545,6 +565,18 @@ pub fn generate(args: &GenerateArgs, catalog: &MapCatalog) -> Result<()> {
         println!("wrote {}", p.display());
     }
     Ok(())
+}
+
+/// A verdict's road report in words: "on the road", or how far and where it leaves it.
+pub(crate) fn road_words(r: Option<pita::check::RoadReport>) -> String {
+    match r {
+        None => "the road not checked".into(),
+        Some(r) if r.frames_off == 0 => "on the road".into(),
+        Some(r) => format!(
+            "OFF THE ROAD: {} frames more than {} m off, up to {:.2} m (frame {})",
+            r.frames_off, r.tolerance, r.worst.value, r.worst.frame
+        ),
+    }
 }
 
 /// The goals of `generate`'s intent flags; attribute offsets and pins are measured on
@@ -738,15 +770,21 @@ pub fn mine(args: &MineArgs, catalog: &MapCatalog) -> Result<()> {
         opts.budget
     );
     let pb = bar(share.candidates as u64, "mining");
-    let drivable: Vec<DrivableMask> = recs
+    let (drivable, roads): (Vec<DrivableMask>, Vec<_>) = recs
         .iter()
         .map(|r| {
             let map = catalog.load(r.meta.location_id).with_context(|| {
                 format!("loading the map of recording {:02}", r.meta.recording_id)
             })?;
-            Ok(DrivableMask::standard(&map))
+            Ok((
+                DrivableMask::standard(&map),
+                std::sync::Arc::new(pita::map::road::RoadDistance::new(&map)),
+            ))
         })
-        .collect::<Result<_>>()?;
+        .collect::<Result<Vec<_>>>()?
+        .into_iter()
+        .unzip();
+    let opts = mine::MineOptions { roads, ..opts };
     let report = mine::mine(&model, space, &recs, &drivable, &opts, &|n| {
         pb.inc(n as u64)
     })?;

@@ -91,11 +91,12 @@ pub struct SearchArgs {
 /// One line per candidate: its summary, where the event is and how it was found.
 pub fn describe(c: &Candidate) -> String {
     format!(
-        "{}; frame {} ({}; {})",
+        "{}; frame {} ({}; {}, {})",
         c.summary(),
         c.event_frame,
         c.stage,
-        c.verdict.feasibility
+        c.verdict.feasibility,
+        super::scenario::road_words(c.verdict.road)
     )
 }
 
@@ -123,7 +124,8 @@ pub fn search(args: &SearchArgs, catalog: &MapCatalog) -> Result<()> {
     edit::space(&model, &label)?;
     let manifest_path = args.out.join(mine::MANIFEST_FILE);
     guard_overwrite(&manifest_path, args.force)?;
-    let check = super::scenario::check_options(args.limits.as_deref())?;
+    let mut check = super::scenario::check_options(args.limits.as_deref())?;
+    check.road = Some(scene.road.road_distance().clone());
     let opts = SearchOptions {
         target: args.target,
         candidates: args.candidates,

@@ -106,7 +106,7 @@ impl Scene {
         let road = crate::attributes::Roundabout::new(&map);
         // Its distance from the road is made here, with the rest of the loading, not at
         // the first frame drawn or the first solve.
-        road.off_road(road.center);
+        road.road_distance();
         Ok(Scene {
             actors: Arc::new(check::others(&recording, None)),
             road: Arc::new(road),
@@ -193,6 +193,9 @@ pub struct Session {
     pub edit: Option<EditState>,
     pub frame: u32,
     pub export_dir: Option<PathBuf>,
+    /// [`Studio::may_leave_road`].
+    #[serde(default)]
+    pub may_leave_road: bool,
 }
 
 /// The editor.
@@ -234,6 +237,11 @@ pub struct Studio {
     drag: Option<ControlDrag>,
     /// The goal solver's settings for intent edits.
     pub goal_settings: crate::goal::Settings,
+    /// Intent edits may leave the road (the solver's road term off). By default they keep
+    /// to it, and a command that only a drive over the verge meets is missed, the miss
+    /// shown; allowed, it is met there, and the Check panel's road row says how far off it
+    /// goes: the designer's choice between the two.
+    pub may_leave_road: bool,
 }
 
 /// What is being dragged.
@@ -303,6 +311,7 @@ impl Studio {
             frame: 0,
             drag: None,
             goal_settings: crate::goal::Settings::default(),
+            may_leave_road: false,
         })
     }
 
@@ -356,6 +365,8 @@ impl Studio {
             .map(|t| t.meta.initial_frame)
             .min()
             .unwrap_or(0);
+        // Every verdict from now on says where it leaves this map's road.
+        self.check_options.road = Some(scene.road.road_distance().clone());
         self.scene = Some(scene);
         self.clear_selection();
     }
@@ -526,28 +537,20 @@ impl Studio {
         Some(crate::attributes::measure(&scene.road, &g.ego.xy))
     }
 
-    /// Where the variant shown leaves the road, measured on what is written: the check's
-    /// verdict is about the road users, not the road, and an edit on the verge must not
-    /// pass for a clean one.
+    /// Where the variant shown leaves the road, measured on what is written (its verdict's
+    /// [`check::RoadReport`]), beside the recorded vehicle's frames off over the window.
     pub fn off_road(&self) -> Option<OffRoad> {
         let (g, scene, e) = (
             self.generated.as_ref()?,
             self.scene.as_ref()?,
             self.edit.as_ref()?,
         );
-        let road = &scene.road;
-        let (j, worst) = g
-            .ego
-            .xy
-            .iter()
-            .map(|p| road.off_road(*p))
-            .enumerate()
-            .fold((0, 0.0), |m, (j, x)| if x > m.1 { (j, x) } else { m });
+        let r = g.verdict.road?;
         Some(OffRoad {
-            frames: road.frames_off_road(&g.ego.xy),
-            worst,
-            worst_frame: g.verdict.first_frame + j as u32,
-            recorded: road.frames_off_road(&e.window.scene_xy()),
+            frames: r.frames_off,
+            worst: r.worst.value,
+            worst_frame: r.worst.frame,
+            recorded: scene.road.frames_off_road(&e.window.scene_xy()),
         })
     }
 
@@ -565,6 +568,18 @@ impl Studio {
     fn solver_settings(&self) -> crate::goal::Settings {
         crate::goal::Settings {
             written: self.output,
+            ..self.road_kept()
+        }
+    }
+
+    /// [`Studio::goal_settings`], the road term off where [`Studio::may_leave_road`].
+    fn road_kept(&self) -> crate::goal::Settings {
+        crate::goal::Settings {
+            road_tolerance: if self.may_leave_road {
+                0.0
+            } else {
+                self.goal_settings.road_tolerance
+            },
             ..self.goal_settings
         }
     }
@@ -712,7 +727,7 @@ impl Studio {
                 .map_err(edit::EditError::from)?
                 .remove(0);
             let linearization =
-                Linearization::new(&ctx, &goals, &delta, &reference, self.goal_settings)
+                Linearization::new(&ctx, &goals, &delta, &reference, self.road_kept())
                     .map_err(edit::EditError::from)?;
             self.drag = Some(ControlDrag {
                 key,
@@ -1045,12 +1060,14 @@ impl Studio {
             edit: self.edit.as_ref().map(EditState::of),
             frame: self.frame,
             export_dir: None,
+            may_leave_road: self.may_leave_road,
         }
     }
 
     /// Restores a persisted session's selection and edit (recording, model, vehicle,
     /// sliders); parts that no longer exist are skipped.
     pub fn restore(&mut self, s: &Session) -> Result<(), StudioError> {
+        self.may_leave_road = s.may_leave_road;
         if let Some(m) = &s.model {
             if self.model_names.contains(m) {
                 self.select_model(m)?;

@@ -1,11 +1,13 @@
 //! How far a point lies off the road: the distance (m) from the drivable lanelets, with
 //! every lane that ends at the map's edge continued straight on, because the road goes on
 //! where the recorded area stops (a faster variant drives further than its recording did).
-//! A raster of exact distances between cell centres (less half a cell, the mean way from a
-//! drivable cell's centre to the area's edge), read bilinearly: a smooth, cheap
-//! penalty for the goal solver and a measure for the evaluation.
+//! A raster read bilinearly: a smooth, cheap penalty for the goal solver and a measure
+//! for the check and the evaluation. Near the road (within [`NEAR`]) each cell centre holds
+//! the exact distance to the lanelets' outlines, so the field reads within a few
+//! centimetres where the [`OFF_ROAD`] line is drawn; further out, the cell-centre distance
+//! transform (a cell's accuracy is enough there).
 
-use crate::geometry::{point_in_polygon, P2};
+use crate::geometry::{point_in_polygon, point_segment_distance, P2};
 
 use super::LaneletMap;
 
@@ -22,16 +24,24 @@ const PAD: f64 = 40.0;
 const CONTINUED: f64 = 2.0 * PAD;
 /// A lane's end counts as the map's edge within this distance of the bounds (m).
 const EDGE: f64 = 15.0;
+/// Cells this near the road (m, by the transform) hold the exact distance to the outlines;
+/// between `NEAR − 1` and `NEAR` it fades into the transform's, so the field stays
+/// continuous.
+const NEAR: f64 = 3.0;
+/// Side of the buckets the outlines' segments are filed in for the exact distances (m).
+const BUCKET: f64 = 4.0;
 
 /// The distance from the drivable area (0 on it) of every point near a map.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct RoadDistance {
     origin: P2,
     nx: usize,
     ny: usize,
-    /// Distance of each cell's centre from the nearest drivable cell's centre, less half a
-    /// cell (m).
+    /// Distance (m) of each cell's centre from the drivable area: exact near it, the
+    /// transform's (centre to nearest drivable centre, less half a cell) further out.
     d: Vec<f32>,
+    /// The outlines, for the exact distance where the raster reads near the road.
+    segments: Segments,
 }
 
 impl RoadDistance {
@@ -98,17 +108,59 @@ impl RoadDistance {
                 }
             }
         }
+        let segments = Segments::new(&polys, origin, nx, ny);
         let d = distance_transform(&inside, nx, ny)
             .into_iter()
-            // From a drivable cell's centre to the area's edge is half a cell on average.
-            .map(|d2| (d2.sqrt() * CELL - CELL / 2.0).max(0.0) as f32)
+            .enumerate()
+            .map(|(k, d2)| {
+                if inside[k] {
+                    return 0.0;
+                }
+                // From a drivable cell's centre to the area's edge is half a cell on average.
+                let far = (d2.sqrt() * CELL - CELL / 2.0).max(0.0);
+                if far >= NEAR {
+                    return far as f32;
+                }
+                let c = [
+                    origin[0] + ((k % nx) as f64 + 0.5) * CELL,
+                    origin[1] + ((k / nx) as f64 + 0.5) * CELL,
+                ];
+                // Outside every polygon, the distance to their union is the distance to
+                // the nearest of their edges (shared edges included: they are no nearer).
+                let exact = segments.nearest(c).min(far + CELL);
+                let w = (far - (NEAR - 1.0)).clamp(0.0, 1.0);
+                (exact * (1.0 - w) + far * w) as f32
+            })
             .collect();
-        RoadDistance { origin, nx, ny, d }
+        RoadDistance {
+            origin,
+            nx,
+            ny,
+            d,
+            segments,
+        }
     }
 
-    /// Distance (m) of `p` from the drivable area, 0 on it; read bilinearly between cell
-    /// centres, so it is continuous; beyond the raster, the nearest border cell's.
+    /// Distance (m) of `p` from the drivable area, 0 on it. Within [`NEAR`] − 1 m of the
+    /// road, exact (0 inside a drivable polygon, else the distance to the nearest outline);
+    /// further out, the raster read bilinearly, faded into the exact over the last half
+    /// metre, so it is continuous; beyond the raster, the nearest border cell's.
     pub fn at(&self, p: P2) -> f64 {
+        if !(p[0].is_finite() && p[1].is_finite()) {
+            return 0.0;
+        }
+        let r = self.raster(p);
+        let w = ((r - (NEAR - 1.5)) / 0.5).clamp(0.0, 1.0);
+        if w >= 1.0 {
+            return r;
+        }
+        let exact = self.segments.exact(p).min(r + CELL);
+        exact * (1.0 - w) + r * w
+    }
+
+    /// The raster read bilinearly between cell centres (under-reads by up to half a cell
+    /// across a ridge, where two outlines are equally near).
+    fn raster(&self, p: P2) -> f64 {
         if self.nx < 2 || self.ny < 2 || !(p[0].is_finite() && p[1].is_finite()) {
             return 0.0;
         }
@@ -123,6 +175,87 @@ impl RoadDistance {
         let a = v(i, j) * (1.0 - tx) + v(i + 1, j) * tx;
         let b = v(i, j + 1) * (1.0 - tx) + v(i + 1, j + 1) * tx;
         a * (1.0 - ty) + b * ty
+    }
+}
+
+/// The polygons' edges filed by the buckets they pass within [`NEAR`] (and two cells) of,
+/// so a point's nearest edge within that distance is among its own bucket's; and, per
+/// bucket, the polygons that may hold its points.
+#[derive(Debug, Clone, PartialEq)]
+struct Segments {
+    origin: P2,
+    bx: usize,
+    by: usize,
+    buckets: Vec<Vec<(P2, P2)>>,
+    holders: Vec<Vec<usize>>,
+    polys: Vec<Vec<P2>>,
+}
+
+impl Segments {
+    fn new(polys: &[Vec<P2>], origin: P2, nx: usize, ny: usize) -> Segments {
+        let bx = ((nx as f64 * CELL) / BUCKET).ceil() as usize + 1;
+        let by = ((ny as f64 * CELL) / BUCKET).ceil() as usize + 1;
+        let mut buckets = vec![Vec::new(); bx * by];
+        let mut holders = vec![Vec::new(); bx * by];
+        let reach = NEAR + 2.0 * CELL;
+        let bucket = |v: f64, o: f64, n: usize| (((v - o) / BUCKET).max(0.0) as usize).min(n - 1);
+        for (k, poly) in polys.iter().enumerate() {
+            let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+            for p in poly {
+                lo = [lo[0].min(p[0]), lo[1].min(p[1])];
+                hi = [hi[0].max(p[0]), hi[1].max(p[1])];
+            }
+            for j in bucket(lo[1], origin[1], by)..=bucket(hi[1], origin[1], by) {
+                for i in bucket(lo[0], origin[0], bx)..=bucket(hi[0], origin[0], bx) {
+                    holders[j * bx + i].push(k);
+                }
+            }
+            for (i, &a) in poly.iter().enumerate() {
+                let b = poly[(i + 1) % poly.len()];
+                let (x0, x1) = (a[0].min(b[0]) - reach, a[0].max(b[0]) + reach);
+                let (y0, y1) = (a[1].min(b[1]) - reach, a[1].max(b[1]) + reach);
+                for j in bucket(y0, origin[1], by)..=bucket(y1, origin[1], by) {
+                    for i in bucket(x0, origin[0], bx)..=bucket(x1, origin[0], bx) {
+                        buckets[j * bx + i].push((a, b));
+                    }
+                }
+            }
+        }
+        Segments {
+            origin,
+            bx,
+            by,
+            buckets,
+            holders,
+            polys: polys.to_vec(),
+        }
+    }
+
+    fn bucket(&self, p: P2) -> usize {
+        let i = (((p[0] - self.origin[0]) / BUCKET).max(0.0) as usize).min(self.bx - 1);
+        let j = (((p[1] - self.origin[1]) / BUCKET).max(0.0) as usize).min(self.by - 1);
+        j * self.bx + i
+    }
+
+    /// Distance (m) from `p` to the union of the polygons: 0 inside one, else to the
+    /// nearest filed edge (infinite when none is near).
+    fn exact(&self, p: P2) -> f64 {
+        let b = self.bucket(p);
+        if self.holders[b]
+            .iter()
+            .any(|&k| point_in_polygon(p, &self.polys[k]))
+        {
+            return 0.0;
+        }
+        self.nearest(p)
+    }
+
+    /// Distance (m) from `p` to the nearest filed edge (infinite when none is near).
+    fn nearest(&self, p: P2) -> f64 {
+        self.buckets[self.bucket(p)]
+            .iter()
+            .map(|&(a, b)| point_segment_distance(p, a, b))
+            .fold(f64::INFINITY, f64::min)
     }
 }
 
@@ -204,6 +337,54 @@ mod tests {
                 assert_eq!(d[j * nx + i], brute, "cell {i},{j}");
             }
         }
+    }
+
+    #[test]
+    fn near_the_road_it_reads_the_exact_distance_to_the_lanelets() {
+        // The exact distance to the union of the drivable polygons: 0 inside one, else the
+        // nearest edge. Points well inside the map (no lane continued near them).
+        let map = crate::map::builtin("DEU_Neuweiler-1").unwrap();
+        let road = RoadDistance::new(&map);
+        let polys: Vec<Vec<P2>> = map
+            .lanelets
+            .iter()
+            .filter(|l| l.is_drivable())
+            .map(|l| l.polygon())
+            .collect();
+        let exact = |p: P2| {
+            if polys.iter().any(|q| point_in_polygon(p, q)) {
+                return 0.0;
+            }
+            polys
+                .iter()
+                .flat_map(|q| (0..q.len()).map(move |i| (q[i], q[(i + 1) % q.len()])))
+                .map(|(a, b)| point_segment_distance(p, a, b))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let (lo, hi) = map.bounds();
+        let m = EDGE + NEAR + 5.0;
+        // Within 1.3 m the field is the exact distance; further out, within a cell
+        // (across ridges between two outlines, and where the transform takes over).
+        let (mut n, mut worst, mut n_far, mut worst_far) = (0, 0.0f64, 0, 0.0f64);
+        for i in 0..160 {
+            for j in 0..160 {
+                let p = [
+                    lo[0] + m + (hi[0] - lo[0] - 2.0 * m) * (i as f64 + 0.37) / 160.0,
+                    lo[1] + m + (hi[1] - lo[1] - 2.0 * m) * (j as f64 + 0.61) / 160.0,
+                ];
+                let (e, err) = (exact(p), (road.at(p) - exact(p)).abs());
+                if e < 1.3 {
+                    n += 1;
+                    worst = worst.max(err);
+                } else if e < NEAR {
+                    n_far += 1;
+                    worst_far = worst_far.max(err);
+                }
+            }
+        }
+        assert!(n > 5000 && n_far > 500, "{n} near, {n_far} further");
+        assert!(worst < 1e-9, "worst error within 1.3 m: {worst} m");
+        assert!(worst_far < CELL, "worst error 1.3–3 m off: {worst_far} m");
     }
 
     #[test]

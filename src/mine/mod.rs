@@ -320,6 +320,9 @@ pub struct MineOptions {
     /// pedestrians and bicycles; a candidate that touches anyone else is no hit.
     pub against: Vec<Class>,
     pub check: CheckOptions,
+    /// Each recording's road (in the order of the recordings mined): the cases' verdicts
+    /// say where they leave it. Empty: they do not say.
+    pub roads: Vec<std::sync::Arc<crate::map::road::RoadDistance>>,
 }
 
 impl Default for MineOptions {
@@ -345,6 +348,7 @@ impl Default for MineOptions {
             tracks: Vec::new(),
             against: Vec::new(),
             check: CheckOptions::default(),
+            roads: Vec::new(),
         }
     }
 }
@@ -613,6 +617,16 @@ pub fn mine(
     debug_assert_eq!(mine.len(), Share::of(&all, opts).tasks);
     let k = opts.sliders.min(space.k());
     let actors: Vec<Vec<Actor>> = recordings.iter().map(|r| check::others(r, None)).collect();
+    let checks: Vec<CheckOptions> = (0..recordings.len())
+        .map(|i| CheckOptions {
+            road: opts
+                .roads
+                .get(i)
+                .cloned()
+                .or_else(|| opts.check.road.clone()),
+            ..opts.check.clone()
+        })
+        .collect();
     let mut report = MineReport {
         tasks: mine.len(),
         ..Default::default()
@@ -745,8 +759,11 @@ pub fn mine(
                             }
                             Ok(ego) => match extra_off(&ego.xy, search.off_road) {
                                 0 => {
-                                    let v =
-                                        check::check(&ego, &actors[task.recording], &opts.check);
+                                    let v = check::check(
+                                        &ego,
+                                        &actors[task.recording],
+                                        &checks[task.recording],
+                                    );
                                     Outcome::Checked(Box::new(ego), v, project_s)
                                 }
                                 off => Outcome::OffRoad(off, project_s),
