@@ -327,6 +327,45 @@ fn project_onto(c: &[P2; 4], axis: P2) -> (f64, f64) {
     (lo, hi)
 }
 
+/// Axis-aligned bounds of `points`: (min, max); infinite (min > max) for none.
+pub fn bounds<'a>(points: impl IntoIterator<Item = &'a P2>) -> (P2, P2) {
+    let mut lo = [f64::INFINITY; 2];
+    let mut hi = [f64::NEG_INFINITY; 2];
+    for p in points {
+        lo = [lo[0].min(p[0]), lo[1].min(p[1])];
+        hi = [hi[0].max(p[0]), hi[1].max(p[1])];
+    }
+    (lo, hi)
+}
+
+/// The cells of an `nx` × `ny` raster (cell side `cell`, corner `origin`, row-major) whose
+/// centres lie inside `poly`, each passed to `f` by index: the one fill behind the map's
+/// rasters (the road's distance, the ring's lanelet grid).
+pub fn fill_polygon(
+    poly: &[P2],
+    origin: P2,
+    cell: f64,
+    (nx, ny): (usize, usize),
+    mut f: impl FnMut(usize),
+) {
+    let (lo, hi) = bounds(poly);
+    if nx == 0 || ny == 0 || !(lo[0].is_finite() && hi[0].is_finite()) {
+        return;
+    }
+    let span = |v: f64, o: f64, n: usize| (((v - o) / cell).max(0.0) as usize).min(n - 1);
+    for j in span(lo[1], origin[1], ny)..=span(hi[1] + cell, origin[1], ny) {
+        for i in span(lo[0], origin[0], nx)..=span(hi[0] + cell, origin[0], nx) {
+            let c = [
+                origin[0] + (i as f64 + 0.5) * cell,
+                origin[1] + (j as f64 + 0.5) * cell,
+            ];
+            if point_in_polygon(c, poly) {
+                f(j * nx + i);
+            }
+        }
+    }
+}
+
 /// Even-odd point-in-polygon test.
 pub fn point_in_polygon(p: P2, poly: &[P2]) -> bool {
     let mut inside = false;
@@ -369,6 +408,34 @@ pub fn distance_to_polyline(p: P2, poly: &[P2]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_polygon_fills_the_cells_whose_centres_it_holds() {
+        // A triangle over a 1 m raster from (-1, -1), 6 × 5 cells: the centres (x + 0.5,
+        // y + 0.5) under the line y = x from (0, 0) to (3, 3), and none beyond the raster.
+        let tri = [[0.0, 0.0], [3.0, 0.0], [3.0, 3.0]];
+        let mut cells = Vec::new();
+        fill_polygon(&tri, [-1.0, -1.0], 1.0, (6, 5), |k| cells.push(k));
+        let want: Vec<usize> = [(1, 1), (2, 1), (3, 1), (2, 2), (3, 2), (3, 3)]
+            .iter()
+            .map(|&(i, j)| j * 6 + i)
+            .collect();
+        cells.sort();
+        let mut want = want;
+        want.sort();
+        assert_eq!(cells, want);
+        // A polygon past the raster's edge fills only the cells it has.
+        let mut n = 0;
+        fill_polygon(
+            &[[4.0, 2.0], [9.0, 2.0], [9.0, 9.0], [4.0, 9.0]],
+            [-1.0, -1.0],
+            1.0,
+            (6, 5),
+            |_| n += 1,
+        );
+        assert_eq!(n, 2);
+        assert_eq!(bounds(&tri), ([0.0, 0.0], [3.0, 3.0]));
+    }
 
     #[test]
     fn distance_to_polyline_is_to_the_nearest_segment() {

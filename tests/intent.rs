@@ -358,6 +358,33 @@ fn a_drag_along_the_path_retimes_the_rest_on_the_same_path() {
 }
 
 #[test]
+fn a_drag_that_turns_along_the_path_previews_what_it_converges_to() {
+    // The first mouse move nudges the point across the path, the next ones carry it 5 m
+    // back along it. Each move shows the variant from the drag's start that the release
+    // converges from: linearised for a retiming, exactly as a drag along from the first
+    // move, not for the reshaping its first move looked like.
+    let mut a = studio();
+    let g0 = a.generated.as_ref().unwrap().ego.clone();
+    let j = 175usize;
+    let frame = g0.first_frame + j as u32;
+    let h = g0.headings()[j];
+    let p = g0.xy[j];
+    let along = [p[0] - 5.0 * h.cos(), p[1] - 5.0 * h.sin()];
+    let nudge = [p[0] - 0.3 * h.sin(), p[1] + 0.3 * h.cos()];
+    a.drag_point(frame, along).unwrap();
+    let direct = a.generated.as_ref().unwrap().ego.xy.clone();
+    let mut b = studio();
+    b.drag_point(frame, nudge).unwrap();
+    b.drag_point(frame, along).unwrap();
+    let turned = b.generated.as_ref().unwrap().ego.xy.clone();
+    assert_eq!(turned, direct);
+    // One undo step for the whole drag, as for any other.
+    b.release_drag().unwrap();
+    b.undo().unwrap();
+    assert_eq!(b.generated.as_ref().unwrap().ego.xy, g0.xy);
+}
+
+#[test]
 fn a_pin_holds_while_a_nearby_point_is_dragged() {
     let base = edit();
     let g0 = generate(&base);

@@ -549,12 +549,7 @@ impl Grid {
             .filter_map(|id| map.get(*id))
             .map(|l| l.polygon())
             .collect();
-        let mut lo = [f64::INFINITY; 2];
-        let mut hi = [f64::NEG_INFINITY; 2];
-        for p in polys.iter().flatten() {
-            lo = [lo[0].min(p[0]), lo[1].min(p[1])];
-            hi = [hi[0].max(p[0]), hi[1].max(p[1])];
-        }
+        let (lo, hi) = crate::geometry::bounds(polys.iter().flatten());
         if !lo[0].is_finite() {
             return Grid {
                 origin: [0.0, 0.0],
@@ -568,27 +563,11 @@ impl Grid {
         let ny = ((hi[1] - lo[1]) / CELL).ceil() as usize + 1;
         let mut cells = vec![NO_LANELET; nx * ny];
         for (k, poly) in polys.iter().enumerate() {
-            let (mut plo, mut phi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-            for p in poly {
-                plo = [plo[0].min(p[0]), plo[1].min(p[1])];
-                phi = [phi[0].max(p[0]), phi[1].max(p[1])];
-            }
-            let i0 = ((plo[0] - lo[0]) / CELL).floor().max(0.0) as usize;
-            let i1 = (((phi[0] - lo[0]) / CELL).ceil() as usize).min(nx - 1);
-            let j0 = ((plo[1] - lo[1]) / CELL).floor().max(0.0) as usize;
-            let j1 = (((phi[1] - lo[1]) / CELL).ceil() as usize).min(ny - 1);
-            for j in j0..=j1 {
-                for i in i0..=i1 {
-                    let c = [
-                        lo[0] + (i as f64 + 0.5) * CELL,
-                        lo[1] + (j as f64 + 0.5) * CELL,
-                    ];
-                    if cells[j * nx + i] == NO_LANELET && crate::geometry::point_in_polygon(c, poly)
-                    {
-                        cells[j * nx + i] = k as u16;
-                    }
+            crate::geometry::fill_polygon(poly, lo, CELL, (nx, ny), |c| {
+                if cells[c] == NO_LANELET {
+                    cells[c] = k as u16;
                 }
-            }
+            });
         }
         Grid {
             origin: lo,

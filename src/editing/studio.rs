@@ -261,6 +261,10 @@ struct ControlDrag {
     linearization: crate::goal::Linearization,
     /// The decode at the drag's start: what the rest is kept to when it converges.
     reference: Vec<crate::geometry::P2>,
+    /// Whether the linearisation's goals retime the variant ([`crate::goal::retiming`]):
+    /// a drag that turns from across the path to along it (or back) is linearised again,
+    /// so the moves show what the release converges to.
+    retiming: bool,
 }
 
 /// The goals of a drag of frame `frame` to `at`: the kept goals without earlier drags
@@ -719,19 +723,31 @@ impl Studio {
             return Err(edit::EditError::NoLatentSpace(name.clone()).into());
         };
         let fresh = self.drag.as_ref().is_none_or(|d| d.key != key);
-        if fresh {
-            let delta = e.delta(space);
-            let ctx = e.goal_context(m, space, &scene.road);
-            let reference = ctx
-                .decode(std::slice::from_ref(&delta))
-                .map_err(edit::EditError::from)?
-                .remove(0);
+        let ctx = e.goal_context(m, space, &scene.road);
+        // The drag's start (its coordinates and decode), kept across a new linearisation.
+        let start = match &self.drag {
+            Some(d) if !fresh => {
+                let turned =
+                    d.retiming != crate::goal::retiming(&d.reference, ctx.first_frame, &goals);
+                turned.then(|| (d.linearization.delta().to_vec(), d.reference.clone()))
+            }
+            _ => {
+                let delta = e.delta(space);
+                let reference = ctx
+                    .decode(std::slice::from_ref(&delta))
+                    .map_err(edit::EditError::from)?
+                    .remove(0);
+                Some((delta, reference))
+            }
+        };
+        if let Some((delta, reference)) = start {
             let linearization =
                 Linearization::new(&ctx, &goals, &delta, &reference, self.road_kept())
                     .map_err(edit::EditError::from)?;
             self.drag = Some(ControlDrag {
                 key,
                 linearization,
+                retiming: crate::goal::retiming(&reference, ctx.first_frame, &goals),
                 reference,
             });
         }

@@ -414,15 +414,7 @@ impl<'c> Residuals<'c> {
                 _ => None,
             })
             .collect();
-        // A drag mostly along the path asks the car to be there earlier or later: the
-        // rest keeps its path, not its timing (see [`retimes`]).
-        let retiming = !goals.iter().any(|g| matches!(g, Goal::Exit { .. }))
-            && goals.iter().any(|g| match g {
-                Goal::Through { frame, at } => {
-                    retimes(reference, (*frame as i64 - first) as usize, *at)
-                }
-                _ => false,
-            });
+        let retiming = retiming(reference, first, goals);
         let mut path = None;
         let mut keep = Vec::new();
         let mut hold = Vec::new();
@@ -962,6 +954,19 @@ fn shifted_in_ring(road: &Roundabout, reference: &[P2], value: f64) -> Option<Ve
 /// An offset command's guess fades in and out over this many frames around the ring.
 const RING_FADE: usize = 38;
 
+/// Whether `goals` retime the variant `reference` (its first frame `first`, a recording
+/// frame): a drag mostly along the path asks the car to be there earlier or later, so the
+/// rest keeps its path, not its timing (see [`retimes`]); an exit asked reshapes instead.
+pub fn retiming(reference: &[P2], first: i64, goals: &[Goal]) -> bool {
+    !goals.iter().any(|g| matches!(g, Goal::Exit { .. }))
+        && goals.iter().any(|g| match g {
+            Goal::Through { frame, at } => {
+                retimes(reference, (*frame as i64 - first).max(0) as usize, *at)
+            }
+            _ => false,
+        })
+}
+
 /// Whether a drag of decode frame `j` of `reference` to `at` is mostly along the path
 /// (a retiming: be there earlier or later) rather than across it (a reshaping).
 fn retimes(reference: &[P2], j: usize, at: P2) -> bool {
@@ -1044,6 +1049,11 @@ impl Linearization {
     /// The goals it was built for.
     pub fn goals(&self) -> &[Goal] {
         &self.goals
+    }
+
+    /// The coordinates it was built at.
+    pub fn delta(&self) -> &[f64] {
+        &self.delta
     }
 
     /// One damped Gauss–Newton step from the linearisation point towards `goals` (those it

@@ -187,15 +187,11 @@ impl LaneletMap {
 
     /// Axis-aligned bounds of all lanelet points: (min, max).
     pub fn bounds(&self) -> (P2, P2) {
-        let mut lo = [f64::INFINITY; 2];
-        let mut hi = [f64::NEG_INFINITY; 2];
-        for l in &self.lanelets {
-            for p in l.left.iter().chain(&l.right) {
-                lo = [lo[0].min(p[0]), lo[1].min(p[1])];
-                hi = [hi[0].max(p[0]), hi[1].max(p[1])];
-            }
-        }
-        (lo, hi)
+        crate::geometry::bounds(
+            self.lanelets
+                .iter()
+                .flat_map(|l| l.left.iter().chain(&l.right)),
+        )
     }
 
     /// All lanelets reachable sideways from `id` through adjacency (same direction only),

@@ -7,7 +7,7 @@
 //! centimetres where the [`OFF_ROAD`] line is drawn; further out, the cell-centre distance
 //! transform (a cell's accuracy is enough there).
 
-use crate::geometry::{point_in_polygon, point_segment_distance, P2};
+use crate::geometry::{bounds, fill_polygon, point_in_polygon, point_segment_distance, P2};
 
 use super::LaneletMap;
 
@@ -90,23 +90,7 @@ impl RoadDistance {
             }
         }
         for poly in &polys {
-            let (mut plo, mut phi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-            for p in poly {
-                plo = [plo[0].min(p[0]), plo[1].min(p[1])];
-                phi = [phi[0].max(p[0]), phi[1].max(p[1])];
-            }
-            let cell = |v: f64, o: f64, n: usize| (((v - o) / CELL).max(0.0) as usize).min(n - 1);
-            for j in cell(plo[1], origin[1], ny)..=cell(phi[1] + CELL, origin[1], ny) {
-                for i in cell(plo[0], origin[0], nx)..=cell(phi[0] + CELL, origin[0], nx) {
-                    let c = [
-                        origin[0] + (i as f64 + 0.5) * CELL,
-                        origin[1] + (j as f64 + 0.5) * CELL,
-                    ];
-                    if !inside[j * nx + i] && point_in_polygon(c, poly) {
-                        inside[j * nx + i] = true;
-                    }
-                }
-            }
+            fill_polygon(poly, origin, CELL, (nx, ny), |k| inside[k] = true);
         }
         let segments = Segments::new(&polys, origin, nx, ny);
         let d = distance_transform(&inside, nx, ny)
@@ -200,11 +184,7 @@ impl Segments {
         let reach = NEAR + 2.0 * CELL;
         let bucket = |v: f64, o: f64, n: usize| (((v - o) / BUCKET).max(0.0) as usize).min(n - 1);
         for (k, poly) in polys.iter().enumerate() {
-            let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-            for p in poly {
-                lo = [lo[0].min(p[0]), lo[1].min(p[1])];
-                hi = [hi[0].max(p[0]), hi[1].max(p[1])];
-            }
+            let (lo, hi) = bounds(poly);
             for j in bucket(lo[1], origin[1], by)..=bucket(hi[1], origin[1], by) {
                 for i in bucket(lo[0], origin[0], bx)..=bucket(hi[0], origin[0], bx) {
                     holders[j * bx + i].push(k);
