@@ -42,9 +42,11 @@
 //! the kerb. Where the positions a goal asks for can be written down directly, the
 //! encoder gives a second start, the code of those positions (Holden et al.'s use of an
 //! autoencoder's own projection onto its manifold): an exit's route template; for one
-//! `speed`, `arrival`, `decel` or `lat-accel` command the drive on the same path at a
-//! uniformly scaled pace (accelerations with its square), calibrated to the asked value;
-//! for an `offset` command the drive shifted sideways in the ring. Each start descends
+//! `speed`, `decel` or `lat-accel` command the drive on the same path at a uniformly
+//! scaled pace (accelerations with its square), calibrated to the asked value; for an
+//! `arrival` command the approach alone at another pace, eased back to the car's own
+//! before the entry, the rest of the drive as it was, later or earlier; for an `offset`
+//! command the drive shifted sideways in the ring. Each start descends
 //! half the iterations, the lower one the other half ([`Settings::encoder_start`]).
 //!
 //! **Measured on what is written.** The goals are about the projected series, and the
@@ -814,6 +816,9 @@ fn retimed(
     value: f64,
 ) -> Option<Vec<P2>> {
     let v0 = attributes::measure(road, reference).get(attribute)?;
+    if attribute == Attribute::Arrival {
+        return rearrived(road, reference, path, v0, value);
+    }
     // The pace factor a first guess; then calibrated on what it gives.
     let f = match attribute {
         Attribute::Speed if v0 > 0.1 => value / v0,
@@ -857,6 +862,84 @@ fn retimed(
     calibrated(road, attribute, value, f, drive, |f| {
         (0.2..=5.0).contains(&f)
     })
+}
+
+/// `reference` (arriving at `own` s) arriving at `value` s instead: its approach driven at
+/// the pace that gets it to the entry then, easing back to its own pace over the two
+/// seconds before the entry, and from there on the drive it had, later or earlier. A later
+/// arrival is a slower approach, not a slower ring (a uniform pace would also scale the
+/// ring's lateral acceleration with its square, which the command holds). Beyond the
+/// window's end it drives on along `path` at its last pace.
+fn rearrived(
+    road: &Roundabout,
+    reference: &[P2],
+    path: &Path,
+    own: f64,
+    value: f64,
+) -> Option<Vec<P2>> {
+    /// Half the frames over which the pace eases from the approach's to its own (1 s;
+    /// half that: fewer arrival edits on the road, 80.7 against 84.3 %, and braking into
+    /// the entry moved more).
+    const EASE: f64 = 25.0;
+    let n = reference.len();
+    if n < 3 || own <= 0.0 || value <= 0.0 {
+        return None;
+    }
+    let mut s = 0.0f64;
+    let (feet, lateral): (Vec<f64>, Vec<f64>) = reference
+        .iter()
+        .map(|p| {
+            let f = path.project(*p, (s - 3.0).max(0.0), s + 25.0);
+            s = f.s;
+            (f.s, f.lateral)
+        })
+        .unzip();
+    let last = (feet[n - 1] - feet[n - 2]).max(0.0);
+    // The reference's foot and offset at a fractional frame, driven on beyond its end.
+    let at = |tau: f64| -> (f64, f64) {
+        if tau >= (n - 1) as f64 {
+            return (feet[n - 1] + (tau - (n - 1) as f64) * last, lateral[n - 1]);
+        }
+        let (k, t) = (tau.floor() as usize, tau.fract());
+        (
+            feet[k] + t * (feet[k + 1] - feet[k]),
+            lateral[k] + t * (lateral[k + 1] - lateral[k]),
+        )
+    };
+    let end = path.length();
+    let (pe, he, _) = path.sample(end);
+    let own_frame = own / crate::kbm::DT;
+    // x: the frame the approach's pace aims the entry at (calibrated to the asked time).
+    let drive = |x: f64| -> Vec<P2> {
+        let pace = own_frame / x;
+        let mut tau = 0.0f64;
+        (0..n)
+            .map(|k| {
+                let (sk, lat) = at(tau);
+                let e = ((k as f64 - (x - 2.0 * EASE)) / (2.0 * EASE)).clamp(0.0, 1.0);
+                let ease = e * e * (3.0 - 2.0 * e);
+                tau += pace + (1.0 - pace) * ease;
+                let (q, h) = if sk <= end {
+                    let (q, h, _) = path.sample(sk);
+                    (q, h)
+                } else {
+                    (
+                        [pe[0] + (sk - end) * he.cos(), pe[1] + (sk - end) * he.sin()],
+                        he,
+                    )
+                };
+                [q[0] - lat * h.sin(), q[1] + lat * h.cos()]
+            })
+            .collect()
+    };
+    calibrated(
+        road,
+        Attribute::Arrival,
+        value,
+        value / crate::kbm::DT,
+        drive,
+        |x| x >= 1.0 && own_frame / x <= 5.0 && own_frame / x >= 0.2,
+    )
 }
 
 /// The positions `make(x)` whose `attribute` is nearest `value`, from a first guess `x`
@@ -956,7 +1039,8 @@ const RING_FADE: usize = 38;
 
 /// Whether `goals` retime the variant `reference` (its first frame `first`, a recording
 /// frame): a drag mostly along the path asks the car to be there earlier or later, so the
-/// rest keeps its path, not its timing (see [`retimes`]); an exit asked reshapes instead.
+/// rest keeps its path, not its timing (a drag counts as along where its move along the
+/// path is larger than across it); an exit asked reshapes instead.
 pub fn retiming(reference: &[P2], first: i64, goals: &[Goal]) -> bool {
     !goals.iter().any(|g| matches!(g, Goal::Exit { .. }))
         && goals.iter().any(|g| match g {
@@ -1543,6 +1627,30 @@ mod tests {
         }
         // An offset is not a matter of pace (shifted_in_ring guesses it).
         assert!(retimed(&road, &xy, &kept.path, Attribute::Offset, 1.0).is_none());
+    }
+
+    #[test]
+    fn a_later_arrival_is_a_slower_approach_not_a_slower_ring() {
+        // Arriving 1 s later or earlier, the car keeps its pace in the ring: its peak
+        // lateral acceleration (which an arrival command holds) stays within 10 %, where
+        // one pace over the whole window would scale it by (own / asked)², 20–30 % here.
+        let (road, xy) = track14();
+        let kept = KeptPath::new(&road, &xy, 1.0, Vec::new()).unwrap();
+        let own = attributes::measure(&road, &xy);
+        let a0 = own.arrival.unwrap();
+        for value in [a0 + 1.0, a0 - 1.0] {
+            let wanted = retimed(&road, &xy, &kept.path, Attribute::Arrival, value).unwrap();
+            let got = attributes::measure(&road, &wanted);
+            assert!((got.arrival.unwrap() - value).abs() < 0.05, "{got:?}");
+            let uniform = (a0 / value).powi(2);
+            assert!((uniform - 1.0).abs() > 0.2, "{uniform}");
+            assert!(
+                (got.lat_accel / own.lat_accel - 1.0).abs() < 0.1,
+                "asked {value:.2} s: lat-accel {:.3} against {:.3}",
+                got.lat_accel,
+                own.lat_accel
+            );
+        }
     }
 
     #[test]

@@ -1,11 +1,11 @@
 //! How far a point lies off the road: the distance (m) from the drivable lanelets, with
 //! every lane that ends at the map's edge continued straight on, because the road goes on
 //! where the recorded area stops (a faster variant drives further than its recording did).
-//! A raster read bilinearly: a smooth, cheap penalty for the goal solver and a measure
-//! for the check and the evaluation. Near the road (within [`NEAR`]) each cell centre holds
-//! the exact distance to the lanelets' outlines, so the field reads within a few
-//! centimetres where the [`OFF_ROAD`] line is drawn; further out, the cell-centre distance
-//! transform (a cell's accuracy is enough there).
+//! Exact near the road (within 1.5 m: 0 inside a drivable polygon, else the distance to the
+//! nearest outline), where the [`OFF_ROAD`] line is drawn; further out a raster read
+//! bilinearly (its cells near the road exact, a distance transform beyond). Continuous
+//! throughout, as the goal solver's forward differences need; a measure for the check and
+//! the evaluation.
 
 use crate::geometry::{bounds, fill_polygon, point_in_polygon, point_segment_distance, P2};
 
@@ -125,8 +125,8 @@ impl RoadDistance {
         }
     }
 
-    /// Distance (m) of `p` from the drivable area, 0 on it. Within [`NEAR`] − 1 m of the
-    /// road, exact (0 inside a drivable polygon, else the distance to the nearest outline);
+    /// Distance (m) of `p` from the drivable area, 0 on it. Within 1.5 m of the road,
+    /// exact (0 inside a drivable polygon, else the distance to the nearest outline);
     /// further out, the raster read bilinearly, faded into the exact over the last half
     /// metre, so it is continuous; beyond the raster, the nearest border cell's.
     pub fn at(&self, p: P2) -> f64 {
