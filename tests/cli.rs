@@ -399,6 +399,9 @@ fn export_rewrites_a_written_scenario_exactly() {
             (b.verdict.feasibility, b.verdict.safety),
             "{name}"
         );
+        // The road as well: both commands checked it on the same map.
+        assert!(a.verdict.road.is_some(), "{name}");
+        assert_eq!(a.verdict.road, b.verdict.road, "{name}");
         // The same states-against-positions defects, up to the JSON's last digit.
         let (ca, cb) = (
             a.verdict.consistency.unwrap(),
@@ -424,10 +427,36 @@ fn export_rewrites_a_written_scenario_exactly() {
             assert_eq!(b.verdict.feasibility.to_string(), "infeasible", "{text}");
         }
     }
-    // The scenario names recording 00; recording 01 of the sample is another one.
+    // A file whose road report is not what the written ego gives (edited by hand) is told
+    // so, and the export carries the report checked again.
     let mut s =
         pita::scenario::Scenario::read_json(&dir.path().join("projected-generate/scenario.json"))
             .unwrap();
+    let road = s.verdict.road.unwrap();
+    s.verdict.road = Some(pita::check::RoadReport {
+        frames_off: road.frames_off + 7,
+        ..road
+    });
+    let edited = dir.path().join("edited.json");
+    s.write_json(&edited).unwrap();
+    let text = ok(&pita()
+        .arg("export")
+        .arg("--scenario")
+        .arg(&edited)
+        .arg("--data")
+        .arg(sample())
+        .args(["--format", "json", "--out"])
+        .arg(dir.path().join("edited-export.json"))
+        .output()
+        .unwrap());
+    assert!(
+        text.contains("note: the file's verdict had it OFF THE ROAD: "),
+        "{text}"
+    );
+    let again =
+        pita::scenario::Scenario::read_json(&dir.path().join("edited-export.json")).unwrap();
+    assert_eq!(again.verdict.road, Some(road));
+    // The scenario names recording 00; recording 01 of the sample is another one.
     s.recording.recording_id = 1;
     let moved = dir.path().join("moved.json");
     s.write_json(&moved).unwrap();

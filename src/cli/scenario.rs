@@ -451,6 +451,15 @@ pub fn export_scenario(args: &ExportArgs, catalog: &MapCatalog) -> Result<()> {
             old.feasibility, old.safety, v.feasibility, v.safety
         );
     }
+    let frames_off = |r: Option<pita::check::RoadReport>| r.map(|r| r.frames_off);
+    if old.road.is_some() && frames_off(old.road) != frames_off(v.road) {
+        println!(
+            "note: the file's verdict had it {}; checked again here it is {} (another map, \
+             or an edited file): the export carries the new one",
+            road_words(old.road),
+            road_words(v.road)
+        );
+    }
     for p in written {
         println!("wrote {}", p.display());
     }
