@@ -865,8 +865,8 @@ fn retimed(
 }
 
 /// `reference` (arriving at `own` s) arriving at `value` s instead: its approach driven at
-/// the pace that gets it to the entry then, easing back to its own pace over the two
-/// seconds before the entry, and from there on the drive it had, later or earlier. A later
+/// the pace that gets it to the entry then, easing back to its own pace over the 3.2 s
+/// before the entry, and from there on the drive it had, later or earlier. A later
 /// arrival is a slower approach, not a slower ring (a uniform pace would also scale the
 /// ring's lateral acceleration with its square, which the command holds). Beyond the
 /// window's end it drives on along `path` at its last pace.
@@ -877,10 +877,10 @@ fn rearrived(
     own: f64,
     value: f64,
 ) -> Option<Vec<P2>> {
-    /// Half the frames over which the pace eases from the approach's to its own (1 s;
-    /// half that: fewer arrival edits on the road, 80.7 against 84.3 %, and braking into
-    /// the entry moved more).
-    const EASE: f64 = 25.0;
+    /// Half the frames over which the pace eases from the approach's to its own (1.6 s;
+    /// measured with 0.5, 1, 1.6 and 2.4 s: arrival lines 80.0, 80.4, 87.0, 82.2 %, edits
+    /// on the road 80.7, 84.3, 85.8, 89.3 %; docs/benchmarks.md).
+    const EASE: f64 = 40.0;
     let n = reference.len();
     if n < 3 || own <= 0.0 || value <= 0.0 {
         return None;
