@@ -835,8 +835,7 @@ fn retimed(
             s
         })
         .collect();
-    let (s0, end) = (feet[0], path.length());
-    let (pe, he, _) = path.sample(end);
+    let s0 = feet[0];
     let drive = |f: f64| -> Vec<P2> {
         feet.iter()
             .zip(reference)
@@ -845,23 +844,30 @@ fn retimed(
                 let (p, h, _) = path.sample(sk);
                 let (dx, dy) = (r[0] - p[0], r[1] - p[1]);
                 let lateral = dy * h.cos() - dx * h.sin();
-                let s = s0 + f * (sk - s0);
-                let (q, hq) = if s <= end {
-                    let (q, hq, _) = path.sample(s);
-                    (q, hq)
-                } else {
-                    (
-                        [pe[0] + (s - end) * he.cos(), pe[1] + (s - end) * he.sin()],
-                        he,
-                    )
-                };
-                [q[0] - lateral * hq.sin(), q[1] + lateral * hq.cos()]
+                beside_path(path, s0 + f * (sk - s0), lateral)
             })
             .collect()
     };
     calibrated(road, attribute, value, f, drive, |f| {
         (0.2..=5.0).contains(&f)
     })
+}
+
+/// The point `lateral` m left of `path` at arc length `s`, the path continued straight on
+/// past its end.
+fn beside_path(path: &Path, s: f64, lateral: f64) -> P2 {
+    let end = path.length();
+    let (q, h) = if s <= end {
+        let (q, h, _) = path.sample(s);
+        (q, h)
+    } else {
+        let (pe, he, _) = path.sample(end);
+        (
+            [pe[0] + (s - end) * he.cos(), pe[1] + (s - end) * he.sin()],
+            he,
+        )
+    };
+    [q[0] - lateral * h.sin(), q[1] + lateral * h.cos()]
 }
 
 /// `reference` (arriving at `own` s) arriving at `value` s instead: its approach driven at
@@ -906,8 +912,6 @@ fn rearrived(
             lateral[k] + t * (lateral[k + 1] - lateral[k]),
         )
     };
-    let end = path.length();
-    let (pe, he, _) = path.sample(end);
     let own_frame = own / crate::kbm::DT;
     // x: the frame the approach's pace aims the entry at (calibrated to the asked time).
     let drive = |x: f64| -> Vec<P2> {
@@ -919,16 +923,7 @@ fn rearrived(
                 let e = ((k as f64 - (x - 2.0 * EASE)) / (2.0 * EASE)).clamp(0.0, 1.0);
                 let ease = e * e * (3.0 - 2.0 * e);
                 tau += pace + (1.0 - pace) * ease;
-                let (q, h) = if sk <= end {
-                    let (q, h, _) = path.sample(sk);
-                    (q, h)
-                } else {
-                    (
-                        [pe[0] + (sk - end) * he.cos(), pe[1] + (sk - end) * he.sin()],
-                        he,
-                    )
-                };
-                [q[0] - lat * h.sin(), q[1] + lat * h.cos()]
+                beside_path(path, sk, lat)
             })
             .collect()
     };
