@@ -260,6 +260,18 @@ fn main() -> Result<()> {
                 // A line through no change and at least two commands.
                 if xs.len() >= 3 {
                     let (slope, r2) = line(&xs, &ys);
+                    if log {
+                        let pairs: Vec<String> = xs
+                            .iter()
+                            .zip(&ys)
+                            .skip(1)
+                            .map(|(x, y)| format!("{x:+.2}->{y:+.2}"))
+                            .collect();
+                        eprintln!(
+                            "line rec {id:02} track {tid} {a} slot {slot}: own {v0:.2}, slope {slope:.2}, R² {r2:.2}: {}",
+                            pairs.join(" ")
+                        );
+                    }
                     lines[slot].1 += 1;
                     lines[slot].0 += usize::from((0.8..=1.2).contains(&slope) && r2 >= 0.9);
                 }

@@ -161,6 +161,10 @@ pub struct Intent {
     pub goals: Vec<crate::goal::Achieved>,
     /// The code's move from the encoded vehicle along every stored PCA component (σ).
     pub delta: Vec<f64>,
+    /// The solve was free to leave the road to meet the goals (the designer's "may leave
+    /// the road", `pita generate --may-leave-road`); absent: it kept the road.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub may_leave_road: bool,
 }
 
 impl Provenance {
@@ -194,12 +198,19 @@ impl Provenance {
         }
     }
 
-    /// This provenance with the edit's goals as achieved (kept absent when there are none).
-    pub fn with_intent(mut self, achieved: &[crate::goal::Achieved], delta: Vec<f64>) -> Self {
+    /// This provenance with the edit's goals as achieved (kept absent when there are none),
+    /// solved free to leave the road or not.
+    pub fn with_intent(
+        mut self,
+        achieved: &[crate::goal::Achieved],
+        delta: Vec<f64>,
+        may_leave_road: bool,
+    ) -> Self {
         if !achieved.is_empty() {
             self.intent = Some(Intent {
                 goals: achieved.to_vec(),
                 delta,
+                may_leave_road,
             });
         }
         self

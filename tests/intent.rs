@@ -522,6 +522,11 @@ fn may_leave_the_road_trades_the_road_for_the_command() {
     let kept = s.off_road().unwrap();
     let met = |s: &pita::studio::Studio| s.generated.as_ref().unwrap().achieved[0].met;
     assert!(met(&s));
+    let leaves = |s: &pita::studio::Studio| {
+        let p = s.scenario().unwrap().provenance;
+        p.intent.expect("intent recorded").may_leave_road
+    };
+    assert!(!leaves(&s));
     s.may_leave_road = true;
     s.solve_goals(s.goals().to_vec(), false).unwrap();
     let free = s.off_road().unwrap();
@@ -530,6 +535,11 @@ fn may_leave_the_road_trades_the_road_for_the_command() {
     let v = s.generated.as_ref().unwrap().verdict.road.unwrap();
     assert_eq!((v.frames_off, v.worst.value), (free.frames, free.worst));
     assert!(s.session().may_leave_road);
+    // The scenario says the solve was free to leave the road, and undo takes that back
+    // with the edit.
+    assert!(leaves(&s));
+    s.undo().unwrap();
+    assert!(!leaves(&s));
 }
 
 #[test]
@@ -653,6 +663,28 @@ fn generate_takes_intent_flags_and_records_them() {
             ..
         }
     ));
+    assert!(!intent.may_leave_road);
+    // Solved free to leave the road, the file says so.
+    let free = dir.path().join("free.json");
+    let o = Command::new(env!("CARGO_BIN_EXE_pita"))
+        .args(["generate", "--data"])
+        .arg(Path::new(ROOT).join("assets/sample"))
+        .args([
+            "--recording",
+            "0",
+            "--track",
+            "14",
+            "--attribute-offset",
+            "speed=1",
+            "--may-leave-road",
+            "--out",
+        ])
+        .arg(&free)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = pita::scenario::Scenario::read_json(&free).unwrap();
+    assert!(s.provenance.intent.expect("intent recorded").may_leave_road);
     // Bad flags are refused before anything is written, naming the flag.
     for (flag, value, says) in [
         ("--attribute", "sped=3", "unknown attribute"),

@@ -121,6 +121,8 @@ pub struct Edit {
     pub extra: Vec<f64>,
     /// What the variant was last solved for (attribute commands, pins, drags).
     pub goals: Vec<Goal>,
+    /// That solve was free to leave the road (its settings had no road term).
+    pub may_leave_road: bool,
 }
 
 impl Edit {
@@ -149,6 +151,7 @@ impl Edit {
             seed: None,
             extra: Vec::new(),
             goals: Vec::new(),
+            may_leave_road: false,
         })
     }
 
@@ -167,6 +170,7 @@ impl Edit {
     pub fn clear_intent(&mut self) {
         self.extra.clear();
         self.goals.clear();
+        self.may_leave_road = false;
     }
 
     /// Replaces the sliders' base by the code a fraction `t` of the way from this track's
@@ -253,6 +257,7 @@ impl Edit {
         let sol = goal::solve(&ctx, goals, &delta, &reference, settings)?;
         self.set_delta(&sol.delta);
         self.goals = goals.to_vec();
+        self.may_leave_road = settings.road_tolerance <= 0.0;
         Ok(sol)
     }
 
@@ -335,7 +340,7 @@ impl Edit {
                 self.method.to_string(),
                 &g.ego,
             )
-            .with_intent(&g.achieved, self.delta(space)),
+            .with_intent(&g.achieved, self.delta(space), self.may_leave_road),
         )
     }
 }

@@ -158,6 +158,9 @@ pub struct EditState {
     /// The goals the edit was solved for: attribute commands, pins, the last drag.
     #[serde(default)]
     pub goals: Vec<crate::goal::Goal>,
+    /// Those goals were solved free to leave the road.
+    #[serde(default)]
+    pub may_leave_road: bool,
 }
 
 impl EditState {
@@ -169,6 +172,7 @@ impl EditState {
             seed: e.seed,
             extra: e.extra.clone(),
             goals: e.goals.clone(),
+            may_leave_road: e.may_leave_road,
         }
     }
 
@@ -179,6 +183,7 @@ impl EditState {
         e.seed = self.seed;
         e.extra = self.extra;
         e.goals = self.goals;
+        e.may_leave_road = self.may_leave_road;
     }
 }
 
@@ -755,9 +760,11 @@ impl Studio {
         let Some(d) = d else { return Ok(()) };
         let was = self.dragging;
         self.dragging = true;
+        let may_leave_road = self.may_leave_road;
         let r = self.change(!fresh, |e| {
             e.set_delta(&d);
             e.goals = goals;
+            e.may_leave_road = may_leave_road;
         });
         self.dragging = was;
         r
@@ -882,6 +889,7 @@ impl Studio {
             e.extra.clone_from(&c.extra);
             e.time_shift = c.time_shift;
             e.goals.clear();
+            e.may_leave_road = false;
         })
     }
 

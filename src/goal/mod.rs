@@ -448,7 +448,7 @@ impl<'c> Residuals<'c> {
                             .map(|&d| (d - span).max(0) as usize..(d + span + 1).max(0) as usize),
                     )
                     .collect();
-                path = KeptPath::new(ctx.road, reference, settings.keep_rms, skip);
+                path = KeptPath::new(ctx.road, reference, settings.keep_rms, skip, ctx.pose.theta);
             }
             keep = frames
                 .into_iter()
@@ -489,7 +489,15 @@ impl<'c> Residuals<'c> {
                     && !commanded.is_empty()
                     && commanded.iter().all(|a| a.keeps_path())
                     && goals.iter().all(|g| matches!(g, Goal::Attribute { .. })))
-                .then(|| KeptPath::new(ctx.road, reference, settings.path_rms, Vec::new()))
+                .then(|| {
+                    KeptPath::new(
+                        ctx.road,
+                        reference,
+                        settings.path_rms,
+                        Vec::new(),
+                        ctx.pose.theta,
+                    )
+                })
                 .flatten()
             }),
             road: on_road(
@@ -522,10 +530,15 @@ impl<'c> Residuals<'c> {
                 .map(|&(a, v)| (a, values.get(a).unwrap_or(v)))
                 .collect(),
             route: self.route.clone(),
-            path: self
-                .path
-                .as_ref()
-                .and_then(|p| KeptPath::new(self.ctx.road, written, p.rms, p.skip.clone())),
+            path: self.path.as_ref().and_then(|p| {
+                KeptPath::new(
+                    self.ctx.road,
+                    written,
+                    p.rms,
+                    p.skip.clone(),
+                    self.ctx.pose.theta,
+                )
+            }),
             road: on_road(
                 self.ctx.road,
                 written,
@@ -551,7 +564,13 @@ impl<'c> Residuals<'c> {
             let path = match &self.path {
                 Some(kept) => &kept.path,
                 None => {
-                    own = KeptPath::new(self.ctx.road, reference, 1.0, Vec::new())?;
+                    own = KeptPath::new(
+                        self.ctx.road,
+                        reference,
+                        1.0,
+                        Vec::new(),
+                        self.ctx.pose.theta,
+                    )?;
                     &own.path
                 }
             };
@@ -732,21 +751,31 @@ impl KeptPath {
     const FADE: f64 = 15.0;
     const SPACING: f64 = 0.5;
 
-    /// None for a reference that hardly moves (nothing to keep but its place, which the
-    /// held attributes and the start pose keep anyway).
+    /// For a reference that hardly moves (a car standing in a queue) the path is the lanes
+    /// ahead of where it stands, facing `heading` (rad, the window's start pose): where a
+    /// faster car would drive on. None where no drivable lane is under it.
     fn new(
         road: &Roundabout,
         reference: &[P2],
         rms: f64,
         skip: Vec<std::ops::Range<usize>>,
+        heading: f64,
     ) -> Option<KeptPath> {
-        let mut pts = geometry::resample(reference, Self::SPACING)?;
-        let length: f64 = pts.windows(2).map(|w| geometry::dist(w[0], w[1])).sum();
-        if length < 2.0 {
-            return None;
-        }
-        let (a, b) = (pts[pts.len() - 2], pts[pts.len() - 1]);
-        let heading = (b[1] - a[1]).atan2(b[0] - a[0]);
+        let moved = geometry::resample(reference, Self::SPACING).filter(|pts| {
+            pts.windows(2)
+                .map(|w| geometry::dist(w[0], w[1]))
+                .sum::<f64>()
+                >= 2.0
+        });
+        let (mut pts, length, heading) = match moved {
+            Some(pts) => {
+                let length: f64 = pts.windows(2).map(|w| geometry::dist(w[0], w[1])).sum();
+                let (a, b) = (pts[pts.len() - 2], pts[pts.len() - 1]);
+                (pts, length, (b[1] - a[1]).atan2(b[0] - a[0]))
+            }
+            None => (vec![*reference.first()?], 0.0, heading),
+        };
+        let b = pts[pts.len() - 1];
         let mut ahead = 0.0;
         if let Some(lanes) = road.lanes_ahead(b, heading, Self::AHEAD) {
             let foot = lanes.project(b, 0.0, f64::INFINITY);
@@ -758,6 +787,9 @@ impl KeptPath {
                 s += Self::SPACING;
             }
             ahead = end - foot.s;
+        }
+        if pts.len() < 2 {
+            return None;
         }
         let (a, b) = (pts[pts.len() - 2], pts[pts.len() - 1]);
         let d = geometry::dist(a, b);
@@ -821,11 +853,12 @@ fn retimed(
     }
     // The pace factor a first guess; then calibrated on what it gives.
     let f = match attribute {
-        Attribute::Speed if v0 > 0.1 => value / v0,
-        Attribute::Arrival if v0 > 0.0 && value > 0.0 => v0 / value,
+        Attribute::Speed if v0 > 0.1 => Some(value / v0),
         // On the same path at a scaled pace, accelerations scale with its square.
-        Attribute::Decel | Attribute::LatAccel if v0 > 0.05 && value > 0.0 => (value / v0).sqrt(),
-        _ => return None,
+        Attribute::Decel | Attribute::LatAccel if v0 > 0.05 && value > 0.0 => {
+            Some((value / v0).sqrt())
+        }
+        _ => None,
     };
     let mut s = 0.0f64;
     let feet: Vec<f64> = reference
@@ -848,9 +881,49 @@ fn retimed(
             })
             .collect()
     };
-    calibrated(road, attribute, value, f, drive, |f| {
-        (0.2..=5.0).contains(&f)
-    })
+    let scaled = f.and_then(|f| {
+        calibrated(road, attribute, value, f, drive, |f| {
+            (0.2..=5.0).contains(&f)
+        })
+    });
+    let miss = |xy: &[P2]| {
+        attributes::measure(road, xy)
+            .get(attribute)
+            .map_or(f64::INFINITY, |v| (v - value).abs())
+    };
+    let close = 0.05 * value.abs().max(0.1);
+    if scaled.as_ref().is_some_and(|xy| miss(xy) <= close)
+        || !matches!(attribute, Attribute::Speed | Attribute::LatAccel)
+    {
+        return scaled;
+    }
+    // A car that hardly moves (standing in a queue) scales to one that hardly moves: it
+    // drives on instead, its own progress plus `c` m/s along the path (for `speed` a mean
+    // `c` higher; for `lat-accel` the pace through the lanes' curves).
+    let c0 = match attribute {
+        Attribute::Speed => value - v0,
+        // v² κ on a ring of about 20 m radius, less the pace it has.
+        _ => (20.0 * value).sqrt() - attributes::measure(road, reference).speed,
+    };
+    let on = |c: f64| -> Vec<P2> {
+        feet.iter()
+            .zip(reference)
+            .enumerate()
+            .map(|(k, (&sk, r))| {
+                let (p, h, _) = path.sample(sk);
+                let (dx, dy) = (r[0] - p[0], r[1] - p[1]);
+                let lateral = dy * h.cos() - dx * h.sin();
+                beside_path(path, sk + c * k as f64 * crate::kbm::DT, lateral)
+            })
+            .collect()
+    };
+    let driven = calibrated(road, attribute, value, c0.max(0.1), on, |c| {
+        (0.0..=20.0).contains(&c)
+    });
+    match (scaled, driven) {
+        (Some(a), Some(b)) => Some(if miss(&b) < miss(&a) { b } else { a }),
+        (a, b) => a.or(b),
+    }
 }
 
 /// The point `lateral` m left of `path` at arc length `s`, the path continued straight on
@@ -1592,7 +1665,7 @@ mod tests {
     #[test]
     fn a_retimed_drive_meets_its_command_on_the_same_path() {
         let (road, xy) = track14();
-        let kept = KeptPath::new(&road, &xy, 1.0, Vec::new()).unwrap();
+        let kept = KeptPath::new(&road, &xy, 1.0, Vec::new(), 0.0).unwrap();
         let own = attributes::measure(&road, &xy);
         for (a, value) in [
             (Attribute::Speed, own.speed + 1.5),
@@ -1625,12 +1698,42 @@ mod tests {
     }
 
     #[test]
+    fn a_standing_car_asked_to_be_faster_drives_on_along_its_lanes() {
+        // Track 14 standing where its window starts, facing the way it drives: scaling a
+        // pace of zero gives zero, so a speed or lateral-acceleration command's guess is
+        // the drive on along the lanes ahead of it.
+        let (road, xy) = track14();
+        let heading = (xy[10][1] - xy[0][1]).atan2(xy[10][0] - xy[0][0]);
+        let standing: Vec<P2> = (0..xy.len())
+            .map(|k| [xy[0][0] + 1e-3 * (k % 3) as f64, xy[0][1]])
+            .collect();
+        let kept = KeptPath::new(&road, &standing, 1.0, Vec::new(), heading).unwrap();
+        assert!(kept.path.length() > 50.0, "{:.1} m", kept.path.length());
+        for (a, value, tol) in [(Attribute::Speed, 4.0, 0.05), (Attribute::LatAccel, 1.5, 0.15)] {
+            let wanted = retimed(&road, &standing, &kept.path, a, value).unwrap();
+            let got = attributes::measure(&road, &wanted).get(a).unwrap();
+            assert!(
+                (got - value).abs() < tol * value,
+                "{a}: asked {value:.3}, wanted positions have {got:.3}"
+            );
+            // Along the lanes ahead, on the road.
+            let off = wanted.iter().map(|p| road.off_road(*p)).fold(0.0, f64::max);
+            assert!(off < 0.25, "{a}: {off:.2} m off the road");
+            let ahead = geometry::dist(wanted[0], wanted[wanted.len() - 1]);
+            assert!(ahead > 20.0, "{a}: {ahead:.1} m");
+        }
+        // Without the lanes' help (no heading that agrees with one) there is no guess.
+        let away = heading + std::f64::consts::PI;
+        assert!(KeptPath::new(&road, &standing, 1.0, Vec::new(), away).is_none());
+    }
+
+    #[test]
     fn a_later_arrival_is_a_slower_approach_not_a_slower_ring() {
         // Arriving 1 s later or earlier, the car keeps its pace in the ring: its peak
         // lateral acceleration (which an arrival command holds) stays within 10 %, where
         // one pace over the whole window would scale it by (own / asked)², 20–30 % here.
         let (road, xy) = track14();
-        let kept = KeptPath::new(&road, &xy, 1.0, Vec::new()).unwrap();
+        let kept = KeptPath::new(&road, &xy, 1.0, Vec::new(), 0.0).unwrap();
         let own = attributes::measure(&road, &xy);
         let a0 = own.arrival.unwrap();
         for value in [a0 + 1.0, a0 - 1.0] {
