@@ -356,6 +356,11 @@ impl Roundabout {
         self.grid.at(p)
     }
 
+    /// The length of ring lanelet `i`'s centre line (m).
+    pub fn ring_lanelet_length(&self, i: usize) -> f64 {
+        self.centerlines.get(i).map_or(0.0, Path::length)
+    }
+
     /// The exit arm (index into [`Roundabout::arms`]) whose lanelets lie under `p`, if any.
     pub fn arm_at(&self, p: P2) -> Option<usize> {
         self.arm_grid.at(p).map(|i| self.arm_of_lanelet[i])

@@ -883,7 +883,7 @@ fn retimed(
     };
     let scaled = f.and_then(|f| {
         calibrated(road, attribute, value, f, drive, |f| {
-            (0.2..=5.0).contains(&f)
+            (0.1..=5.0).contains(&f)
         })
     });
     let miss = |xy: &[P2]| {
@@ -892,7 +892,11 @@ fn retimed(
             .map_or(f64::INFINITY, |v| (v - value).abs())
     };
     let close = 0.05 * value.abs().max(0.1);
-    if scaled.as_ref().is_some_and(|xy| miss(xy) <= close)
+    // A car creeping below 1.5 m/s has no curves to scale: the lateral acceleration a
+    // faster creep meets is its decode's wiggles, which the projection takes out.
+    let slow = attributes::measure(road, reference).speed < 1.5;
+    let creeps = attribute == Attribute::LatAccel && slow;
+    if !creeps && scaled.as_ref().is_some_and(|xy| miss(xy) <= close)
         || !matches!(attribute, Attribute::Speed | Attribute::LatAccel)
     {
         return scaled;
@@ -905,22 +909,36 @@ fn retimed(
         // v² κ on a ring of about 20 m radius, less the pace it has.
         _ => (20.0 * value).sqrt() - attributes::measure(road, reference).speed,
     };
+    let lateral = |sk: f64, r: &P2| {
+        let (p, h, _) = path.sample(sk);
+        let (dx, dy) = (r[0] - p[0], r[1] - p[1]);
+        dy * h.cos() - dx * h.sin()
+    };
+    // A creeping car's own sideways wiggles are not driven on: it keeps where it stood
+    // across the lane.
+    let first = lateral(feet[0], &reference[0]);
     let on = |c: f64| -> Vec<P2> {
         feet.iter()
             .zip(reference)
             .enumerate()
             .map(|(k, (&sk, r))| {
-                let (p, h, _) = path.sample(sk);
-                let (dx, dy) = (r[0] - p[0], r[1] - p[1]);
-                let lateral = dy * h.cos() - dx * h.sin();
-                beside_path(path, sk + c * k as f64 * crate::kbm::DT, lateral)
+                let d = if slow { first } else { lateral(sk, r) };
+                beside_path(path, sk + c * k as f64 * crate::kbm::DT, d)
             })
             .collect()
     };
-    let driven = calibrated(road, attribute, value, c0.max(0.1), on, |c| {
+    // Where the drive on reaches a tight curve the value jumps with `c`: the closest of a
+    // coarse scan (every 0.25 m/s up to 12) is where the secant steps start.
+    let start = (1..=48)
+        .map(|i| 0.25 * i as f64)
+        .map(|c| (c, miss(&on(c))))
+        .chain(std::iter::once((c0.max(0.1), miss(&on(c0.max(0.1))))))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map_or(c0.max(0.1), |(c, _)| c);
+    let driven = calibrated(road, attribute, value, start, on, |c| {
         (0.0..=20.0).contains(&c)
     });
-    match (scaled, driven) {
+    match (scaled.filter(|_| !creeps), driven) {
         (Some(a), Some(b)) => Some(if miss(&b) < miss(&a) { b } else { a }),
         (a, b) => a.or(b),
     }
@@ -1590,7 +1608,13 @@ fn exit_template(
         .ok_or_else(|| GoalError::Unreachable {
             arm: arm.to_string(),
         })?;
-    let foot = path.project(reference[j0], 0.0, f64::INFINITY);
+    // The route starts on the ring lanelet the reference enters by: its foot lies there,
+    // not where a route almost all the way round passes the entry again.
+    let foot = path.project(
+        reference[j0],
+        0.0,
+        road.ring_lanelet_length(lanelet) + ROUTE_BEYOND,
+    );
     let (s0, lateral0) = (foot.s, foot.lateral);
     // Where the route crosses the arm's exit line, and how far the reference drives after
     // entering the ring: an exit beyond that is not reached within the window.
@@ -1698,6 +1722,50 @@ mod tests {
     }
 
     #[test]
+    fn an_exit_beyond_what_a_car_drives_in_its_window_is_refused() {
+        // Every vehicle of sample recording 02 (location 2) that enters the ring, stopped
+        // 2 m after its entry: no exit lies within 2 m, so every ask is refused. A route
+        // almost all the way round passes the entry again; measured from there (as the
+        // foot was once taken), the exit behind the entry looked already passed.
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/sample");
+        let rec = crate::dataset::round::read_recording(&dir, 2).unwrap();
+        let map = crate::map::MapCatalog::default()
+            .load(rec.meta.location_id)
+            .unwrap();
+        let road = Roundabout::new(&map);
+        let mut asked = 0;
+        for t in rec.tracks.iter().filter(|t| t.meta.class.is_vehicle()) {
+            let Ok(w) = crate::dataset::windows::select_window(&rec, t.meta.track_id, None, 350)
+            else {
+                continue;
+            };
+            let xy = w.scene_xy();
+            let Some(j0) = xy.iter().position(|p| road.ring_lanelet_at(*p).is_some()) else {
+                continue;
+            };
+            let mut driven = 0.0;
+            let stop = (j0 + 1..xy.len())
+                .find(|&j| {
+                    driven += geometry::dist(xy[j - 1], xy[j]);
+                    driven >= 2.0
+                })
+                .unwrap_or(xy.len() - 1);
+            let stopped: Vec<P2> = (0..xy.len()).map(|j| xy[j.min(stop)]).collect();
+            for arm in &road.arms {
+                asked += 1;
+                let r = exit_template(&road, &arm.name, &stopped);
+                assert!(
+                    r.is_err(),
+                    "track {}: exit {} accepted 2 m into the ring",
+                    t.meta.track_id,
+                    arm.name
+                );
+            }
+        }
+        assert!(asked >= 20, "{asked} asks");
+    }
+
+    #[test]
     fn a_standing_car_asked_to_be_faster_drives_on_along_its_lanes() {
         // Track 14 standing where its window starts, facing the way it drives: scaling a
         // pace of zero gives zero, so a speed or lateral-acceleration command's guess is
@@ -1709,7 +1777,10 @@ mod tests {
             .collect();
         let kept = KeptPath::new(&road, &standing, 1.0, Vec::new(), heading).unwrap();
         assert!(kept.path.length() > 50.0, "{:.1} m", kept.path.length());
-        for (a, value, tol) in [(Attribute::Speed, 4.0, 0.05), (Attribute::LatAccel, 1.5, 0.15)] {
+        for (a, value, tol) in [
+            (Attribute::Speed, 4.0, 0.05),
+            (Attribute::LatAccel, 1.5, 0.15),
+        ] {
             let wanted = retimed(&road, &standing, &kept.path, a, value).unwrap();
             let got = attributes::measure(&road, &wanted).get(a).unwrap();
             assert!(
