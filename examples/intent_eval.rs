@@ -7,17 +7,18 @@
 //!    ±1, ±2 m/s); a command outside the attribute's range (a negative speed or peak, an
 //!    arrival outside the window) is refused by the solver and counted apart. Per window
 //!    with at least two commands solved, the line of achieved against commanded change
-//!    through no change (slope, R²);
+//!    through no change (slope, R²); a window where a command fails to solve or to
+//!    generate, or leaves the written variant without the attribute, is off the line;
 //!    the share of windows with slope 0.8–1.2 and R² ≥ 0.9; the other attributes' mean
 //!    move per commanded σ (coupled pairs left out).
-//! 2. **Exit**: every other arm reachable from where the window is in the ring: the share
-//!    that lands on it.
+//! 2. **Exit**: every other arm reachable from where the window is in the ring within the
+//!    window (the solver refuses the others): the share that lands on it.
 //!    Attributes and exits are measured on every `STRIDE`-th vehicle (default 10).
 //! 3. **Drags**: `DRAGS` per recording (one site each), seeded, spread over all vehicles: a window, a frame 2–12 s in, a target ±3 m
 //!    across or ±10 m along the path; targets a KBM cannot reach within 4 m/s² from the
 //!    window's start (along: |Δs| ≤ 2 t²) are skipped. Within 0.5 m of the target; outside
 //!    ±3 s of it ≤ 0.3 m RMS (along-path drags: distance to the previous path's polyline);
-//!    the first second ≤ 0.1 m.
+//!    the first second ≤ 0.1 m. A drag that fails to solve meets none of them.
 //! 4. Every edit: not infeasible, on the drivable area (no more frames off it than the
 //!    unedited variant), projection ≤ 0.3 m RMS.
 //!
@@ -192,7 +193,12 @@ fn main() -> Result<()> {
                 let mut e = base.clone();
                 match e.solve(&model, &space, &road, goals, settings) {
                     Err(edit::EditError::Goal(goal::GoalError::OutOfRange { .. })) => None,
-                    Err(_) => Some(None),
+                    Err(err) => {
+                        if log {
+                            eprintln!("solve rec {id:02} track {tid}: {goals:?}: {err}");
+                        }
+                        Some(None)
+                    }
                     Ok(_) => Some(gen(&e)),
                 }
             };
@@ -208,6 +214,9 @@ fn main() -> Result<()> {
                 let Some(v0) = own.get(a) else { continue };
                 let unit = if slot == 5 { 1.0 } else { sigma(a) };
                 let (mut xs, mut ys) = (vec![0.0], vec![0.0]);
+                // A command that fails to solve or to generate, or whose attribute the
+                // written variant no longer has, fails its window's line.
+                let mut broken = false;
                 for s in steps {
                     let target = v0 + s * unit;
                     let Some(g) = solve_gen(&[Goal::Attribute {
@@ -217,7 +226,10 @@ fn main() -> Result<()> {
                         refused[slot] += 1;
                         continue;
                     };
-                    let Some(g) = g else { continue };
+                    let Some(g) = g else {
+                        broken = true;
+                        continue;
+                    };
                     guard_attr.add(&g, base_offs, &mask, &road);
                     guard_by[slot].add(&g, base_offs, &mask, &road);
                     if log {
@@ -239,7 +251,10 @@ fn main() -> Result<()> {
                         );
                     }
                     let got = attributes::measure(&road, &g.ego.xy);
-                    let Some(v) = got.get(a) else { continue };
+                    let Some(v) = got.get(a) else {
+                        broken = true;
+                        continue;
+                    };
                     xs.push(s * unit);
                     ys.push(v - v0);
                     if slot < 5 {
@@ -258,7 +273,7 @@ fn main() -> Result<()> {
                     }
                 }
                 // A line through no change and at least two commands.
-                if xs.len() >= 3 {
+                if xs.len() >= 3 || broken {
                     let (slope, r2) = line(&xs, &ys);
                     if log {
                         let pairs: Vec<String> = xs
@@ -268,12 +283,14 @@ fn main() -> Result<()> {
                             .map(|(x, y)| format!("{x:+.2}->{y:+.2}"))
                             .collect();
                         eprintln!(
-                            "line rec {id:02} track {tid} {a} slot {slot}: own {v0:.2}, slope {slope:.2}, R² {r2:.2}: {}",
+                            "line rec {id:02} track {tid} {a} slot {slot}: own {v0:.2}, slope {slope:.2}, R² {r2:.2}{}: {}",
+                            if broken { " (a command failed)" } else { "" },
                             pairs.join(" ")
                         );
                     }
                     lines[slot].1 += 1;
-                    lines[slot].0 += usize::from((0.8..=1.2).contains(&slope) && r2 >= 0.9);
+                    lines[slot].0 +=
+                        usize::from(!broken && (0.8..=1.2).contains(&slope) && r2 >= 0.9);
                 }
             }
             // 2. Exits (the same vehicles).
@@ -286,10 +303,23 @@ fn main() -> Result<()> {
                     let goals = [Goal::Exit {
                         arm: arm.name.clone(),
                     }];
-                    if e.solve(&model, &space, &road, &goals, settings).is_err() {
-                        continue; // not reachable from where it is in the ring
+                    match e.solve(&model, &space, &road, &goals, settings) {
+                        // Not reachable from where it is in the ring, or not in its window.
+                        Err(edit::EditError::Goal(
+                            goal::GoalError::NotInRing { .. }
+                            | goal::GoalError::Unreachable { .. }
+                            | goal::GoalError::BeyondWindow { .. },
+                        )) => continue,
+                        Err(_) => {
+                            exits.1 += 1; // asked, and failed
+                            continue;
+                        }
+                        Ok(_) => {}
                     }
-                    let Some(g) = gen(&e) else { continue };
+                    let Some(g) = gen(&e) else {
+                        exits.1 += 1;
+                        continue;
+                    };
                     guard_exit.add(&g, base_offs, &mask, &road);
                     exits.1 += 1;
                     let landed =
@@ -335,11 +365,13 @@ fn main() -> Result<()> {
                     [p[0] + d * heading.cos(), p[1] + d * heading.sin()]
                 };
                 let frame = g0.ego.first_frame + j as u32;
-                let Some(Some(g)) = solve_gen(&[Goal::Through { frame, at }]) else {
+                let Some(g) = solve_gen(&[Goal::Through { frame, at }]) else {
                     continue;
                 };
                 todo_drags = todo_drags.saturating_sub(1);
                 drag_n += 1;
+                // A drag that fails to solve or to generate meets none of the three.
+                let Some(g) = g else { continue };
                 guard_drag.add(&g, base_offs, &mask, &road);
                 let q = g.ego.xy[j];
                 let hit = (q[0] - at[0]).hypot(q[1] - at[1]) <= 0.5;

@@ -43,7 +43,9 @@
 //! encoder gives a second start, the code of those positions (Holden et al.'s use of an
 //! autoencoder's own projection onto its manifold): an exit's route template; for one
 //! `speed`, `decel` or `lat-accel` command the drive on the same path at a uniformly
-//! scaled pace (accelerations with its square), calibrated to the asked value; for an
+//! scaled pace (accelerations with its square), calibrated to the asked value (a car
+//! standing or creeping in a queue, whose pace scales to nothing, drives on along the
+//! lanes ahead of it at an added pace instead); for an
 //! `arrival` command the approach alone at another pace, eased back to the car's own
 //! before the entry, the rest of the drive as it was, later or earlier; for an `offset`
 //! command the drive shifted sideways in the ring. Each start descends
@@ -150,6 +152,11 @@ const LATERAL_FADE: f64 = 20.0;
 
 /// An exit's line must lie this far (m) before the end of what the reference drives.
 const EXIT_MARGIN: f64 = 5.0;
+
+/// What an attribute that a trial decode no longer has (an arrival that never comes, an
+/// offset with no frames in the ring) costs, as a miss of this many σ: counted as no miss,
+/// a hard command was met by dropping it (an arrival asked for 13.9 s by never entering).
+const UNDEFINED: f64 = 3.0;
 
 /// A position goal counts as met within this distance (m).
 pub const MET_POSITION: f64 = 0.5;
@@ -636,7 +643,11 @@ impl<'c> Residuals<'c> {
                 Goal::Attribute { attribute, value } => {
                     let v = values.as_ref().and_then(|v| v.get(*attribute));
                     let sigma = self.ctx.sigma(*attribute);
-                    r.push(v.map_or(0.0, |v| (v - value) / sigma / s.attribute_tolerance));
+                    // Undefined (no ring entry any more, no frames in the ring): as bad
+                    // as a miss of UNDEFINED σ, not free.
+                    r.push(v.map_or(UNDEFINED / s.attribute_tolerance, |v| {
+                        (v - value) / sigma / s.attribute_tolerance
+                    }));
                 }
                 Goal::Through { frame, at } | Goal::Pin { frame, at } => {
                     let j = (*frame as i64 - self.ctx.first_frame) as usize;
@@ -668,7 +679,9 @@ impl<'c> Residuals<'c> {
         for (a, v0) in &self.hold {
             let v = values.as_ref().and_then(|v| v.get(*a));
             let sigma = self.ctx.sigma(*a);
-            r.push(v.map_or(0.0, |v| (v - v0) / sigma / s.hold_tolerance));
+            r.push(v.map_or(UNDEFINED / s.hold_tolerance, |v| {
+                (v - v0) / sigma / s.hold_tolerance
+            }));
         }
         for (d, c) in delta.iter().zip(&self.start) {
             let z = c + d;
@@ -1763,6 +1776,36 @@ mod tests {
             }
         }
         assert!(asked >= 20, "{asked} asks");
+    }
+
+    #[test]
+    fn an_attribute_a_decode_no_longer_has_costs_as_a_miss() {
+        // An arrival asked of track 14, measured on a trial decode that never reaches the
+        // ring (its first frame held): the goal's residual is that of a miss of UNDEFINED
+        // σ, so the solver cannot meet a hard command by dropping the attribute.
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let model = Model::load(&dir.join("models/pita-smooth")).unwrap();
+        let rec = crate::dataset::round::read_recording(&dir.join("assets/sample"), 0).unwrap();
+        let e = crate::editing::edit::Edit::new(&model, "pita-smooth", &rec, 14, None, 8).unwrap();
+        let (road, xy) = track14();
+        let space = model.latent.as_ref().unwrap();
+        let ctx = e.goal_context(&model, space, &road);
+        let own = attributes::measure(&road, &xy).arrival.unwrap();
+        let goals = [Goal::Attribute {
+            attribute: Attribute::Arrival,
+            value: own + 1.0,
+        }];
+        let settings = Settings::default();
+        let res = Residuals::new(&ctx, &goals, &xy, settings).unwrap();
+        let delta = vec![0.0; ctx.k()];
+        let met = res.eval(&delta, &xy)[0].abs();
+        let standing = vec![xy[0]; xy.len()];
+        assert!(attributes::measure(&road, &standing).arrival.is_none());
+        let dropped = res.eval(&delta, &standing)[0];
+        assert!(
+            (dropped - UNDEFINED / settings.attribute_tolerance).abs() < 1e-9 && dropped > met,
+            "dropped {dropped}, missed by 1 s {met}"
+        );
     }
 
     #[test]
