@@ -629,25 +629,24 @@ fn generate_track(e: &Edit, track: u32) -> Generated {
     g
 }
 
+/// `pita generate` on sample track 14 with `args`, writing `out`.
+fn generate_cli(args: &[&str], out: &Path) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_pita"))
+        .args(["generate", "--data"])
+        .arg(Path::new(ROOT).join("assets/sample"))
+        .args(["--recording", "0", "--track", "14"])
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap()
+}
+
 #[test]
 fn generate_takes_intent_flags_and_records_them() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("v.json");
-    let o = Command::new(env!("CARGO_BIN_EXE_pita"))
-        .args(["generate", "--data"])
-        .arg(Path::new(ROOT).join("assets/sample"))
-        .args([
-            "--recording",
-            "0",
-            "--track",
-            "14",
-            "--attribute-offset",
-            "speed=1",
-            "--out",
-        ])
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = generate_cli(&["--attribute-offset", "speed=1"], &out);
     let text = String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{text}");
     assert!(
@@ -666,22 +665,10 @@ fn generate_takes_intent_flags_and_records_them() {
     assert!(!intent.may_leave_road);
     // Solved free to leave the road, the file says so.
     let free = dir.path().join("free.json");
-    let o = Command::new(env!("CARGO_BIN_EXE_pita"))
-        .args(["generate", "--data"])
-        .arg(Path::new(ROOT).join("assets/sample"))
-        .args([
-            "--recording",
-            "0",
-            "--track",
-            "14",
-            "--attribute-offset",
-            "speed=1",
-            "--may-leave-road",
-            "--out",
-        ])
-        .arg(&free)
-        .output()
-        .unwrap();
+    let o = generate_cli(
+        &["--attribute-offset", "speed=1", "--may-leave-road"],
+        &free,
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s = pita::scenario::Scenario::read_json(&free).unwrap();
     assert!(s.provenance.intent.expect("intent recorded").may_leave_road);
@@ -694,13 +681,7 @@ fn generate_takes_intent_flags_and_records_them() {
         ("--pin", "1", "outside the variant's frames"),
     ] {
         let bad = dir.path().join("bad.json");
-        let o = Command::new(env!("CARGO_BIN_EXE_pita"))
-            .args(["generate", "--data"])
-            .arg(Path::new(ROOT).join("assets/sample"))
-            .args(["--recording", "0", "--track", "14", flag, value, "--out"])
-            .arg(&bad)
-            .output()
-            .unwrap();
+        let o = generate_cli(&[flag, value], &bad);
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(!o.status.success(), "{flag} {value}");
         assert!(

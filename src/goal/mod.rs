@@ -860,7 +860,8 @@ fn retimed(
     attribute: Attribute,
     value: f64,
 ) -> Option<Vec<P2>> {
-    let v0 = attributes::measure(road, reference).get(attribute)?;
+    let measured = attributes::measure(road, reference);
+    let v0 = measured.get(attribute)?;
     if attribute == Attribute::Arrival {
         return rearrived(road, reference, path, v0, value);
     }
@@ -907,7 +908,7 @@ fn retimed(
     let close = 0.05 * value.abs().max(0.1);
     // A car creeping below 1.5 m/s has no curves to scale: the lateral acceleration a
     // faster creep meets is its decode's wiggles, which the projection takes out.
-    let slow = attributes::measure(road, reference).speed < 1.5;
+    let slow = measured.speed < 1.5;
     let creeps = attribute == Attribute::LatAccel && slow;
     if !creeps && scaled.as_ref().is_some_and(|xy| miss(xy) <= close)
         || !matches!(attribute, Attribute::Speed | Attribute::LatAccel)
@@ -920,7 +921,7 @@ fn retimed(
     let c0 = match attribute {
         Attribute::Speed => value - v0,
         // v² κ on a ring of about 20 m radius, less the pace it has.
-        _ => (20.0 * value).sqrt() - attributes::measure(road, reference).speed,
+        _ => (20.0 * value).sqrt() - measured.speed,
     };
     let lateral = |sk: f64, r: &P2| {
         let (p, h, _) = path.sample(sk);
