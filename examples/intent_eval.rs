@@ -5,7 +5,9 @@
 //! 1. **Attributes**: for every vehicle window (one per track, centred), each continuous
 //!    attribute commanded at −2, −1, +1, +2 σ from the vehicle's own value (`speed` also at
 //!    ±1, ±2 m/s); a command outside the attribute's range (a negative speed or peak, an
-//!    arrival outside the window) is refused by the solver and counted apart. Per window
+//!    arrival outside the window) or beyond the vehicle's reach (an arrival earlier than
+//!    its class's hard limits allow from anywhere, an offset wider than the ring lanes it
+//!    drives) is refused by the solver and counted apart. Per window
 //!    with at least two commands solved, the line of achieved against commanded change
 //!    through no change (slope, R²); a window where a command fails to solve or to
 //!    generate, or leaves the written variant without the attribute, is off the line;
@@ -192,14 +194,26 @@ fn main() -> Result<()> {
             let solve_gen = |goals: &[Goal]| -> Option<Option<Generated>> {
                 let mut e = base.clone();
                 match e.solve(&model, &space, &road, goals, settings) {
-                    Err(edit::EditError::Goal(goal::GoalError::OutOfRange { .. })) => None,
+                    Err(edit::EditError::Goal(err @ goal::GoalError::OutOfRange { .. })) => {
+                        if log {
+                            eprintln!("refused rec {id:02} track {tid}: {err}");
+                        }
+                        None
+                    }
                     Err(err) => {
                         if log {
                             eprintln!("solve rec {id:02} track {tid}: {goals:?}: {err}");
                         }
                         Some(None)
                     }
-                    Ok(_) => Some(gen(&e)),
+                    Ok(_) => {
+                        let g =
+                            e.generate(&model, &space, &rec, &others, &opts, &Output::default());
+                        if let (Err(err), true) = (&g, log) {
+                            eprintln!("generate rec {id:02} track {tid}: {goals:?}: {err}");
+                        }
+                        Some(g.ok())
+                    }
                 }
             };
             // 1. Attributes (every `stride`-th vehicle).
@@ -422,7 +436,7 @@ fn main() -> Result<()> {
     }
     let pct = |a: usize, b: usize| 100.0 * a as f64 / b.max(1) as f64;
     println!("model {name}, recordings {ids:?}");
-    println!("| attribute | windows on the line (slope 0.8–1.2, R² ≥ 0.9) | others' move per σ | commands refused (outside the attribute's range) | edits passing the guard (off the road) |");
+    println!("| attribute | windows on the line (slope 0.8–1.2, R² ≥ 0.9) | others' move per σ | commands refused (outside the attribute's range or the vehicle's reach) | edits passing the guard (off the road) |");
     println!("|---|---:|---:|---:|---:|");
     for (slot, label) in CONTINUOUS
         .iter()

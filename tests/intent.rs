@@ -244,6 +244,10 @@ fn commands_outside_what_an_attribute_can_be_are_refused() {
             20.0,
             "within the window, 0.00..=13.96 s",
         ),
+        // Beyond what the car can reach: in the entry before its class's limits allow, its
+        // centre off the ring's lanes.
+        (Attribute::Arrival, 0.05, "s at the earliest"),
+        (Attribute::Offset, 6.0, "puts its centre off them"),
     ] {
         let err = edit()
             .solve(

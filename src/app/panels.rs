@@ -267,6 +267,7 @@ fn intent_section(app: &mut StudioApp, ui: &mut egui::Ui) {
     };
     let now = st.attributes();
     let recorded = st.recorded_attributes();
+    let earliest = st.earliest_arrival();
     let goals = st.goals().to_vec();
     let window_s = st.edit.as_ref().map_or(0.0, |e| {
         e.window.xy.len().saturating_sub(1) as f64 * crate::kbm::DT
@@ -294,8 +295,14 @@ fn intent_section(app: &mut StudioApp, ui: &mut egui::Ui) {
         };
         let mut v = app.view.intent_values[i].unwrap_or(shown);
         let q = &f.quantiles;
-        let (min, max) = a.range(window_s);
-        let lo = (q.first().copied().unwrap_or(shown).min(shown) - f.sigma).max(min);
+        let (mut min, max) = a.range(window_s);
+        if a == crate::attributes::Attribute::Arrival {
+            // Earlier than its class's hard limits reach the entry is refused: not offered.
+            min = min.max(earliest.unwrap_or(min));
+        }
+        let lo = (q.first().copied().unwrap_or(shown).min(shown) - f.sigma)
+            .max(min)
+            .min(shown);
         let hi = (q.last().copied().unwrap_or(shown).max(shown) + f.sigma).min(max);
         let r = ui
             .add(

@@ -46,6 +46,8 @@ pub struct Roundabout {
     pub ring: Vec<u64>,
     /// Their centre lines, in `ring`'s order.
     centerlines: Vec<Path>,
+    /// Their left and right bounds, in `ring`'s order.
+    bounds: Vec<(Path, Path)>,
     /// Lines where approaches enter the ring.
     pub entries: Vec<Gate>,
     /// Lines where exits leave the ring.
@@ -135,6 +137,16 @@ impl Roundabout {
             .iter()
             .filter_map(|id| map.get(*id))
             .map(|l| Path::from_samples(l.centerline()))
+            .collect();
+        let bounds: Vec<(Path, Path)> = ring
+            .iter()
+            .filter_map(|id| map.get(*id))
+            .map(|l| {
+                (
+                    Path::from_samples(l.left.clone()),
+                    Path::from_samples(l.right.clone()),
+                )
+            })
             .collect();
         let pts: Vec<P2> = centerlines.iter().flat_map(|p| p.pts.clone()).collect();
         let center = if pts.is_empty() {
@@ -250,6 +262,7 @@ impl Roundabout {
             map: map.name.clone(),
             ring,
             centerlines,
+            bounds,
             entries,
             exits,
             arms,
@@ -359,6 +372,15 @@ impl Roundabout {
     /// The length of ring lanelet `i`'s centre line (m).
     pub fn ring_lanelet_length(&self, i: usize) -> f64 {
         self.centerlines.get(i).map_or(0.0, Path::length)
+    }
+
+    /// Half the width of ring lanelet `i` across `p` (m): how far its centre line lies from
+    /// either bound there, the largest `offset` a position in it can have.
+    pub fn half_width(&self, i: usize, p: P2) -> f64 {
+        self.bounds.get(i).map_or(0.0, |(l, r)| {
+            0.5 * (l.project(p, 0.0, f64::INFINITY).lateral.abs()
+                + r.project(p, 0.0, f64::INFINITY).lateral.abs())
+        })
     }
 
     /// The exit arm (index into [`Roundabout::arms`]) whose lanelets lie under `p`, if any.

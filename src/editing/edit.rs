@@ -237,6 +237,9 @@ impl Edit {
             pose: self.window.pose,
             first_frame: self.first_frame(),
             base: &self.sliders.base,
+            limits: crate::check::limits::Limits::default()
+                .profile(self.window.class)
+                .copied(),
         }
     }
 

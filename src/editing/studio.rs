@@ -572,6 +572,19 @@ impl Studio {
         ))
     }
 
+    /// The earliest arrival (s) the variant as written can be asked for within its class's
+    /// hard limits ([`crate::goal::earliest_arrival`]): the arrival control starts there.
+    pub fn earliest_arrival(&self) -> Option<f64> {
+        let (g, scene, e) = (
+            self.generated.as_ref()?,
+            self.scene.as_ref()?,
+            self.edit.as_ref()?,
+        );
+        let limits = crate::check::limits::Limits::default();
+        let profile = limits.profile(e.window.class)?;
+        crate::goal::earliest_arrival(&scene.road, &g.ego.xy, profile).map(|(t, _)| t)
+    }
+
     /// The goal solver's settings, measuring on what this studio writes (projected or
     /// raw).
     fn solver_settings(&self) -> crate::goal::Settings {

@@ -69,6 +69,7 @@ use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 use crate::attributes::{self, Attribute, Roundabout, CONTINUOUS};
+use crate::check::limits::LimitProfile;
 use crate::dataset::windows::StartPose;
 use crate::geometry::{self, Path, P2};
 use crate::model::directions::Directions;
@@ -293,6 +294,10 @@ pub struct Context<'a> {
     pub first_frame: i64,
     /// The code the coordinates move (the edit's base).
     pub base: &'a [f32],
+    /// The hard limits of the vehicle's class: an attribute command that no drive within
+    /// them meets is refused, with why (an arrival earlier than its class can reach the
+    /// entry). None: not refused for that reason.
+    pub limits: Option<LimitProfile>,
 }
 
 /// A solve's answer.
@@ -405,6 +410,19 @@ impl<'c> Residuals<'c> {
                             }
                             _ => format!("{attribute} is a magnitude, not negative"),
                         },
+                    });
+                }
+            }
+        }
+        for g in goals {
+            if let Goal::Attribute { attribute, value } = g {
+                let limits = ctx.limits.as_ref();
+                if let Some(why) = beyond_reach(ctx.road, limits, reference, *attribute, *value) {
+                    return Err(GoalError::OutOfRange {
+                        attribute: *attribute,
+                        value: *value,
+                        unit: attribute.unit(),
+                        why,
                     });
                 }
             }
@@ -693,6 +711,110 @@ impl<'c> Residuals<'c> {
         }
         r
     }
+}
+
+/// Why `attribute` = `value` lies beyond what the variant `reference` can reach, if it
+/// does: an arrival earlier than [`earliest_arrival`] within the class's hard limits, an
+/// offset wider than the ring lanelets it drives (its centre would leave them, and the
+/// attribute is measured on them). None where it may be reached.
+fn beyond_reach(
+    road: &Roundabout,
+    limits: Option<&LimitProfile>,
+    reference: &[P2],
+    attribute: Attribute,
+    value: f64,
+) -> Option<String> {
+    match attribute {
+        Attribute::Arrival => {
+            let limits = limits?;
+            let (earliest, along) = earliest_arrival(road, reference, limits)?;
+            (value < earliest).then(|| {
+                format!(
+                    "the entry lies {along:.0} m along its path; within its class's hard \
+                     limits ({:.1} m/s² accelerating, {:.1} m/s² across in the approach's \
+                     curves, at any speed at the window's start) it arrives at {earliest:.2} s \
+                     at the earliest",
+                    limits.acceleration.infeasible, limits.lateral_acceleration.infeasible
+                )
+            })
+        }
+        Attribute::Offset => {
+            let widths: Vec<f64> = reference
+                .iter()
+                .filter_map(|p| Some(road.half_width(road.ring_lanelet_at(*p)?, *p)))
+                .collect();
+            if widths.len() < attributes::MIN_RING_FRAMES {
+                return None;
+            }
+            let half = widths.iter().sum::<f64>() / widths.len() as f64;
+            (value.abs() >= half).then(|| {
+                format!(
+                    "the ring lanes it drives are {:.2} m wide: a mean offset beyond ±{half:.2} m \
+                     puts its centre off them",
+                    2.0 * half
+                )
+            })
+        }
+        _ => None,
+    }
+}
+
+/// The earliest time (s from the window's start) at which a vehicle on `reference`'s path
+/// can cross the ring's entry within the hard limits `limits`, at any speed at the window's
+/// start: as fast as the speed limit and the lateral limit in the path's curves allow,
+/// accelerating and braking at their limits in between; and the distance to the entry
+/// along the path (m). None for a reference that does not enter.
+pub fn earliest_arrival(
+    road: &Roundabout,
+    reference: &[P2],
+    limits: &LimitProfile,
+) -> Option<(f64, f64)> {
+    let own = attributes::measure(road, reference).arrival?;
+    let n = reference.len();
+    if n < 2 {
+        return None;
+    }
+    let x = own / crate::kbm::DT;
+    let k = (x.floor() as usize).min(n - 2);
+    let t = (x - k as f64).clamp(0.0, 1.0);
+    let (a, b) = (reference[k], reference[k + 1]);
+    let mut pts = reference[..=k].to_vec();
+    pts.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
+    let Some(pts) = geometry::resample(&pts, 0.5) else {
+        // It stands at the entry.
+        return Some((0.0, 0.0));
+    };
+    let m = pts.len();
+    let step = geometry::dist(pts[0], pts[1]).max(1e-6);
+    // Curvature of the circle through points 5 m either side: a decode's jitter is no
+    // curve to slow for.
+    let w = ((5.0 / step).round() as usize).max(1);
+    let top = limits.speed.infeasible;
+    let mut v: Vec<f64> = (0..m)
+        .map(|i| {
+            let (p, q, r) = (pts[i.saturating_sub(w)], pts[i], pts[(i + w).min(m - 1)]);
+            let cross = (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]);
+            let sides = geometry::dist(p, q) * geometry::dist(q, r) * geometry::dist(p, r);
+            let kappa = if sides > 1e-9 {
+                2.0 * cross.abs() / sides
+            } else {
+                0.0
+            };
+            if kappa > 1e-6 {
+                top.min((limits.lateral_acceleration.infeasible / kappa).sqrt())
+            } else {
+                top
+            }
+        })
+        .collect();
+    for i in (0..m - 1).rev() {
+        v[i] = v[i].min((v[i + 1].powi(2) + 2.0 * limits.braking.infeasible * step).sqrt());
+    }
+    for i in 1..m {
+        v[i] = v[i].min((v[i - 1].powi(2) + 2.0 * limits.acceleration.infeasible * step).sqrt());
+    }
+    let time = v.windows(2).map(|p| 2.0 * step / (p[0] + p[1])).sum();
+    Some((time, step * (m - 1) as f64))
 }
 
 /// Every 5th frame of `reference`, each with how far off the road it is free to be: the
@@ -1698,6 +1820,70 @@ mod tests {
             .unwrap();
         let w = crate::dataset::windows::select_window(&rec, 14, None, 350).unwrap();
         (Roundabout::new(&map), w.scene_xy())
+    }
+
+    #[test]
+    fn an_arrival_earlier_than_its_class_can_reach_the_entry_is_refused() {
+        let (road, xy) = track14();
+        let own = attributes::measure(&road, &xy).arrival.unwrap();
+        let car = LimitProfile::CAR;
+        let (earliest, along) = earliest_arrival(&road, &xy, &car).unwrap();
+        // Not faster than its top speed, and it can arrive as it did.
+        assert!(along > 5.0, "{along}");
+        assert!(
+            earliest >= along / car.speed.infeasible,
+            "{earliest} s over {along} m"
+        );
+        assert!(earliest < own, "earliest {earliest}, own {own}");
+        // Not faster than the lateral limit in the approach's curves either: through the
+        // tightest 10 m of it at 11.5 m/s² across, it is below its top speed.
+        assert!(
+            earliest > 1.5 * along / car.speed.infeasible,
+            "{earliest} s over {along} m"
+        );
+        // A truck's limits reach it later.
+        let (truck, _) = earliest_arrival(&road, &xy, &LimitProfile::TRUCK).unwrap();
+        assert!(truck > earliest, "truck {truck}, car {earliest}");
+        let why = beyond_reach(&road, Some(&car), &xy, Attribute::Arrival, earliest - 0.05);
+        assert!(
+            why.as_deref()
+                .is_some_and(|w| w.contains("at the earliest")),
+            "{why:?}"
+        );
+        for (limits, value) in [(Some(&car), earliest + 0.05), (None, 0.0)] {
+            let why = beyond_reach(&road, limits, &xy, Attribute::Arrival, value);
+            assert_eq!(why, None, "{value}");
+        }
+    }
+
+    #[test]
+    fn an_offset_wider_than_the_ring_lanes_is_refused() {
+        let (road, xy) = track14();
+        // The half width across a ring lanelet's centre line is half its bounds' distance.
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/sample");
+        let rec = crate::dataset::round::read_recording(&dir, 0).unwrap();
+        let map = crate::map::MapCatalog::default()
+            .load(rec.meta.location_id)
+            .unwrap();
+        let l = map.get(road.ring[0]).unwrap();
+        let c = l.centerline();
+        let k = c.len() / 2;
+        let half = road.half_width(0, c[k]);
+        let bounds = geometry::dist(l.left[0], l.right[0]).min(10.0);
+        assert!((1.0..=bounds).contains(&half), "{half} m of {bounds} m");
+        let widths: Vec<f64> = xy
+            .iter()
+            .filter_map(|p| Some(road.half_width(road.ring_lanelet_at(*p)?, *p)))
+            .collect();
+        let mean = widths.iter().sum::<f64>() / widths.len() as f64;
+        for (value, refused) in [
+            (mean + 0.05, true),
+            (-mean - 0.05, true),
+            (mean - 0.05, false),
+        ] {
+            let why = beyond_reach(&road, None, &xy, Attribute::Offset, value);
+            assert_eq!(why.is_some(), refused, "{value}: {why:?}");
+        }
     }
 
     #[test]

@@ -1359,6 +1359,9 @@ impl PairSearch {
             pose: self.problem.window.pose,
             first_frame: self.problem.window.start_frame as i64 + d.shift,
             base: &self.problem.base,
+            limits: crate::check::limits::Limits::default()
+                .profile(self.problem.window.class)
+                .copied(),
         };
         let settings = goal::Settings {
             max_iterations: 2,
