@@ -1477,6 +1477,19 @@ pub fn solve(
     // written down directly (an exit's route, a retimed or shifted drive). Both starts
     // descend half the iterations, the lower goes on for the other half (measured: as
     // good as two whole solves, at 1.5 times the iterations of one).
+    // What is written of a decode, and the problem measured on it (with a projection
+    // and its corrections; see below).
+    let projected = match settings.written {
+        Output::Projected(ps) if settings.corrections > 0 => Some(ps),
+        _ => None,
+    };
+    let frame0 = ctx.first_frame.max(0) as u32;
+    let project = |xy: &[P2]| -> Option<Vec<P2>> {
+        projection::project(xy, frame0, projected.as_ref()?)
+            .ok()
+            .map(|p| p.states.iter().map(|s| [s.x, s.y]).collect())
+    };
+    let res_w = project(reference).map(|w| res.on_written(&w));
     let wanted = res.wanted(reference).filter(|_| settings.encoder_start);
     let half = settings.max_iterations.div_ceil(2);
     let first = if wanted.is_some() {
@@ -1513,9 +1526,24 @@ pub fn solve(
             &mut iterations,
             &mut decodes,
         )?;
-        if cost(&other.2) < cost(&r) {
-            (delta, xy, r) = other;
-        }
+        // Near a tie the two starts' answers are compared as written (where it is
+        // projected): raw costs within a factor [`TIE`] can write very differently (a raw
+        // decode's wiggles meet a lateral acceleration that the projection takes out).
+        // Further apart the raw cost decides: the rounds below correct the raw answer
+        // for the projection (measured: deciding every time on what is written moved the
+        // held attributes more, docs/benchmarks.md).
+        let written_cost = |p: &Point| -> Option<f64> {
+            let w = project(&p.1)?;
+            Some(cost(&res_w.as_ref()?.eval(&p.0, &w)))
+        };
+        let here = (delta, xy, r);
+        let (raw_other, raw_here) = (cost(&other.2), cost(&here.2));
+        let near = raw_other.max(raw_here) <= TIE * raw_other.min(raw_here);
+        let better = match (near, written_cost(&other), written_cost(&here)) {
+            (true, Some(a), Some(b)) => a < b,
+            _ => raw_other < raw_here,
+        };
+        (delta, xy, r) = if better { other } else { here };
         (delta, xy, r) = descend(
             ctx,
             &res,
@@ -1528,55 +1556,46 @@ pub fn solve(
     let sigma = |a: Attribute| ctx.sigma(a);
     let mut on_written = None;
     let corrections = settings.corrections;
-    if let (Output::Projected(ps), true) = (settings.written, corrections > 0) {
-        let first = ctx.first_frame.max(0) as u32;
-        let project = |xy: &[P2]| -> Option<Vec<P2>> {
-            projection::project(xy, first, &ps)
-                .ok()
-                .map(|p| p.states.iter().map(|s| [s.x, s.y]).collect())
-        };
-        if let Some(reference_written) = project(reference) {
-            // The same problem measured on what is written; the raw problem is shifted
-            // by the difference at each answer (what the projection changes there,
-            // taken as locally constant) and solved again, a few rounds, best kept.
-            let res_w = res.on_written(&reference_written);
-            let mut shifted = res.clone();
-            // The best answer so far: its cost on what is written, its coordinates, its
-            // raw decode and what is written of it.
-            let mut best: Option<Best> = None;
-            for round in 0..=corrections {
-                let Some(w) = project(&xy) else { break };
-                let rw = res_w.eval(&delta, &w);
-                let cw = cost(&rw);
-                if best.as_ref().is_none_or(|b| cw < b.cost) {
-                    best = Some(Best {
-                        cost: cw,
-                        delta: delta.clone(),
-                        xy: xy.clone(),
-                        written: w.clone(),
-                    });
-                }
-                let met = achieved(goals, &w, ctx.first_frame, ctx.road, &sigma)
-                    .iter()
-                    .all(|a| a.met);
-                if met || round == corrections {
-                    break;
-                }
-                let raw = res.eval(&delta, &xy);
-                shifted.offset = raw.iter().zip(&rw).map(|(a, b)| a - b).collect();
-                (delta, xy, r) = descend(
-                    ctx,
-                    &shifted,
-                    (delta, xy, rw),
-                    settings.max_iterations.div_ceil(2),
-                    &mut iterations,
-                    &mut decodes,
-                )?;
+    if let Some(res_w) = &res_w {
+        // The same problem measured on what is written; the raw problem is shifted
+        // by the difference at each answer (what the projection changes there,
+        // taken as locally constant) and solved again, a few rounds, best kept.
+        let mut shifted = res.clone();
+        // The best answer so far: its cost on what is written, its coordinates, its
+        // raw decode and what is written of it.
+        let mut best: Option<Best> = None;
+        for round in 0..=corrections {
+            let Some(w) = project(&xy) else { break };
+            let rw = res_w.eval(&delta, &w);
+            let cw = cost(&rw);
+            if best.as_ref().is_none_or(|b| cw < b.cost) {
+                best = Some(Best {
+                    cost: cw,
+                    delta: delta.clone(),
+                    xy: xy.clone(),
+                    written: w.clone(),
+                });
             }
-            if let Some(b) = best {
-                (delta, xy) = (b.delta, b.xy);
-                on_written = Some((b.cost, b.written));
+            let met = achieved(goals, &w, ctx.first_frame, ctx.road, &sigma)
+                .iter()
+                .all(|a| a.met);
+            if met || round == corrections {
+                break;
             }
+            let raw = res.eval(&delta, &xy);
+            shifted.offset = raw.iter().zip(&rw).map(|(a, b)| a - b).collect();
+            (delta, xy, r) = descend(
+                ctx,
+                &shifted,
+                (delta, xy, rw),
+                settings.max_iterations.div_ceil(2),
+                &mut iterations,
+                &mut decodes,
+            )?;
+        }
+        if let Some(b) = best {
+            (delta, xy) = (b.delta, b.xy);
+            on_written = Some((b.cost, b.written));
         }
     }
     let (final_cost, measured) = match &on_written {
@@ -1592,6 +1611,10 @@ pub fn solve(
         cost: final_cost,
     })
 }
+
+/// Raw costs within this factor of each other are a near tie between the two starts,
+/// decided on what is written.
+const TIE: f64 = 2.0;
 
 /// A correction round's answer (see [`solve`]).
 struct Best {
