@@ -1491,6 +1491,8 @@ pub fn solve(
     };
     let res_w = project(reference).map(|w| res.on_written(&w));
     let wanted = res.wanted(reference).filter(|_| settings.encoder_start);
+    // The start not taken on (a fallback for an answer that cannot be written).
+    let mut unchosen: Option<Point> = None;
     let half = settings.max_iterations.div_ceil(2);
     let first = if wanted.is_some() {
         half
@@ -1539,11 +1541,16 @@ pub fn solve(
         let here = (delta, xy, r);
         let (raw_other, raw_here) = (cost(&other.2), cost(&here.2));
         let near = raw_other.max(raw_here) <= TIE * raw_other.min(raw_here);
-        let better = match (near, written_cost(&other), written_cost(&here)) {
-            (true, Some(a), Some(b)) => a < b,
+        let better = match (written_cost(&other), written_cost(&here)) {
+            (Some(a), Some(b)) if near => a < b,
+            // Only one of them can be written (the other's projection does not converge).
+            (Some(_), None) => true,
+            (None, Some(_)) => false,
             _ => raw_other < raw_here,
         };
-        (delta, xy, r) = if better { other } else { here };
+        let (chosen, other) = if better { (other, here) } else { (here, other) };
+        (delta, xy, r) = chosen;
+        unchosen = Some(other);
         (delta, xy, r) = descend(
             ctx,
             &res,
@@ -1555,6 +1562,21 @@ pub fn solve(
     }
     let sigma = |a: Attribute| ctx.sigma(a);
     let mut on_written = None;
+    if res_w.is_some() && project(&xy).is_none() {
+        // The answer cannot be written (its projection does not converge): the other
+        // start's answer where it can be, else the edit as it was, its goals reported as
+        // missed. Never an answer that only fails later, when it is generated.
+        (delta, xy, r) = match unchosen.filter(|p| project(&p.1).is_some()) {
+            Some(p) => p,
+            None => {
+                let d = delta0.to_vec();
+                let x = ctx.decode(std::slice::from_ref(&d))?.remove(0);
+                decodes += 1;
+                let e = res.eval(&d, &x);
+                (d, x, e)
+            }
+        };
+    }
     let corrections = settings.corrections;
     if let Some(res_w) = &res_w {
         // The same problem measured on what is written; the raw problem is shifted
