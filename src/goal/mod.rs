@@ -49,7 +49,14 @@
 //! `arrival` command the approach alone at another pace, eased back to the car's own
 //! before the entry, the rest of the drive as it was, later or earlier; for an `offset`
 //! command the drive shifted sideways in the ring. Each start descends
-//! half the iterations, the lower one the other half ([`Settings::encoder_start`]).
+//! half the iterations, the lower one the other half ([`Settings::encoder_start`]); near a
+//! tie (raw costs within a factor [`TIE`]) the lower as written.
+//!
+//! **Reach.** A command the vehicle cannot reach is refused with why: an arrival before
+//! [`earliest_arrival`] (the entry reached at its class's hard limits, [`Context::limits`],
+//! from any speed at the window's start), an offset wider than half the ring lanes it
+//! drives. An answer whose projection does not converge is never returned: the other
+//! start's answer, or the edit as it was.
 //!
 //! **Measured on what is written.** The goals are about the projected series, and the
 //! projection takes out the raw decode's sub-decimetre wiggles, whose 1 s-averaged
@@ -1473,10 +1480,6 @@ pub fn solve(
         }
     }
     let mut iterations = 0;
-    // A second start from the encoder: the code of positions that meet the goals as
-    // written down directly (an exit's route, a retimed or shifted drive). Both starts
-    // descend half the iterations, the lower goes on for the other half (measured: as
-    // good as two whole solves, at 1.5 times the iterations of one).
     // What is written of a decode, and the problem measured on it (with a projection
     // and its corrections; see below).
     let projected = match settings.written {
@@ -1490,6 +1493,11 @@ pub fn solve(
             .map(|p| p.states.iter().map(|s| [s.x, s.y]).collect())
     };
     let res_w = project(reference).map(|w| res.on_written(&w));
+    // A second start from the encoder: the code of positions that meet the goals as
+    // written down directly (an exit's route, a retimed or shifted drive). Both starts
+    // descend half the iterations, the lower (near a tie: the lower as written) goes on
+    // for the other half (measured: as good as two whole solves, at 1.5 times the
+    // iterations of one).
     let wanted = res.wanted(reference).filter(|_| settings.encoder_start);
     // The start not taken on (a fallback for an answer that cannot be written).
     let mut unchosen: Option<Point> = None;
@@ -1635,8 +1643,8 @@ pub fn solve(
 }
 
 /// Raw costs within this factor of each other are a near tie between the two starts,
-/// decided on what is written.
-const TIE: f64 = 2.0;
+/// decided on what is written (measured against always and never: docs/benchmarks.md).
+pub const TIE: f64 = 2.0;
 
 /// A correction round's answer (see [`solve`]).
 struct Best {
