@@ -237,9 +237,7 @@ impl Edit {
             pose: self.window.pose,
             first_frame: self.first_frame(),
             base: &self.sliders.base,
-            limits: crate::check::limits::Limits::default()
-                .profile(self.window.class)
-                .copied(),
+            limits: crate::check::limits::Limits::default_profile(self.window.class),
         }
     }
 

@@ -580,9 +580,8 @@ impl Studio {
             self.scene.as_ref()?,
             self.edit.as_ref()?,
         );
-        let limits = crate::check::limits::Limits::default();
-        let profile = limits.profile(e.window.class)?;
-        crate::goal::earliest_arrival(&scene.road, &g.ego.xy, profile).map(|(t, _)| t)
+        let profile = crate::check::limits::Limits::default_profile(e.window.class)?;
+        crate::goal::earliest_arrival(&scene.road, &g.ego.xy, &profile).map(|(t, _)| t)
     }
 
     /// The goal solver's settings, measuring on what this studio writes (projected or

@@ -1570,7 +1570,9 @@ pub fn solve(
     }
     let sigma = |a: Attribute| ctx.sigma(a);
     let mut on_written = None;
-    if res_w.is_some() && project(&xy).is_none() {
+    // What is written of the answer (projected once here, used by the first round below).
+    let mut written = res_w.as_ref().and_then(|_| project(&xy));
+    if res_w.is_some() && written.is_none() {
         // The answer cannot be written (its projection does not converge): the other
         // start's answer where it can be, else the edit as it was, its goals reported as
         // missed. Never an answer that only fails later, when it is generated.
@@ -1584,6 +1586,7 @@ pub fn solve(
                 (d, x, e)
             }
         };
+        written = project(&xy);
     }
     let corrections = settings.corrections;
     if let Some(res_w) = &res_w {
@@ -1595,7 +1598,12 @@ pub fn solve(
         // raw decode and what is written of it.
         let mut best: Option<Best> = None;
         for round in 0..=corrections {
-            let Some(w) = project(&xy) else { break };
+            let w = if round == 0 {
+                written.take()
+            } else {
+                project(&xy)
+            };
+            let Some(w) = w else { break };
             let rw = res_w.eval(&delta, &w);
             let cw = cost(&rw);
             if best.as_ref().is_none_or(|b| cw < b.cost) {

@@ -1359,9 +1359,7 @@ impl PairSearch {
             pose: self.problem.window.pose,
             first_frame: self.problem.window.start_frame as i64 + d.shift,
             base: &self.problem.base,
-            limits: crate::check::limits::Limits::default()
-                .profile(self.problem.window.class)
-                .copied(),
+            limits: crate::check::limits::Limits::default_profile(self.problem.window.class),
         };
         let settings = goal::Settings {
             max_iterations: 2,
