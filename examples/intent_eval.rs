@@ -127,7 +127,9 @@ fn main() -> Result<()> {
     // PITA_GOAL_HEAD_WEIGHT (the first second's weight over the rest's); the path kept by
     // timing commands with PITA_GOAL_PATH_RMS (m; 0: not kept); the encoder's second start
     // with PITA_GOAL_ENCODER_START (0: off); the road with PITA_GOAL_ROAD_TOLERANCE (m; 0:
-    // not kept) and PITA_GOAL_ROAD_SLACK (m).
+    // not kept) and PITA_GOAL_ROAD_SLACK (m); the wall with PITA_GOAL_RANGE (σ), the held
+    // attributes with PITA_GOAL_HOLD_TOLERANCE (σ), the iterations with
+    // PITA_GOAL_MAX_ITERATIONS.
     let env = |k: &str, d: f64| -> Result<f64> {
         std::env::var(k).map_or(Ok(d), |v| v.parse().with_context(|| format!("{k}={v:?}")))
     };
@@ -139,6 +141,9 @@ fn main() -> Result<()> {
         encoder_start: env("PITA_GOAL_ENCODER_START", 1.0)? != 0.0,
         road_tolerance: env("PITA_GOAL_ROAD_TOLERANCE", settings.road_tolerance)?,
         road_slack: env("PITA_GOAL_ROAD_SLACK", settings.road_slack)?,
+        range: env("PITA_GOAL_RANGE", settings.range)?,
+        hold_tolerance: env("PITA_GOAL_HOLD_TOLERANCE", settings.hold_tolerance)?,
+        max_iterations: env("PITA_GOAL_MAX_ITERATIONS", settings.max_iterations as f64)? as usize,
         ..settings
     };
     let catalog = MapCatalog::default();

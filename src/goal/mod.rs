@@ -215,7 +215,10 @@ pub enum GoalError {
 /// The solver's weights and limits.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Settings {
-    /// Levenberg–Marquardt iterations at most.
+    /// Levenberg–Marquardt iterations at most: each of the two starts descends half, the
+    /// lower goes on for the other half, and each correction round gets half again (24:
+    /// against 12, more commands met on unseen recordings and the held attributes moved
+    /// less, at 1.6 times the release's time; docs/benchmarks.md).
     pub max_iterations: usize,
     /// Forward-difference step of the Jacobian (σ).
     pub step: f64,
@@ -266,7 +269,7 @@ pub struct Settings {
 impl Default for Settings {
     fn default() -> Self {
         Settings {
-            max_iterations: 12,
+            max_iterations: 24,
             step: 0.02,
             position_tolerance: 0.05,
             attribute_tolerance: 0.02,
