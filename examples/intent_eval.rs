@@ -198,7 +198,7 @@ fn main() -> Result<()> {
             // None: refused, the command lies outside what the attribute can be.
             let solve_gen = |goals: &[Goal]| -> Option<Option<Generated>> {
                 let mut e = base.clone();
-                match e.solve(&model, &space, &road, goals, settings) {
+                match e.solve(&model, &space, &road, &opts.limits, goals, settings) {
                     Err(edit::EditError::Goal(err @ goal::GoalError::OutOfRange { .. })) => {
                         if log {
                             eprintln!("refused rec {id:02} track {tid}: {err}");
@@ -322,7 +322,7 @@ fn main() -> Result<()> {
                     let goals = [Goal::Exit {
                         arm: arm.name.clone(),
                     }];
-                    match e.solve(&model, &space, &road, &goals, settings) {
+                    match e.solve(&model, &space, &road, &opts.limits, &goals, settings) {
                         // Not reachable from where it is in the ring, or not in its window.
                         Err(edit::EditError::Goal(
                             goal::GoalError::NotInRing { .. }

@@ -7,6 +7,7 @@ use std::process::Command;
 use std::sync::OnceLock;
 
 use pita::attributes::{self, Attribute, Roundabout};
+use pita::check::limits::Limits;
 use pita::check::{self, CheckOptions};
 use pita::dataset::{round, Recording};
 use pita::edit::{self, Edit, Generated};
@@ -56,8 +57,15 @@ fn generate(e: &Edit) -> Generated {
 fn solve(e: &mut Edit, goals: &[Goal]) -> goal::Solution {
     let m = model();
     let space = edit::space(m, "pita-smooth").unwrap();
-    e.solve(m, space, road(), goals, goal::Settings::default())
-        .unwrap()
+    e.solve(
+        m,
+        space,
+        road(),
+        &Limits::default(),
+        goals,
+        goal::Settings::default(),
+    )
+    .unwrap()
 }
 
 fn rms(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
@@ -160,14 +168,22 @@ fn a_speed_command_retimes_the_same_path() {
             value: own.speed + dv,
         }];
         let mut kept = base.clone();
-        kept.solve(m, space, road(), &goals, goal::Settings::default())
-            .unwrap();
+        kept.solve(
+            m,
+            space,
+            road(),
+            &Limits::default(),
+            &goals,
+            goal::Settings::default(),
+        )
+        .unwrap();
         let mut free = base.clone();
         let settings = goal::Settings {
             path_rms: 0.0,
             ..goal::Settings::default()
         };
-        free.solve(m, space, road(), &goals, settings).unwrap();
+        free.solve(m, space, road(), &Limits::default(), &goals, settings)
+            .unwrap();
         let (gk, gf) = (generate(&kept), generate(&free));
         assert!(gk.achieved[0].met, "{dv:+} m/s: {:?}", gk.achieved[0]);
         let (dk, df) = (
@@ -224,7 +240,8 @@ fn a_braking_command_is_met_on_what_is_written_not_on_the_raw_decode() {
         ..goal::Settings::default()
     };
     let space = edit::space(model(), "pita-smooth").unwrap();
-    raw.solve(model(), space, road(), &goals, settings).unwrap();
+    raw.solve(model(), space, road(), &Limits::default(), &goals, settings)
+        .unwrap();
     let missed = attributes::measure(road(), &generate(&raw).ego.xy).decel;
     assert!(
         (missed - target).abs() > (written - target).abs(),
@@ -254,6 +271,7 @@ fn commands_outside_what_an_attribute_can_be_are_refused() {
                 m,
                 space,
                 road(),
+                &Limits::default(),
                 &[Goal::Attribute { attribute, value }],
                 goal::Settings::default(),
             )
@@ -261,6 +279,43 @@ fn commands_outside_what_an_attribute_can_be_are_refused() {
             .to_string();
         assert!(err.contains(says), "{err}");
     }
+}
+
+/// The reach refusal uses the check's limits, not the defaults: a user whose `--limits`
+/// file caps a car at 8 m/s has an arrival refused that the default limits let through.
+#[test]
+fn the_reach_refusal_follows_the_checks_limits() {
+    let m = model();
+    let space = edit::space(m, "pita-smooth").unwrap();
+    let defaults = Limits::default();
+    let mut slow = defaults.clone();
+    let car = slow.profiles.get_mut("car").unwrap();
+    car.speed.infeasible = 8.0;
+    car.speed.aggressive = 6.0;
+    let xy = generate(&edit()).ego.xy;
+    let earliest = |l: &Limits| {
+        goal::earliest_arrival(road(), &xy, l.profile(pita::dataset::Class::Car).unwrap())
+            .unwrap()
+            .0
+    };
+    let (fast, capped) = (earliest(&defaults), earliest(&slow));
+    assert!(
+        capped > fast + 1.0,
+        "capped {capped:.2} s, default {fast:.2} s"
+    );
+    let value = 0.5 * (fast + capped);
+    let ask = [Goal::Attribute {
+        attribute: Attribute::Arrival,
+        value,
+    }];
+    let err = edit()
+        .solve(m, space, road(), &slow, &ask, goal::Settings::default())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("at the earliest"), "{err}");
+    edit()
+        .solve(m, space, road(), &defaults, &ask, goal::Settings::default())
+        .unwrap();
 }
 
 /// The sample vehicle before and after its point at window frame `j` is dragged `along`
@@ -322,6 +377,7 @@ fn a_drag_moves_the_point_and_keeps_the_rest() {
             model(),
             space,
             road(),
+            &Limits::default(),
             &[Goal::Through { frame: 1, at }],
             goal::Settings::default(),
         )
@@ -579,8 +635,15 @@ fn another_exit_is_reached_and_unreachable_ones_are_named() {
     let goals = [Goal::Exit {
         arm: "south-west".into(),
     }];
-    e.solve(m, space, road(), &goals, goal::Settings::default())
-        .unwrap();
+    e.solve(
+        m,
+        space,
+        road(),
+        &Limits::default(),
+        &goals,
+        goal::Settings::default(),
+    )
+    .unwrap();
     let g = generate_track(&e, 18);
     let written = attributes::measure(road(), &g.ego.xy).exit;
     assert_eq!(g.achieved[0].exit, written, "achieved is what is written");
@@ -605,6 +668,7 @@ fn another_exit_is_reached_and_unreachable_ones_are_named() {
                 m,
                 space,
                 road(),
+                &Limits::default(),
                 &[Goal::Exit { arm: arm.into() }],
                 goal::Settings::default(),
             )

@@ -155,12 +155,6 @@ pub enum LimitsError {
 }
 
 impl Limits {
-    /// The default profile for a class, by value (None for pedestrians and bicycles): the
-    /// hard limits the goal solver refuses commands beyond.
-    pub fn default_profile(class: Class) -> Option<LimitProfile> {
-        Limits::default().profile(class).copied()
-    }
-
     /// The profile for a class (None for pedestrians and bicycles, which have none).
     pub fn profile(&self, class: Class) -> Option<&LimitProfile> {
         let key = match class {

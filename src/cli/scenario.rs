@@ -513,6 +513,7 @@ pub fn generate(args: &GenerateArgs, catalog: &MapCatalog) -> Result<()> {
             &model,
             space,
             &road,
+            &opts.limits,
             &goals,
             pita::goal::Settings {
                 written: output(args.raw),

@@ -5,6 +5,7 @@
 use web_time::Instant;
 
 use crate::attributes::{Attribute, Roundabout};
+use crate::check::limits::Limits;
 use crate::check::{self, Actor, CheckError, CheckOptions, EgoTrajectory, Verdict};
 use crate::dataset::windows::{select_window, Window, WindowError};
 use crate::dataset::Recording;
@@ -222,12 +223,15 @@ impl Edit {
         self.window.start_frame as i64 + self.time_shift
     }
 
-    /// The goal solver's problem for this edit on `road`.
+    /// The goal solver's problem for this edit on `road`; commands beyond what the
+    /// window's class can do under `limits` (the check's, so a user's `--limits` file
+    /// too) are refused.
     pub fn goal_context<'a>(
         &'a self,
         model: &'a Model,
         space: &'a LatentSpace,
         road: &'a Roundabout,
+        limits: &Limits,
     ) -> goal::Context<'a> {
         goal::Context {
             model,
@@ -237,23 +241,25 @@ impl Edit {
             pose: self.window.pose,
             first_frame: self.first_frame(),
             base: &self.sliders.base,
-            limits: crate::check::limits::Limits::default_profile(self.window.class),
+            limits: limits.profile(self.window.class).copied(),
         }
     }
 
     /// Solves for `goals` from where the edit is now (keeping what its decode has outside
     /// the edited span), moves the edit there and remembers the goals. The caller
-    /// generates, projects and checks the variant as for any edit.
+    /// generates, projects and checks the variant as for any edit (with the same
+    /// `limits`).
     pub fn solve(
         &mut self,
         model: &Model,
         space: &LatentSpace,
         road: &Roundabout,
+        limits: &Limits,
         goals: &[Goal],
         settings: goal::Settings,
     ) -> Result<Solution, EditError> {
         let delta = self.delta(space);
-        let ctx = self.goal_context(model, space, road);
+        let ctx = self.goal_context(model, space, road, limits);
         let reference = ctx.decode(std::slice::from_ref(&delta))?.remove(0);
         let sol = goal::solve(&ctx, goals, &delta, &reference, settings)?;
         self.set_delta(&sol.delta);

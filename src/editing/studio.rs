@@ -580,8 +580,8 @@ impl Studio {
             self.scene.as_ref()?,
             self.edit.as_ref()?,
         );
-        let profile = crate::check::limits::Limits::default_profile(e.window.class)?;
-        crate::goal::earliest_arrival(&scene.road, &g.ego.xy, &profile).map(|(t, _)| t)
+        let profile = self.check_options.limits.profile(e.window.class)?;
+        crate::goal::earliest_arrival(&scene.road, &g.ego.xy, profile).map(|(t, _)| t)
     }
 
     /// The goal solver's settings, measuring on what this studio writes (projected or
@@ -626,7 +626,14 @@ impl Studio {
         let Some(mut e) = self.edit.clone() else {
             return Ok(None);
         };
-        let sol = e.solve(m, &space, &scene.road, &goals, self.solver_settings())?;
+        let sol = e.solve(
+            m,
+            &space,
+            &scene.road,
+            &self.check_options.limits,
+            &goals,
+            self.solver_settings(),
+        )?;
         self.drag = None;
         self.change(coalesce, move |x| *x = e)?;
         Ok(Some(sol))
@@ -740,7 +747,7 @@ impl Studio {
             return Err(edit::EditError::NoLatentSpace(name.clone()).into());
         };
         let fresh = self.drag.as_ref().is_none_or(|d| d.key != key);
-        let ctx = e.goal_context(m, space, &scene.road);
+        let ctx = e.goal_context(m, space, &scene.road, &self.check_options.limits);
         // The drag's start (its coordinates and decode), kept across a new linearisation.
         let start = match &self.drag {
             Some(d) if !fresh => {
@@ -796,7 +803,7 @@ impl Studio {
         };
         let goals = e.goals.clone();
         let mut e2 = e.clone();
-        let ctx = e2.goal_context(m, space, &scene.road);
+        let ctx = e2.goal_context(m, space, &scene.road, &self.check_options.limits);
         let now = e2.delta(space);
         let sol = crate::goal::solve(&ctx, &goals, &now, &drag.reference, self.solver_settings())
             .map_err(edit::EditError::from)?;

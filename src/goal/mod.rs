@@ -2040,7 +2040,12 @@ mod tests {
         let e = crate::editing::edit::Edit::new(&model, "pita-smooth", &rec, 14, None, 8).unwrap();
         let (road, xy) = track14();
         let space = model.latent.as_ref().unwrap();
-        let ctx = e.goal_context(&model, space, &road);
+        let ctx = e.goal_context(
+            &model,
+            space,
+            &road,
+            &crate::check::limits::Limits::default(),
+        );
         let own = attributes::measure(&road, &xy).arrival.unwrap();
         let goals = [Goal::Attribute {
             attribute: Attribute::Arrival,

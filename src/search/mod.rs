@@ -1359,7 +1359,12 @@ impl PairSearch {
             pose: self.problem.window.pose,
             first_frame: self.problem.window.start_frame as i64 + d.shift,
             base: &self.problem.base,
-            limits: crate::check::limits::Limits::default_profile(self.problem.window.class),
+            limits: self
+                .opts
+                .check
+                .limits
+                .profile(self.problem.window.class)
+                .copied(),
         };
         let settings = goal::Settings {
             max_iterations: 2,
