@@ -509,22 +509,24 @@ pub fn generate(args: &GenerateArgs, catalog: &MapCatalog) -> Result<()> {
         && args.pins.is_empty());
     if intent {
         let goals = parse_goals(args, &road, &g.ego)?;
-        let sol = e.solve(
-            &model,
-            space,
-            &road,
-            &opts.limits,
-            &goals,
-            pita::goal::Settings {
-                written: output(args.raw),
-                road_tolerance: if args.may_leave_road {
-                    0.0
-                } else {
-                    pita::goal::Settings::default().road_tolerance
+        let sol = e
+            .solve(
+                &model,
+                space,
+                &road,
+                &opts.limits,
+                &goals,
+                pita::goal::Settings {
+                    written: output(args.raw),
+                    road_tolerance: if args.may_leave_road {
+                        0.0
+                    } else {
+                        pita::goal::Settings::default().road_tolerance
+                    },
+                    ..pita::goal::Settings::default()
                 },
-                ..pita::goal::Settings::default()
-            },
-        )?;
+            )
+            .context("--attribute / --attribute-offset / --through / --pin")?;
         g = e.generate(&model, space, &rec, &others, &opts, &output(args.raw))?;
         e.measure_goals(&model, &road, &mut g);
         println!(

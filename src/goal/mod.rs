@@ -741,10 +741,12 @@ fn beyond_reach(
             (value < earliest).then(|| {
                 format!(
                     "the entry lies {along:.0} m along its path; within its class's hard \
-                     limits ({:.1} m/s² accelerating, {:.1} m/s² across in the approach's \
-                     curves, at any speed at the window's start) it arrives at {earliest:.2} s \
-                     at the earliest",
-                    limits.acceleration.infeasible, limits.lateral_acceleration.infeasible
+                     limits ({:.1} m/s at most, {:.1} m/s² accelerating, {:.1} m/s² across in \
+                     the approach's curves, at any speed at the window's start) it arrives at \
+                     {earliest:.2} s at the earliest",
+                    limits.speed.infeasible,
+                    limits.acceleration.infeasible,
+                    limits.lateral_acceleration.infeasible
                 )
             })
         }
