@@ -217,6 +217,53 @@ fn intent_panel_commands_and_a_drag() {
     snapshot(&mut h, "studio_intent");
 }
 
+/// The arrival control dragged with the pointer keeps the range it had when the drag
+/// began, although every tick makes a new variant whose earliest arrival (the range's
+/// lower end when the drag began) differs; released, it follows the variant again.
+#[test]
+fn a_dragged_attribute_control_keeps_its_range() {
+    let mut h = harness_with(Path::new(ROOT).join("assets/sample"), "pita-smooth");
+    h.get_by_label_contains("track 14 ·").click();
+    h.run_steps(3);
+    const ARRIVAL: usize = 2;
+    let earliest0 = h
+        .state()
+        .studio
+        .as_ref()
+        .unwrap()
+        .earliest_arrival()
+        .unwrap();
+    let rail = h.get_by_role_and_label(Role::Slider, "arrival (s)").rect();
+    let y = rail.center().y;
+    h.drag_at(egui::pos2(rail.min.x + 0.6 * rail.width(), y));
+    h.run_steps(2);
+    let mut ranges = Vec::new();
+    for f in [0.5, 0.35, 0.2, 0.05] {
+        h.hover_at(egui::pos2(rail.min.x + f * rail.width(), y));
+        h.run_steps(2);
+        ranges.push(h.state().view.intent_ranges[ARRIVAL]);
+    }
+    let first = ranges[0].expect("a range kept while the control is dragged");
+    assert!(ranges.iter().all(|r| *r == Some(first)), "{ranges:?}");
+    // Its lower end was the earliest arrival, which has moved since: a range computed
+    // from the variant now would start elsewhere.
+    assert!((first.0 - earliest0).abs() < 1e-9, "{first:?}, {earliest0}");
+    let earliest1 = h
+        .state()
+        .studio
+        .as_ref()
+        .unwrap()
+        .earliest_arrival()
+        .unwrap();
+    assert!(
+        (earliest1 - earliest0).abs() > 1e-3,
+        "the variant's earliest arrival did not change: {earliest0:.3} s"
+    );
+    h.drop_at(egui::pos2(rail.min.x + 0.05 * rail.width(), y));
+    h.run_steps(3);
+    assert_eq!(h.state().view.intent_ranges[ARRIVAL], None);
+}
+
 /// The Find panel: pick the road user in the scene's list, press Find, candidates appear
 /// while the UI keeps drawing; clicking one loads it (its verdict is the listed one) as one
 /// undo step; a second search cancelled stops promptly. Frame times of the UI while the

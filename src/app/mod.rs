@@ -71,6 +71,10 @@ pub struct View {
     pub intent_dragging: bool,
     /// The attribute controls' values while they are being moved (None: show the variant's).
     pub intent_values: [Option<f64>; 5],
+    /// The attribute controls' ranges while they are being moved, as at the drag's start:
+    /// each tick changes the variant, and a range computed from it (the shown value, the
+    /// earliest arrival) would slide under the pointer.
+    pub intent_ranges: [Option<(f64, f64)>; 5],
     /// The component sliders are unfolded.
     pub show_components: bool,
     /// The Find panel: the road user aimed at, the target, the search and its candidates.
@@ -165,6 +169,7 @@ impl StudioApp {
                 path_drag: None,
                 intent_dragging: false,
                 intent_values: [None; 5],
+                intent_ranges: [None; 5],
                 show_components: false,
                 find: find::FindState::default(),
             },

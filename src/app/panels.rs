@@ -304,6 +304,11 @@ fn intent_section(app: &mut StudioApp, ui: &mut egui::Ui) {
             .max(min)
             .min(shown);
         let hi = (q.last().copied().unwrap_or(shown).max(shown) + f.sigma).min(max);
+        // While it is moved, the range it had when the drag began.
+        let (lo, hi) = match app.view.intent_ranges[i] {
+            Some(range) if app.view.intent_values[i].is_some() => range,
+            _ => (lo, hi),
+        };
         let r = ui
             .add(
                 egui::Slider::new(&mut v, lo..=hi)
@@ -333,6 +338,9 @@ fn intent_section(app: &mut StudioApp, ui: &mut egui::Ui) {
             ));
         shade_distribution(ui, r.rect, lo, hi, q);
         if r.dragged() {
+            if app.view.intent_values[i].is_none() {
+                app.view.intent_ranges[i] = Some((lo, hi));
+            }
             app.view.intent_values[i] = Some(v);
             dragging = true;
         } else if r.drag_stopped() {
@@ -340,6 +348,9 @@ fn intent_section(app: &mut StudioApp, ui: &mut egui::Ui) {
             released_value = true;
         } else if !r.dragged() && app.view.intent_values[i].is_some() && !r.has_focus() {
             app.view.intent_values[i] = None;
+        }
+        if app.view.intent_values[i].is_none() {
+            app.view.intent_ranges[i] = None;
         }
         if r.changed() {
             let key = 1000 + i;
