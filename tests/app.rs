@@ -226,13 +226,11 @@ fn a_dragged_attribute_control_keeps_its_range() {
     h.get_by_label_contains("track 14 ·").click();
     h.run_steps(3);
     const ARRIVAL: usize = 2;
-    let earliest0 = h
-        .state()
-        .studio
-        .as_ref()
-        .unwrap()
-        .earliest_arrival()
-        .unwrap();
+    let earliest = |h: &Harness<'_, StudioApp>| {
+        let st = h.state().studio.as_ref().unwrap();
+        st.earliest_arrival().unwrap()
+    };
+    let earliest0 = earliest(&h);
     let rail = h.get_by_role_and_label(Role::Slider, "arrival (s)").rect();
     let y = rail.center().y;
     h.drag_at(egui::pos2(rail.min.x + 0.6 * rail.width(), y));
@@ -248,13 +246,7 @@ fn a_dragged_attribute_control_keeps_its_range() {
     // Its lower end was the earliest arrival, which has moved since: a range computed
     // from the variant now would start elsewhere.
     assert!((first.0 - earliest0).abs() < 1e-9, "{first:?}, {earliest0}");
-    let earliest1 = h
-        .state()
-        .studio
-        .as_ref()
-        .unwrap()
-        .earliest_arrival()
-        .unwrap();
+    let earliest1 = earliest(&h);
     assert!(
         (earliest1 - earliest0).abs() > 1e-3,
         "the variant's earliest arrival did not change: {earliest0:.3} s"

@@ -168,15 +168,7 @@ fn a_speed_command_retimes_the_same_path() {
             value: own.speed + dv,
         }];
         let mut kept = base.clone();
-        kept.solve(
-            m,
-            space,
-            road(),
-            &Limits::default(),
-            &goals,
-            goal::Settings::default(),
-        )
-        .unwrap();
+        solve(&mut kept, &goals);
         let mut free = base.clone();
         let settings = goal::Settings {
             path_rms: 0.0,
@@ -635,15 +627,7 @@ fn another_exit_is_reached_and_unreachable_ones_are_named() {
     let goals = [Goal::Exit {
         arm: "south-west".into(),
     }];
-    e.solve(
-        m,
-        space,
-        road(),
-        &Limits::default(),
-        &goals,
-        goal::Settings::default(),
-    )
-    .unwrap();
+    solve(&mut e, &goals);
     let g = generate_track(&e, 18);
     let written = attributes::measure(road(), &g.ego.xy).exit;
     assert_eq!(g.achieved[0].exit, written, "achieved is what is written");

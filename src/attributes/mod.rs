@@ -222,18 +222,7 @@ pub fn measure(road: &Roundabout, xy: &[P2]) -> Values {
     }
     let offset = (count >= MIN_RING_FRAMES).then(|| sum / count as f64);
 
-    let mut arrival = None;
-    for (k, w) in xy.windows(2).enumerate() {
-        if let Some(t) = road
-            .entries
-            .iter()
-            .filter_map(|g| roundabout::crossing(g, w[0], w[1]))
-            .reduce(f64::min)
-        {
-            arrival = Some((k as f64 + t) * DT);
-            break;
-        }
-    }
+    let arrival = arrival(road, xy);
     let exit_arm = exit_of(road, xy);
     Values {
         speed,
@@ -244,6 +233,18 @@ pub fn measure(road: &Roundabout, xy: &[P2]) -> Values {
         exit: exit_arm.map(|a| road.arms[a].name.clone()),
         exit_arm,
     }
+}
+
+/// `arrival` alone (s from the window's start): when `xy` first crosses one of the ring's
+/// entry lines; None if it never does.
+pub fn arrival(road: &Roundabout, xy: &[P2]) -> Option<f64> {
+    xy.windows(2).enumerate().find_map(|(k, w)| {
+        road.entries
+            .iter()
+            .filter_map(|g| roundabout::crossing(g, w[0], w[1]))
+            .reduce(f64::min)
+            .map(|t| (k as f64 + t) * DT)
+    })
 }
 
 /// The arm a window leaves the ring by: after its last frame in the ring, the first

@@ -781,7 +781,7 @@ pub fn earliest_arrival(
     reference: &[P2],
     limits: &LimitProfile,
 ) -> Option<(f64, f64)> {
-    let own = attributes::measure(road, reference).arrival?;
+    let own = attributes::arrival(road, reference)?;
     let n = reference.len();
     if n < 2 {
         return None;
