@@ -460,6 +460,47 @@ fn a_pin_holds_while_a_nearby_point_is_dragged() {
     assert!(held < 0.25, "the pin moved {held:.3} m");
 }
 
+/// An arrival control dragged past what the car can reach: each tick's linearised step
+/// stays inside the solver's wall (before, the linear model stepped 60 σ out, into codes
+/// that decode a car spinning off the road), and the release, refused, takes the whole
+/// drag back. The control's lower end is the earliest arrival the solver refuses below.
+#[test]
+fn an_attribute_drag_beyond_reach_stays_in_the_wall_and_is_taken_back() {
+    let mut s = studio();
+    let space = edit::space(model(), "pita-smooth").unwrap();
+    let coords = |s: &pita::studio::Studio| {
+        let e = s.edit.as_ref().unwrap();
+        space.coords(&e.latent(space), space.k())
+    };
+    let before = coords(&s);
+    let edge = before
+        .iter()
+        .fold(goal::Settings::default().range, |m, c| m.max(c.abs()));
+    let earliest = s.earliest_arrival().unwrap();
+    let own = s.attributes().unwrap().arrival.unwrap();
+    s.dragging = true;
+    let mut v = own;
+    while v > earliest - 0.2 {
+        s.set_attribute(Attribute::Arrival, v, true).unwrap();
+        let worst = coords(&s).iter().fold(0.0f64, |m, c| m.max(c.abs()));
+        assert!(
+            worst <= edge + 1e-9,
+            "a tick at {v:.2} s stepped to {worst:.1} σ"
+        );
+        v -= 0.5;
+    }
+    s.set_attribute(Attribute::Arrival, earliest - 0.2, true)
+        .unwrap();
+    s.dragging = false;
+    let err = s.settle().unwrap_err().to_string();
+    assert!(
+        err.contains(&format!("{earliest:.2} s at the earliest")),
+        "{err}"
+    );
+    assert_eq!(coords(&s), before, "the refused drag is taken back");
+    assert!(!s.can_undo() && s.goals().is_empty());
+}
+
 /// The editor on the bundled sample, recording 00, track [`TRACK`] selected with pita-smooth.
 fn studio() -> pita::studio::Studio {
     let root = Path::new(ROOT);
@@ -550,7 +591,8 @@ fn a_drag_onto_the_verge_is_shown_off_the_road() {
     let written = s.generated.as_ref().unwrap().ego.xy[j];
     assert!(road.off_road(written) > 0.5, "{written:?}");
     // 7 m across in 4 s is more than the code gives while keeping the rest: the miss is
-    // reported, with its residual (0.82 m; 0.59 m without the road term, whose frames
+    // reported, with its residual (1.01 m; 0.82 m before the drag's steps stopped at the
+    // solver's wall; 0.59 m without the road term, whose frames
     // outside the drag's free span it keeps on the road).
     let g = s.generated.as_ref().unwrap();
     let miss = g.achieved[0].residual.unwrap();

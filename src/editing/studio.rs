@@ -270,6 +270,9 @@ struct ControlDrag {
     /// a drag that turns from across the path to along it (or back) is linearised again,
     /// so the moves show what the release converges to.
     retiming: bool,
+    /// The undo history's depth when the drag began: a release whose solve is refused
+    /// goes back to there.
+    undo_depth: usize,
 }
 
 /// The goals of a drag of frame `frame` to `at`: the kept goals without earlier drags
@@ -572,8 +575,10 @@ impl Studio {
         ))
     }
 
-    /// The earliest arrival (s) the variant as written can be asked for within its class's
-    /// hard limits ([`crate::goal::earliest_arrival`]): the arrival control starts there.
+    /// The earliest arrival (s) the variant can be asked for within its class's hard
+    /// limits ([`crate::goal::earliest_arrival`]): the arrival control starts there. Measured
+    /// on the variant's decode placed in the scene, the path the solver refuses an earlier
+    /// command on, so the control offers nothing the solve then refuses.
     pub fn earliest_arrival(&self) -> Option<f64> {
         let (g, scene, e) = (
             self.generated.as_ref()?,
@@ -581,7 +586,13 @@ impl Studio {
             self.edit.as_ref()?,
         );
         let profile = self.check_options.limits.profile(e.window.class)?;
-        crate::goal::earliest_arrival(&scene.road, &g.ego.xy, profile).map(|(t, _)| t)
+        let decode: Vec<crate::geometry::P2> = g
+            .reconstruction
+            .xy
+            .iter()
+            .map(|p| e.window.pose.denormalize(*p))
+            .collect();
+        crate::goal::earliest_arrival(&scene.road, &decode, profile).map(|(t, _)| t)
     }
 
     /// The goal solver's settings, measuring on what this studio writes (projected or
@@ -768,11 +779,16 @@ impl Studio {
             let linearization =
                 Linearization::new(&ctx, &goals, &delta, &reference, self.road_kept())
                     .map_err(edit::EditError::from)?;
+            let undo_depth = match &self.drag {
+                Some(d) if !fresh => d.undo_depth,
+                _ => self.undo.len(),
+            };
             self.drag = Some(ControlDrag {
                 key,
                 linearization,
                 retiming: crate::goal::retiming(&reference, ctx.first_frame, &goals),
                 reference,
+                undo_depth,
             });
         }
         let d = self.drag.as_ref().map(|d| d.linearization.step(&goals));
@@ -791,6 +807,8 @@ impl Studio {
 
     /// Ends a drag (of a path point or an attribute control): the solve converges from
     /// where the drag left the variant, keeping what the variant had at the drag's start.
+    /// A solve that fails (a command refused as out of reach) takes the whole drag back:
+    /// the variant is the one before it, not the drag's last linearised step.
     pub fn release_drag(&mut self) -> Result<Option<crate::goal::Solution>, StudioError> {
         let Some(drag) = self.drag.take() else {
             return Ok(None);
@@ -805,8 +823,20 @@ impl Studio {
         let mut e2 = e.clone();
         let ctx = e2.goal_context(m, space, &scene.road, &self.check_options.limits);
         let now = e2.delta(space);
-        let sol = crate::goal::solve(&ctx, &goals, &now, &drag.reference, self.solver_settings())
-            .map_err(edit::EditError::from)?;
+        let sol =
+            match crate::goal::solve(&ctx, &goals, &now, &drag.reference, self.solver_settings()) {
+                Ok(sol) => sol,
+                Err(err) => {
+                    if self.undo.len() > drag.undo_depth {
+                        self.undo.truncate(drag.undo_depth + 1);
+                        if let (Some(s), Some(e)) = (self.undo.pop(), self.edit.as_mut()) {
+                            s.apply(e);
+                        }
+                        self.regenerate()?;
+                    }
+                    return Err(edit::EditError::from(err).into());
+                }
+            };
         e2.set_delta(&sol.delta);
         self.change(true, move |x| *x = e2)?;
         Ok(Some(sol))

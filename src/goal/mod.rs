@@ -1332,6 +1332,10 @@ pub struct Linearization {
     sigmas: [f64; 5],
     residuals: Vec<f64>,
     jacobian: DMatrix<f64>,
+    /// Where the coordinates are from the latent mean (σ) at the edit's base, and the
+    /// wall's edge ([`Settings::range`]): a step stops there.
+    start: Vec<f64>,
+    range: f64,
     /// Decodes spent building it.
     pub decodes: usize,
 }
@@ -1360,6 +1364,8 @@ impl Linearization {
             position_tolerance: settings.position_tolerance,
             residuals,
             jacobian,
+            start: res.start.clone(),
+            range: settings.range,
             decodes,
         })
     }
@@ -1376,7 +1382,10 @@ impl Linearization {
 
     /// One damped Gauss–Newton step from the linearisation point towards `goals` (those it
     /// was built for, with position targets and attribute values moved): the new
-    /// coordinates, without decoding.
+    /// coordinates, without decoding. No coordinate goes beyond the wall
+    /// ([`Settings::range`]), or, one already beyond it, further out: the linear model
+    /// holds only near its point, and a command it cannot meet (an arrival seconds
+    /// earlier) would otherwise step dozens of σ into codes the decoder has never seen.
     pub fn step(&self, goals: &[Goal]) -> Vec<f64> {
         let mut r = self.residuals.clone();
         for (g, &row) in goals.iter().zip(&self.rows) {
@@ -1398,7 +1407,10 @@ impl Linearization {
         }
         let mut d = self.delta.clone();
         if let Some(step) = lm_step(&self.jacobian, &r, 1e-2) {
-            d.iter_mut().zip(step.iter()).for_each(|(a, b)| *a += b);
+            for ((a, b), c) in d.iter_mut().zip(step.iter()).zip(&self.start) {
+                let edge = self.range.max((c + *a).abs());
+                *a = (c + *a + b).clamp(-edge, edge) - c;
+            }
         }
         d
     }
